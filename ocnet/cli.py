@@ -1,0 +1,207 @@
+"""The ``ocnet`` command line.
+
+Start-up stays light: this module imports only the standard library at the top; each command imports
+what it needs when it runs (``simulate`` never loads torch, Stable-Baselines3 or CasADi).
+
+Exit codes: 0 the command ran (a simulated miss is still a result: see ``success`` in its output),
+2 bad input (an out-of-range or non-finite value, a broken scenario file, an unknown flag), with a
+one-line message naming the field and the allowed range.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Sequence
+
+EXIT_BAD_INPUT = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error message and exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        sys.stderr.write(f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
+def _float(text: str) -> float:
+    """Parse a float, keeping 'nan'/'inf' so that validation can refuse them by field name."""
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="ocnet",
+        description="Tether-net capture of space debris: simulate a thruster-steered net mission.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="Run 'ocnet COMMAND --help' for a command's flags.",
+    )
+    parser.add_argument("--version", action="store_true", help="print ocnet's version and exit")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    sim = sub.add_parser(
+        "simulate",
+        help="fly one mission on the full model and report its outcome",
+        description=(
+            "Fly one capture mission (ejection, deployment, thruster-steered approach, contact, closing and "
+            "20 s of capture) on the full lumped-mass model and report the outcome. Without action flags it "
+            "flies ocnet's known-good capture of the default scenario; any action flag left out is taken from "
+            "that known-good action."
+        ),
+    )
+    act = sim.add_argument_group("actions (degrees, kg, N)")
+    act.add_argument("--psi", nargs=4, type=_float, metavar=("P1", "P2", "P3", "P4"),
+                     help="in-plane thrust angle of MU 1..4, degrees from +X in the X-Y plane "
+                          "(MU 1 at the (+X,+Y) corner, then counter-clockwise seen from +Z); allowed [-360, 360]")
+    act.add_argument("--theta", type=_float, metavar="T",
+                     help="thrust angle from the deployment axis -Z, shared by all MUs, degrees; allowed [0, 180]")
+    act.add_argument("--m0", type=_float, metavar="KG",
+                     help="initial (wet) mass of each MU in kg; must exceed the dry mass (default 2.5)")
+    act.add_argument("--thrust", type=_float, metavar="N", help="thrust magnitude per MU in N; allowed (0, 1000] (default 8.9)")
+    scn = sim.add_argument_group("scenario")
+    scn.add_argument("--scenario", type=Path, metavar="FILE",
+                     help="a complete scenario TOML file (default: the built-in problems/scenarios/default.toml)")
+    scn.add_argument("--z-offset", type=_float, metavar="M",
+                     help="target Z deviation from its nominal position in m (the noise of the learning task, "
+                          "-5 ... +5 m there); overrides the scenario's target.z_offset_m")
+    out = sim.add_argument_group("output")
+    out.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    out.add_argument("--out", type=Path, metavar="DIR",
+                     help="run directory for outcome.json, scenario.toml, manifest.json (config, seed, versions, "
+                          "git commit) and figures; default runs/simulate-<UTC time> when --plot/--animate is given")
+    out.add_argument("--plot", action="store_true",
+                     help="write the paper-style figures: net and target at t = 15, 17, 20, 28 s, CQI over time, MU tracks")
+    out.add_argument("--animate", action="store_true", help="write mission.gif, an animation of the mission")
+    out.add_argument("--record-interval", type=_float, metavar="S",
+                     help="sampling interval of the recorded trajectory in s (default: the scenario's, 0.1 s)")
+    out.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    sim.set_defaults(func=cmd_simulate)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.version:
+        from . import __version__
+
+        print(__version__)
+        return 0
+    if args.command is None:
+        parser.print_help()
+        return 0
+    from .errors import OcnetInputError
+
+    try:
+        return int(args.func(args) or 0)
+    except OcnetInputError as exc:
+        sys.stderr.write(f"ocnet {args.command}: error: {exc}\n")
+        return EXIT_BAD_INPUT
+
+
+def _resolve_inputs(args: argparse.Namespace):
+    """Scenario and Actions from the flags; every check happens here, before anything is written."""
+    from .actions import Actions
+    from .problems import default_scenario, known_good_actions
+    from .scenario import Scenario
+
+    scenario = Scenario.load(args.scenario) if args.scenario else default_scenario()
+    if args.z_offset is not None:
+        scenario = scenario.with_changes(target={"z_offset_m": args.z_offset})
+    base = known_good_actions()
+    actions = Actions(
+        psi_deg=tuple(args.psi) if args.psi is not None else base.psi_deg,
+        theta_deg=args.theta if args.theta is not None else base.theta_deg,
+        m0_kg=args.m0 if args.m0 is not None else base.m0_kg,
+        thrust_n=args.thrust if args.thrust is not None else base.thrust_n,
+    )
+    actions.check_for(scenario.mu.dry_mass_kg)
+    if args.record_interval is not None:
+        from .errors import check_range
+
+        check_range("--record-interval", args.record_interval, scenario.mission.time_step_s, 100.0, unit="s")
+    return scenario, actions
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    scenario, actions = _resolve_inputs(args)
+    from .sim.mission import ensure_compiled, simulate
+
+    wants_files = args.plot or args.animate
+    out_dir = args.out
+    if out_dir is None and wants_files:
+        from datetime import datetime, timezone
+
+        out_dir = Path("runs") / ("simulate-" + datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ"))
+    compile_s = ensure_compiled()
+    progress = None
+    bar = None
+    if not args.no_progress and not args.json and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=100, unit="%", desc="simulating", file=sys.stderr, leave=False)
+
+        def progress(t: float, t_max: float) -> None:
+            bar.n = round(100 * t / t_max, 1)
+            bar.refresh()
+
+    outcome = simulate(scenario, actions, record=wants_files, record_interval_s=args.record_interval,
+                       progress=progress)
+    if bar is not None:
+        bar.close()
+    result = {**outcome.to_dict(), "compile_time_s": compile_s, "actions": actions.to_dict(),
+              "z_offset_m": scenario.target.z_offset_m}
+    if out_dir is not None:
+        _write_run(Path(out_dir), args, scenario, actions, outcome, result)
+        result["run_dir"] = str(out_dir)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        _print_table(outcome, actions, out_dir)
+    return 0
+
+
+def _write_run(out_dir: Path, args, scenario, actions, outcome, result) -> None:
+    from .runs import RunDir, write_json
+
+    run = RunDir(out_dir)
+    scenario.save(run.file("scenario.toml"))
+    config = {"scenario_file": str(args.scenario) if args.scenario else "builtin:default.toml",
+              "scenario": scenario.to_dict(), "actions": actions.to_dict()}
+    # The mission is deterministic (no random draw), so there is no seed to record.
+    run.write_manifest("simulate", config, seed=None)
+    write_json(run.file("outcome.json"), result)
+    tr = outcome.trajectory
+    if tr is None:
+        return
+    tr.save_npz(str(run.file("trajectory.npz")))
+    from .viz import figures
+
+    if args.plot:
+        figures.snapshots(tr, scenario, run.file("snapshots.png"))
+        figures.cqi_history(tr, run.file("cqi.png"), scenario.capture_quality.max_settled_cqi)
+        figures.mu_tracks(tr, scenario, run.file("mu_tracks.png"))
+    if args.animate:
+        figures.animate(tr, scenario, run.file("mission.gif"), every=max(1, int(round(0.5 / tr.interval_s))))
+
+
+def _print_table(outcome, actions, out_dir) -> None:
+    psi = ", ".join(f"{p:g}" for p in actions.psi_deg)
+    print(f"ocnet simulate: psi = ({psi}) deg, theta = {actions.theta_deg:g} deg, "
+          f"m0 = {actions.m0_kg:g} kg, F = {actions.thrust_n:g} N")
+    rows = outcome.summary_rows()
+    width = max(len(k) for k, _ in rows)
+    for k, v in rows:
+        print(f"  {k:<{width}}  {v}")
+    if out_dir is not None:
+        print(f"  {'run directory':<{width}}  {out_dir}")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -1,0 +1,64 @@
+"""Errors raised for bad input.
+
+Every refusal names the offending field and, where one exists, its allowed range, so that the CLI
+can print it as a single line and exit with code 2.
+"""
+
+from __future__ import annotations
+
+
+class OcnetInputError(ValueError):
+    """Input that ocnet refuses: an out-of-range value, a broken file, an impossible combination.
+
+    Parameters
+    ----------
+    field
+        Dotted name of the offending field, e.g. ``"net.mesh_length_m"`` or ``"actions.theta_deg"``.
+    message
+        What is wrong and what is allowed.
+    """
+
+    def __init__(self, field: str, message: str):
+        self.field = field
+        super().__init__(f"{field}: {message}")
+
+
+def check_range(
+    field: str,
+    value: float,
+    lo: float | None,
+    hi: float | None,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+    unit: str = "",
+) -> float:
+    """Return ``value`` as a float after checking it is finite and inside ``[lo, hi]``.
+
+    ``lo_open``/``hi_open`` make that end of the interval exclusive. ``None`` means unbounded.
+    """
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise OcnetInputError(field, f"must be a number, got {value!r}") from None
+    if isinstance(value, bool):
+        raise OcnetInputError(field, f"must be a number, got {value!r}")
+    allowed = describe_range(lo, hi, lo_open=lo_open, hi_open=hi_open, unit=unit)
+    if v != v or v in (float("inf"), float("-inf")):
+        raise OcnetInputError(field, f"must be finite, got {v}; allowed {allowed}")
+    bad_lo = lo is not None and (v <= lo if lo_open else v < lo)
+    bad_hi = hi is not None and (v >= hi if hi_open else v > hi)
+    if bad_lo or bad_hi:
+        raise OcnetInputError(field, f"{v:g} is out of range; allowed {allowed}")
+    return v
+
+
+def describe_range(
+    lo: float | None, hi: float | None, *, lo_open: bool = False, hi_open: bool = False, unit: str = ""
+) -> str:
+    """Human-readable interval, e.g. ``(0, 100] N``."""
+    left = "(" if (lo_open or lo is None) else "["
+    right = ")" if (hi_open or hi is None) else "]"
+    lo_s = "-inf" if lo is None else f"{lo:g}"
+    hi_s = "inf" if hi is None else f"{hi:g}"
+    return f"{left}{lo_s}, {hi_s}{right}" + (f" {unit}" if unit else "")

@@ -1,0 +1,91 @@
+"""Capture quality: convex hull, CQI, the success rule and the paper's reward (SPEC §2, §4).
+
+Examples
+--------
+>>> import numpy as np
+>>> from ocnet.metrics import hull_volume_area
+>>> box = np.array([[x, y, z] for x in (0, 2) for y in (0, 3) for z in (0, 4)], float)
+>>> v, s = hull_volume_area(box)
+>>> round(v, 6), round(s, 6)
+(24.0, 52.0)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+from .scenario import CaptureQualityParams
+
+
+def hull_volume_area(points: np.ndarray) -> tuple[float, float]:
+    """Volume (m³) and surface area (m²) of the convex hull of ``points`` (n, 3).
+
+    A flat (coplanar) cloud has zero volume and, as a degenerate solid, twice its planar hull's area;
+    fewer than three distinct points give zeros.
+    """
+    pts = np.asarray(points, float)
+    if not np.all(np.isfinite(pts)):
+        raise ValueError("hull of non-finite points")
+    try:
+        hull = ConvexHull(pts)
+        return float(hull.volume), float(hull.area)
+    except (QhullError, ValueError):
+        pass
+    centred = pts - pts.mean(axis=0)
+    _, sv, vt = np.linalg.svd(centred, full_matrices=False)
+    if len(sv) < 2 or sv[1] < 1e-12 * max(sv[0], 1e-300):
+        return 0.0, 0.0
+    plane = centred @ vt[:2].T
+    try:
+        return 0.0, 2.0 * float(ConvexHull(plane).volume)  # 2-D "volume" is the area
+    except (QhullError, ValueError):
+        return 0.0, 0.0
+
+
+@dataclass(frozen=True)
+class CQI:
+    """The capture quality index and its three parts."""
+
+    value: float
+    hull_volume_m3: float
+    hull_area_m2: float
+    com_distance_m: float
+
+
+def capture_quality(points: np.ndarray, net_com: np.ndarray, target_com: np.ndarray,
+                    cq: CaptureQualityParams) -> CQI:
+    """J = 0.1·|V−V_t|/V_t + 0.1·|S−S_t|/S_t + 0.8·|q|/L_c for the net's hull and COM distance."""
+    v, s = hull_volume_area(points)
+    q = float(np.linalg.norm(np.asarray(net_com) - np.asarray(target_com)))
+    j = (0.1 * abs(v - cq.target_volume_m3) / cq.target_volume_m3
+         + 0.1 * abs(s - cq.target_area_m2) / cq.target_area_m2
+         + 0.8 * q / cq.characteristic_length_m)
+    return CQI(j, v, s, q)
+
+
+def is_success(cqi_settled: float, locked_pairs: int, final_mu_mass_kg: float, dry_mass_kg: float,
+               cq: CaptureQualityParams, diverged: bool = False) -> bool:
+    """Success = settled CQI ≤ 2.5, N_L ≥ 8, m_f ≥ dry mass, and the run did not diverge."""
+    return (not diverged and math.isfinite(cqi_settled) and cqi_settled <= cq.max_settled_cqi
+            and locked_pairs >= cq.min_locked_pairs and final_mu_mass_kg >= dry_mass_kg)
+
+
+def paper_reward(m0_kg: float, propellant_rate_kg_s: float, burn_time_s: float, cqi_settled: float,
+                 locked_pairs: int, final_mu_mass_kg: float, success: bool,
+                 dry_mass_kg: float = 2.0, cq: CaptureQualityParams | None = None) -> float:
+    """The paper's one-step reward R = r_fuel + r_CQI + r_NL + r_mass + r_end (SPEC §4)."""
+    cq = cq or CaptureQualityParams()
+    r = m0_kg - 1.2 * propellant_rate_kg_s * burn_time_s
+    if cqi_settled > cq.max_settled_cqi:
+        r -= math.log((cqi_settled - cq.max_settled_cqi) ** 2 + 1.0)
+    if locked_pairs < cq.min_locked_pairs:
+        r -= math.log((locked_pairs - cq.min_locked_pairs) ** 2 + 1.0)
+    if final_mu_mass_kg < dry_mass_kg:
+        r -= math.log((final_mu_mass_kg - dry_mass_kg) ** 2 + 1.0)
+    if success:
+        r += 10.0
+    return r

@@ -1,0 +1,250 @@
+"""Scenario + Actions -> the flat arrays the kernels integrate.
+
+This is where every modelling choice that turns SPEC §1 into numbers lives:
+
+* **Node masses**: half of each adjacent thread's mass plus the knot mass; a corner node also gets half
+  of its corner thread; an MU gets the other half on top of its own (wet) mass.
+* **Thread stiffness and damping**: ``k = E·A/l0`` and ``c = 2·ζ·sqrt(k·m_red)`` with ``m_red`` the
+  reduced mass of the thread's two end bodies, so ζ is the damping ratio of that two-body oscillator.
+* **Main tether**: a single tension-only Kelvin–Voigt element from the centre node to the winch on the
+  chaser's −Z face. While the winch spools freely its rest length follows the distance (no tension);
+  when it locks the rest length is frozen and ``k = E·A/max(L, 1 m)`` (the floor keeps a
+  very short locked tether inside the explicit step's stability limit). Its mass (0.87 kg at the nominal 49 m)
+  stays with the chaser, on the drum: the paid-out tether is treated as massless in flight. Lumping it
+  on the centre node instead (tried first) turned that node into a 0.4 kg "tent pole" trailing metres
+  behind the rest of the net, which no real, distributed tether does.
+* **Chaser**: a translating point mass (its attitude is not modelled: it is uncontrolled, 1600 kg, and
+  only pulled by the tether). The tether's torque about the chaser's centre is therefore dropped, so
+  once the locked tether is taut the system's linear momentum is conserved but its angular momentum
+  is not exactly (tests check both where they hold).
+* **Target**: a rigid capped cylinder, principal inertia ``I_axis = m r²/2``,
+  ``I_perp = m(3r² + L²)/12``, oriented so its body y axis lies along ``target.axis``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..actions import Actions
+from ..scenario import Scenario
+from ..sim import kernels as K
+from .net import NetTopology, build_topology, grid_positions
+
+
+@dataclass
+class SystemState:
+    """The mutable state of a mission, as flat arrays (copied, never shared, between missions)."""
+
+    pos: np.ndarray  # (N, 3) m
+    vel: np.ndarray  # (N, 3) m/s
+    mass: np.ndarray  # (N,) kg (MU entries fall during the burn)
+    target_pos: np.ndarray  # (3,) m
+    target_vel: np.ndarray  # (3,) m/s
+    target_quat: np.ndarray  # (4,) (w, x, y, z) body -> world
+    target_omega: np.ndarray  # (3,) rad/s, body frame
+    scalars: np.ndarray  # (S_SIZE,) step count, tether payout, burn time
+    locked: np.ndarray  # (12,) int8
+    lock_len: np.ndarray  # (12,) m
+    lock_k: np.ndarray  # (12,) N/m
+    lock_c: np.ndarray  # (12,) N s/m
+    lock_step: np.ndarray  # (12,) step index at which each pair locked (-1: not locked)
+
+    def copy(self) -> "SystemState":
+        return SystemState(**{k: v.copy() for k, v in self.__dict__.items()})
+
+
+@dataclass
+class SystemModel:
+    """Constant arrays describing the system, plus the initial state."""
+
+    topology: NetTopology
+    n_net: int
+    mu_index: np.ndarray  # (4,) body index of each MU
+    chaser_index: int
+    radius: np.ndarray  # (N,) contact radius (0: no contact)
+    thread_i: np.ndarray
+    thread_j: np.ndarray
+    thread_l0: np.ndarray
+    thread_k: np.ndarray
+    thread_c: np.ndarray
+    ring: np.ndarray  # (12,) body indices of the closing attachment points, ring order
+    target_inertia: np.ndarray  # (3,) kg m^2 principal, body frame (axis = body y)
+    thrust_dir: np.ndarray  # (4, 3) unit vectors
+    params: np.ndarray  # (P_SIZE,)
+    initial: SystemState
+    net_mass_kg: float
+    tether_mass_kg: float
+
+    @property
+    def dt(self) -> float:
+        return float(self.params[K.P_DT])
+
+    @property
+    def n_bodies(self) -> int:
+        return self.radius.shape[0]
+
+
+def _thread_mass(radius_m: float, density: float, length_m: float) -> float:
+    return density * math.pi * radius_m**2 * length_m
+
+
+def quat_from_y_to(axis: tuple[float, float, float]) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) rotating the body y axis onto ``axis``."""
+    a = np.asarray(axis, float)
+    a = a / np.linalg.norm(a)
+    y = np.array([0.0, 1.0, 0.0])
+    c = float(np.dot(y, a))
+    if c < -1.0 + 1e-12:
+        return np.array([0.0, 0.0, 0.0, 1.0])  # half-turn about z
+    v = np.cross(y, a)
+    q = np.array([1.0 + c, v[0], v[1], v[2]])
+    return q / np.linalg.norm(q)
+
+
+def build_model(scenario: Scenario, actions: Actions) -> SystemModel:
+    """Build the lumped-mass system of ``scenario`` flown with ``actions`` (validated here)."""
+    actions.check_for(scenario.mu.dry_mass_kg)
+    net, mu, teth, tgt = scenario.net, scenario.mu, scenario.tether, scenario.target
+    n = scenario.nodes_per_side
+    topo = build_topology(n)
+    n_net = topo.n_nodes
+    mu_index = np.arange(n_net, n_net + 4)
+    chaser = n_net + 4
+    N = n_net + 5
+
+    # ---- masses
+    l0 = net.mesh_length_m
+    m_thread = _thread_mass(net.thread_radius_m, net.density_kg_m3, l0)
+    mass = np.zeros(N)
+    mass[:n_net] = net.knot_mass_kg
+    np.add.at(mass, topo.threads[:, 0], 0.5 * m_thread)
+    np.add.at(mass, topo.threads[:, 1], 0.5 * m_thread)
+    m_ct = _thread_mass(mu.corner_thread_radius_m, net.density_kg_m3, mu.corner_thread_length_m)
+    mass[topo.corners] += 0.5 * m_ct
+    mass[mu_index] = actions.m0_kg + 0.5 * m_ct
+    winch_z = -0.5 * scenario.chaser.side_length_m
+    nominal_length = abs(tgt.position_m[2] - winch_z)
+    m_tether = _thread_mass(teth.radius_m, teth.density_kg_m3, nominal_length)
+    mass[chaser] = scenario.chaser.mass_kg + teth.winch_mass_kg + m_tether
+    net_mass = float(mass[:n_net].sum())
+
+    # ---- threads: net threads then the four corner threads
+    E_A_net = net.youngs_modulus_pa * math.pi * net.thread_radius_m**2
+    E_A_ct = net.youngs_modulus_pa * math.pi * mu.corner_thread_radius_m**2
+    ti = np.concatenate([topo.threads[:, 0], topo.corners])
+    tj = np.concatenate([topo.threads[:, 1], mu_index])
+    rest = np.concatenate([np.full(len(topo.threads), l0), np.full(4, mu.corner_thread_length_m)])
+    k = np.concatenate([np.full(len(topo.threads), E_A_net / l0), np.full(4, E_A_ct / mu.corner_thread_length_m)])
+    mred = mass[ti] * mass[tj] / (mass[ti] + mass[tj])
+    c = 2.0 * net.damping_ratio * np.sqrt(k * mred)
+
+    # ---- stowed state: a flat square of side stowed_side_length_m in front of the chaser's -Z face
+    scale = net.stowed_side_length_m / net.side_length_m
+    z0 = winch_z - net.stowed_distance_m
+    pos = np.zeros((N, 3))
+    pos[:n_net, :2] = grid_positions(n, net.mesh_length_m * scale)
+    pos[:n_net, 2] = z0
+    outward = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], float) / math.sqrt(2.0)
+    pos[mu_index, :2] = pos[topo.corners, :2] + outward * mu.corner_thread_length_m * scale
+    pos[mu_index, 2] = z0
+    vel = np.zeros((N, 3))
+    th_e = math.radians(mu.shooting_angle_deg)
+    v_xy = mu.ejection_speed_m_s * math.sin(th_e) / math.sqrt(2.0)
+    vel[mu_index, :2] = np.sign(outward) * v_xy
+    vel[mu_index, 2] = -mu.ejection_speed_m_s * math.cos(th_e)
+
+    radius = np.zeros(N)
+    radius[:n_net] = net.node_radius_m
+    radius[mu_index] = mu.radius_m
+
+    ring = topo.closing_ring.copy()
+    ring[ring < 0] = n_net + (-ring[ring < 0] - 1)
+
+    r_t = 0.5 * tgt.diameter_m
+    inertia = np.array(
+        [
+            tgt.mass_kg * (3 * r_t**2 + tgt.length_m**2) / 12.0,
+            0.5 * tgt.mass_kg * r_t**2,
+            tgt.mass_kg * (3 * r_t**2 + tgt.length_m**2) / 12.0,
+        ]
+    )
+    q0 = quat_from_y_to(tgt.axis)
+    w_world = np.asarray(tgt.angular_velocity_rad_s, float)
+    Rm = _quat_matrix(q0)
+    w_body = Rm.T @ w_world
+
+    p = np.zeros(K.P_SIZE)
+    p[K.P_DT] = scenario.mission.time_step_s
+    p[K.P_N_NET] = n_net
+    p[K.P_CENTRE] = topo.centre
+    p[K.P_CHASER] = chaser
+    p[K.P_TETHER_EA] = teth.youngs_modulus_pa * math.pi * teth.radius_m**2
+    p[K.P_TETHER_ZETA] = teth.damping_ratio
+    p[K.P_WINCH_OFFSET_Z] = winch_z
+    p[K.P_TARGET_MASS] = tgt.mass_kg
+    p[K.P_TARGET_RADIUS] = r_t
+    p[K.P_TARGET_HALF_LENGTH] = 0.5 * tgt.length_m
+    p[K.P_CONTACT_OMEGA] = scenario.contact.frequency_rad_s
+    p[K.P_CONTACT_ZETA] = scenario.contact.damping_ratio
+    p[K.P_MU_FRICTION] = scenario.contact.friction_coefficient
+    p[K.P_SLIP_SPEED] = scenario.contact.friction_slip_speed_m_s
+    p[K.P_THRUST] = actions.thrust_n
+    p[K.P_PROP_RATE] = actions.propellant_rate_kg_s(
+        scenario.thrusters.reference_thrust_n, scenario.thrusters.reference_propellant_rate_kg_s
+    )
+    p[K.P_M0] = actions.m0_kg + 0.5 * m_ct
+    p[K.P_M_DRY] = mu.dry_mass_kg + 0.5 * m_ct
+    p[K.P_CLOSE_FORCE] = scenario.closing.force_n
+    p[K.P_LOCK_DIST] = scenario.closing.lock_distance_m
+    p[K.P_LOCK_EA] = E_A_net
+    p[K.P_LOCK_ZETA] = net.damping_ratio
+    p[K.P_CLOSING_DIST] = scenario.thrusters.closing_distance_m
+    p[K.P_MAX_SPEED] = scenario.mission.max_speed_m_s
+    p[K.P_TARGET_BOUND] = math.hypot(r_t, 0.5 * tgt.length_m)
+    p[K.P_MAX_RADIUS] = float(radius.max())
+
+    scalars = np.zeros(K.S_SIZE)
+    scalars[K.S_PAYOUT] = float(np.linalg.norm(pos[topo.centre] - np.array([0.0, 0.0, winch_z])))
+    initial = SystemState(
+        pos=pos,
+        vel=vel,
+        mass=mass,
+        target_pos=np.asarray(tgt.centre_m, float).copy(),
+        target_vel=np.zeros(3),
+        target_quat=q0,
+        target_omega=w_body,
+        scalars=scalars,
+        locked=np.zeros(12, np.int8),
+        lock_len=np.zeros(12),
+        lock_k=np.zeros(12),
+        lock_c=np.zeros(12),
+        lock_step=np.full(12, -1.0),
+    )
+    return SystemModel(
+        topology=topo,
+        n_net=n_net,
+        mu_index=mu_index,
+        chaser_index=chaser,
+        radius=radius,
+        thread_i=ti.astype(np.int64),
+        thread_j=tj.astype(np.int64),
+        thread_l0=rest,
+        thread_k=k,
+        thread_c=c,
+        ring=ring.astype(np.int64),
+        target_inertia=inertia,
+        thrust_dir=actions.thrust_directions(),
+        params=p,
+        initial=initial,
+        net_mass_kg=net_mass,
+        tether_mass_kg=m_tether,
+    )
+
+
+def _quat_matrix(q: np.ndarray) -> np.ndarray:
+    R = np.empty((3, 3))
+    K.quat_to_matrix(q, R)
+    return R

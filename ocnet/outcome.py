@@ -1,0 +1,131 @@
+"""What a mission returns: :class:`Outcome` (the figures of SPEC §2) and, optionally, a
+:class:`Trajectory` sampled at a user-set interval."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+
+@dataclass
+class Event:
+    """Something that happened at a time: ``ignition``, ``closing_distance``, ``closing_cap``,
+    ``thrust_off``, ``lock`` (with the pair index), ``end`` or ``diverged``."""
+
+    time_s: float
+    kind: str
+    detail: int | None = None
+
+
+@dataclass
+class Trajectory:
+    """Samples of the mission every ``interval_s`` (plus the last state).
+
+    Positions are float32 to keep long recordings small.
+    """
+
+    interval_s: float
+    time_s: np.ndarray  # (T,)
+    net_pos: np.ndarray  # (T, n_nodes, 3) net nodes
+    mu_pos: np.ndarray  # (T, 4, 3)
+    chaser_pos: np.ndarray  # (T, 3)
+    target_pos: np.ndarray  # (T, 3)
+    target_quat: np.ndarray  # (T, 4) (w, x, y, z)
+    cqi: np.ndarray  # (T,)
+    com_distance_m: np.ndarray  # (T,)
+    pair_distance_m: np.ndarray  # (T, 12) distance of each closing pair (ring order)
+    pair_locked: np.ndarray  # (T, 12) bool
+    nodes_per_side: int
+    events: list[Event] = field(default_factory=list)
+
+    def save_npz(self, path: str) -> None:
+        np.savez_compressed(
+            path, interval_s=self.interval_s, time_s=self.time_s, net_pos=self.net_pos, mu_pos=self.mu_pos,
+            chaser_pos=self.chaser_pos, target_pos=self.target_pos, target_quat=self.target_quat,
+            cqi=self.cqi, com_distance_m=self.com_distance_m, pair_distance_m=self.pair_distance_m,
+            pair_locked=self.pair_locked, nodes_per_side=self.nodes_per_side,
+            event_time_s=np.array([e.time_s for e in self.events]),
+            event_kind=np.array([e.kind for e in self.events]),
+            event_detail=np.array([-1 if e.detail is None else e.detail for e in self.events]),
+        )
+
+    def sample_at(self, t_s: float) -> int:
+        """Index of the sample nearest to ``t_s``."""
+        return int(np.argmin(np.abs(self.time_s - t_s)))
+
+
+@dataclass
+class Outcome:
+    """The result of one simulated mission.
+
+    ``success`` is true only for a run that did not diverge and meets all three capture constraints.
+    ``failure`` names why a run is not a success (``None`` for a success).
+    """
+
+    cqi_settled: float
+    locked_pairs: int
+    fuel_per_mu_kg: float
+    final_mu_mass_kg: float
+    burn_time_s: float
+    sim_time_s: float
+    closing_triggered: bool
+    """True when the closing distance was reached; False when closing started at the miss cap."""
+    closing_time_s: float | None
+    success: bool
+    diverged: bool
+    failure: str | None
+    wall_time_s: float
+    hull_volume_m3: float
+    hull_area_m2: float
+    com_distance_m: float
+    min_com_distance_m: float
+    tether_payout_m: float
+    max_penetration_m: float
+    """Deepest penetration of any body into the target seen at a sample (contact accuracy)."""
+    lock_times_s: list[float | None]
+    trajectory: Trajectory | None = field(default=None, repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d.pop("trajectory")
+        return {k: _json_safe(v) for k, v in d.items()}
+
+    def to_json(self, **kwargs: Any) -> str:
+        return json.dumps(self.to_dict(), **kwargs)
+
+    def summary_rows(self) -> list[tuple[str, str]]:
+        """(label, value) rows for a human-readable table."""
+        rows = [
+            ("success", "yes" if self.success else f"no ({self.failure})"),
+            ("settled CQI", f"{self.cqi_settled:.3f}  (limit 2.5)"),
+            ("locked pairs N_L", f"{self.locked_pairs} / 12  (need >= 8)"),
+            ("fuel per MU", f"{self.fuel_per_mu_kg:.4f} kg"),
+            ("final MU mass", f"{self.final_mu_mass_kg:.4f} kg  (dry mass limit)"),
+            ("burn time", f"{self.burn_time_s:.3f} s"),
+            ("closing", (f"distance reached at t = {self.closing_time_s:.2f} s" if self.closing_triggered
+                         else (f"miss cap at t = {self.closing_time_s:.2f} s" if self.closing_time_s is not None
+                               else "never started"))),
+            ("hull volume / area", f"{self.hull_volume_m3:.1f} m^3 / {self.hull_area_m2:.1f} m^2"),
+            ("net-target COM distance", f"{self.com_distance_m:.3f} m (min {self.min_com_distance_m:.3f} m)"),
+            ("simulated time", f"{self.sim_time_s:.2f} s"),
+            ("wall time", f"{self.wall_time_s:.2f} s"),
+        ]
+        if self.diverged:
+            rows.insert(1, ("DIVERGED", "the integration blew up; this is not a capture"))
+        return rows
+
+
+def _json_safe(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, (np.floating,)):
+        return _json_safe(float(v))
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, list):
+        return [_json_safe(x) for x in v]
+    return v

@@ -1,0 +1,366 @@
+"""The physical scenario of a capture mission (SPEC §1): frozen dataclasses, TOML in/out, validation.
+
+Every parameter carries its unit in its name (SI; degrees only where a person types an angle) and an
+allowed range in its field metadata. :func:`Scenario.validate` checks every field against that range
+plus the cross-field rules (an even number of mesh cells so that a centre node exists, a stowed net
+smaller than the open one, ...). Loading a TOML file is strict: an unknown, missing or malformed key is
+refused with a message that names it, so a typo never silently falls back to a default.
+
+Defaults are the paper's values; those the paper does not give are *ocnet defaults* and are marked so
+in their docstrings (see also the README's "Model defaults" table).
+
+Examples
+--------
+>>> from ocnet import Scenario
+>>> s = Scenario()
+>>> s.net.side_length_m
+22.0
+>>> s2 = s.with_changes(target={"z_offset_m": 3.0})
+>>> s2.target.centre_m
+(9.0, 0.0, -47.0)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import OcnetInputError, check_range
+
+
+def _p(default: Any, lo: float | None, hi: float | None, unit: str = "", *, lo_open: bool = False,
+       hi_open: bool = False, doc: str = "") -> Any:
+    """A scalar parameter with its allowed range (kept in the field's metadata)."""
+    meta = {"range": (lo, hi, lo_open, hi_open), "unit": unit, "doc": doc}
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class NetParams:
+    """The square net (paper Table 1)."""
+
+    side_length_m: float = _p(22.0, 0.0, 200.0, "m", lo_open=True)
+    mesh_length_m: float = _p(1.0, 0.0, 10.0, "m", lo_open=True)
+    thread_radius_m: float = _p(0.0011, 0.0, 0.05, "m", lo_open=True)
+    density_kg_m3: float = _p(1390.0, 0.0, 20000.0, "kg/m^3", lo_open=True)
+    youngs_modulus_pa: float = _p(70e9, 0.0, 1e12, "Pa", lo_open=True)
+    damping_ratio: float = _p(0.106, 0.0, 2.0, "")
+    knot_mass_kg: float = _p(0.0, 0.0, 1.0, "kg", doc="ocnet default: knots massless")
+    node_radius_m: float = _p(0.05, 0.0, 0.5, "m", lo_open=True,
+                              doc="ocnet default: contact radius of a net node")
+    stowed_side_length_m: float = _p(1.1, 0.0, 50.0, "m", lo_open=True)
+    stowed_distance_m: float = _p(0.1, 0.0, 10.0, "m",
+                                  doc="gap between the chaser's -Z face and the stowed net")
+
+
+@dataclass(frozen=True)
+class MUParams:
+    """The four maneuverable units (MUs) and their corner threads."""
+
+    radius_m: float = _p(0.0605, 0.0, 1.0, "m", lo_open=True)
+    dry_mass_kg: float = _p(2.0, 0.0, 1000.0, "kg", lo_open=True)
+    corner_thread_length_m: float = _p(1.4142, 0.0, 20.0, "m", lo_open=True)
+    corner_thread_radius_m: float = _p(0.0007, 0.0, 0.05, "m", lo_open=True)
+    ejection_speed_m_s: float = _p(2.5, 0.0, 50.0, "m/s")
+    shooting_angle_deg: float = _p(36.87, 0.0, 90.0, "deg")
+
+
+@dataclass(frozen=True)
+class TetherParams:
+    """The main tether and its winch on the chaser.
+
+    The winch spools freely (no tension) during deployment and approach and locks when closing
+    starts. Mass model (ocnet default): the tether's mass at its nominal deployed length (winch to
+    target centre) is lumped half on the net's centre node, half on the chaser, as for the threads.
+    """
+
+    radius_m: float = _p(0.002, 0.0, 0.05, "m", lo_open=True)
+    density_kg_m3: float = _p(1390.0, 0.0, 20000.0, "kg/m^3", lo_open=True)
+    youngs_modulus_pa: float = _p(70e9, 0.0, 1e12, "Pa", lo_open=True)
+    damping_ratio: float = _p(0.106, 0.0, 2.0, "")
+    winch_radius_m: float = _p(0.05, 0.0, 1.0, "m", lo_open=True)
+    winch_height_m: float = _p(0.02, 0.0, 1.0, "m", lo_open=True)
+    winch_mass_kg: float = _p(0.1, 0.0, 100.0, "kg")
+
+
+@dataclass(frozen=True)
+class ChaserParams:
+    """The free-floating, uncontrolled chaser (a cube; its centre is the frame origin at t = 0)."""
+
+    side_length_m: float = _p(1.5, 0.0, 20.0, "m", lo_open=True)
+    mass_kg: float = _p(1600.0, 0.0, 1e6, "kg", lo_open=True)
+
+
+@dataclass(frozen=True)
+class TargetParams:
+    """The debris: a rigid cylinder (Zenit-2 second stage) with full rigid-body dynamics."""
+
+    diameter_m: float = _p(3.9, 0.0, 50.0, "m", lo_open=True)
+    length_m: float = _p(11.0, 0.0, 100.0, "m", lo_open=True)
+    mass_kg: float = _p(9000.0, 0.0, 1e7, "kg", lo_open=True)
+    position_m: tuple[float, float, float] = _p((9.0, 0.0, -50.0), -1e4, 1e4, "m",
+                                                doc="nominal centre")
+    z_offset_m: float = _p(0.0, -1e3, 1e3, "m", doc="deviation from the nominal Z (the noise of §4)")
+    axis: tuple[float, float, float] = _p((0.0, 1.0, 0.0), -1.0, 1.0, "",
+                                          doc="ocnet default: axis along +Y")
+    angular_velocity_rad_s: tuple[float, float, float] = _p((0.0, 0.0, 0.0), -10.0, 10.0, "rad/s")
+
+    @property
+    def centre_m(self) -> tuple[float, float, float]:
+        """The target's initial centre: nominal position plus the Z offset."""
+        x, y, z = self.position_m
+        return (x, y, z + self.z_offset_m)
+
+
+@dataclass(frozen=True)
+class ContactParams:
+    """Compliant contact of net nodes and MUs with the target (ocnet defaults).
+
+    The normal law is a linear Kelvin–Voigt penalty whose stiffness scales with the body's mass,
+    k = m·ω², c = 2·ζ·m·ω, so every body has the same contact frequency ω and an impact at speed v
+    penetrates about v/ω (5 mm at 10 m/s with the default ω). Friction is Coulomb, regularised
+    below ``friction_slip_speed_m_s`` so that sticking needs no event detection.
+    """
+
+    frequency_rad_s: float = _p(2000.0, 0.0, 1e5, "rad/s", lo_open=True)
+    damping_ratio: float = _p(0.5, 0.0, 5.0, "")
+    friction_coefficient: float = _p(0.3, 0.0, 5.0, "")
+    friction_slip_speed_m_s: float = _p(0.01, 0.0, 10.0, "m/s", lo_open=True)
+
+
+@dataclass(frozen=True)
+class ThrusterParams:
+    """Thruster schedule and propellant model."""
+
+    ignition_time_s: float = _p(15.0, 0.0, 1e3, "s")
+    closing_distance_m: float = _p(2.5, 0.0, 100.0, "m", lo_open=True)
+    reference_thrust_n: float = _p(8.9, 0.0, 1e3, "N", lo_open=True)
+    reference_propellant_rate_kg_s: float = _p(0.0121, 0.0, 10.0, "kg/s", lo_open=True)
+    closing_cap_s: float = _p(30.0, 0.0, 1e3, "s", lo_open=True,
+                              doc="ocnet default: closing starts this long after ignition on a miss")
+
+
+@dataclass(frozen=True)
+class ClosingParams:
+    """The drawstring closing mechanism (12 attachment points around the perimeter)."""
+
+    force_n: float = _p(5.0, 0.0, 1e3, "N", doc="ocnet default: constant pull between adjacent points")
+    lock_distance_m: float = _p(2.0, 0.0, 100.0, "m", lo_open=True)
+
+
+@dataclass(frozen=True)
+class CaptureQualityParams:
+    """CQI constants and the success rule (SPEC §2; the paper's values)."""
+
+    target_volume_m3: float = _p(125.3, 0.0, 1e6, "m^3", lo_open=True)
+    target_area_m2: float = _p(159.9, 0.0, 1e6, "m^2", lo_open=True)
+    characteristic_length_m: float = _p(1.95, 0.0, 1e3, "m", lo_open=True)
+    max_settled_cqi: float = _p(2.5, 0.0, 1e6, "", lo_open=True)
+    min_locked_pairs: int = _p(8, 0, 12, "")
+
+
+@dataclass(frozen=True)
+class MissionParams:
+    """Phase durations, the integration step and what is recorded."""
+
+    capture_duration_s: float = _p(20.0, 0.0, 1e3, "s")
+    time_step_s: float = _p(1e-4, 0.0, 1.5e-4, "s", lo_open=True,
+                            doc="explicit reference integrator; unstable above ~1.5e-4 s")
+    record_interval_s: float = _p(0.1, 0.0, 100.0, "s", lo_open=True)
+    max_speed_m_s: float = _p(2000.0, 0.0, 1e5, "m/s", lo_open=True,
+                              doc="any body faster than this marks the run diverged (a real whip-crack "
+                                  "of the net reaches ~200 m/s on a miss at full burn, a blow-up far more)")
+
+
+_SECTIONS: dict[str, type] = {
+    "net": NetParams,
+    "mu": MUParams,
+    "tether": TetherParams,
+    "chaser": ChaserParams,
+    "target": TargetParams,
+    "contact": ContactParams,
+    "thrusters": ThrusterParams,
+    "closing": ClosingParams,
+    "capture_quality": CaptureQualityParams,
+    "mission": MissionParams,
+}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything physical about one mission except the decisions (see :class:`ocnet.Actions`)."""
+
+    net: NetParams = field(default_factory=NetParams)
+    mu: MUParams = field(default_factory=MUParams)
+    tether: TetherParams = field(default_factory=TetherParams)
+    chaser: ChaserParams = field(default_factory=ChaserParams)
+    target: TargetParams = field(default_factory=TargetParams)
+    contact: ContactParams = field(default_factory=ContactParams)
+    thrusters: ThrusterParams = field(default_factory=ThrusterParams)
+    closing: ClosingParams = field(default_factory=ClosingParams)
+    capture_quality: CaptureQualityParams = field(default_factory=CaptureQualityParams)
+    mission: MissionParams = field(default_factory=MissionParams)
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    # ------------------------------------------------------------------ derived quantities
+    @property
+    def nodes_per_side(self) -> int:
+        """Nodes along one edge of the net (23 for the paper's 22 m net with a 1 m mesh)."""
+        return int(round(self.net.side_length_m / self.net.mesh_length_m)) + 1
+
+    # ------------------------------------------------------------------ validation
+    def validate(self) -> None:
+        """Check every field's range and the cross-field rules; raise :class:`OcnetInputError`."""
+        for name, cls in _SECTIONS.items():
+            section = getattr(self, name)
+            if not isinstance(section, cls):
+                raise OcnetInputError(name, f"must be a {cls.__name__}")
+            for f in dataclasses.fields(cls):
+                _check_field(f"{name}.{f.name}", f, getattr(section, f.name))
+        cells = self.net.side_length_m / self.net.mesh_length_m
+        if abs(cells - round(cells)) > 1e-9 or int(round(cells)) % 2 != 0 or round(cells) < 2:
+            raise OcnetInputError(
+                "net.mesh_length_m",
+                f"side_length_m / mesh_length_m must be an even integer >= 2 so the net has a centre "
+                f"node; got {cells:g}",
+            )
+        if self.nodes_per_side > 201:
+            raise OcnetInputError("net.mesh_length_m", "more than 201 nodes per side is not supported")
+        if self.net.stowed_side_length_m >= self.net.side_length_m:
+            raise OcnetInputError(
+                "net.stowed_side_length_m",
+                f"must be smaller than net.side_length_m ({self.net.side_length_m:g} m)",
+            )
+        ax = self.target.axis
+        if math.hypot(*ax) < 1e-6:
+            raise OcnetInputError("target.axis", "must be a non-zero vector")
+        if self.capture_quality.min_locked_pairs != int(self.capture_quality.min_locked_pairs):
+            raise OcnetInputError("capture_quality.min_locked_pairs", "must be an integer in [0, 12]")
+        if self.mission.record_interval_s < self.mission.time_step_s:
+            raise OcnetInputError(
+                "mission.record_interval_s",
+                f"must be at least mission.time_step_s ({self.mission.time_step_s:g} s)",
+            )
+
+    # ------------------------------------------------------------------ changes and I/O
+    def with_changes(self, **sections: dict[str, Any]) -> "Scenario":
+        """A copy with some fields replaced, e.g. ``with_changes(target={"z_offset_m": 2.0})``."""
+        kwargs = {}
+        for name, changes in sections.items():
+            if name not in _SECTIONS:
+                raise OcnetInputError(name, f"unknown section; known: {', '.join(_SECTIONS)}")
+            section = getattr(self, name)
+            names = {f.name for f in dataclasses.fields(section)}
+            for key in changes:
+                if key not in names:
+                    raise OcnetInputError(f"{name}.{key}", "unknown field")
+            fields = {f.name: f for f in dataclasses.fields(section)}
+            kwargs[name] = dataclasses.replace(
+                section, **{k: _coerce_value(f"{name}.{k}", fields[k], v) for k, v in changes.items()}
+            )
+        return dataclasses.replace(self, **kwargs)
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """Plain nested dict (TOML/JSON-ready)."""
+        out: dict[str, dict[str, Any]] = {}
+        for name in _SECTIONS:
+            section = getattr(self, name)
+            out[name] = {f.name: _plain(getattr(section, f.name)) for f in dataclasses.fields(section)}
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], *, source: str = "scenario") -> "Scenario":
+        """Build from a nested dict; every section and field must be present and known."""
+        if not isinstance(data, dict):
+            raise OcnetInputError(source, "must be a table of sections")
+        unknown = set(data) - set(_SECTIONS)
+        if unknown:
+            raise OcnetInputError(sorted(unknown)[0], f"unknown section in {source}; known: {', '.join(_SECTIONS)}")
+        sections = {}
+        for name, scls in _SECTIONS.items():
+            if name not in data:
+                raise OcnetInputError(name, f"section missing from {source}")
+            table = data[name]
+            if not isinstance(table, dict):
+                raise OcnetInputError(name, f"must be a table in {source}")
+            fields = {f.name: f for f in dataclasses.fields(scls)}
+            extra = set(table) - set(fields)
+            if extra:
+                raise OcnetInputError(f"{name}.{sorted(extra)[0]}", f"unknown field in {source}")
+            values = {}
+            for fname, f in fields.items():
+                if fname not in table:
+                    raise OcnetInputError(f"{name}.{fname}", f"field missing from {source}")
+                values[fname] = _coerce_value(f"{name}.{fname}", f, table[fname])
+            sections[name] = scls(**values)
+        return cls(**sections)
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Scenario":
+        """Read a complete scenario from a TOML file (see ``problems/scenarios/default.toml``)."""
+        p = Path(path)
+        try:
+            text = p.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise OcnetInputError("scenario", f"cannot read {p}: {exc.strerror or exc}") from None
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise OcnetInputError("scenario", f"{p} is not valid TOML: {exc}") from None
+        return cls.from_dict(data, source=str(p))
+
+    def save(self, path: str | Path) -> None:
+        """Write this scenario as TOML (atomically: a temporary file is renamed into place)."""
+        from .runs import write_text_atomic
+
+        write_text_atomic(Path(path), self.to_toml())
+
+    def to_toml(self) -> str:
+        """The scenario as TOML text."""
+        import tomli_w
+
+        return "# ocnet scenario (SI units; angles in degrees where the name says _deg)\n" + tomli_w.dumps(
+            self.to_dict()
+        )
+
+
+def _plain(v: Any) -> Any:
+    return list(v) if isinstance(v, tuple) else v
+
+
+def _check_field(name: str, f: dataclasses.Field, value: Any) -> None:
+    lo, hi, lo_open, hi_open = f.metadata["range"]
+    unit = f.metadata["unit"]
+    if isinstance(f.default, tuple):
+        if not isinstance(value, tuple) or len(value) != len(f.default):
+            raise OcnetInputError(name, f"must be a list of {len(f.default)} numbers")
+        for i, v in enumerate(value):
+            check_range(f"{name}[{i}]", v, lo, hi, lo_open=lo_open, hi_open=hi_open, unit=unit)
+    else:
+        check_range(name, value, lo, hi, lo_open=lo_open, hi_open=hi_open, unit=unit)
+
+
+def _coerce_value(name: str, f: dataclasses.Field, value: Any) -> Any:
+    """Turn a TOML value into the field's type, refusing the wrong shape with the field's name."""
+    if isinstance(f.default, tuple):
+        if not isinstance(value, (list, tuple)) or len(value) != len(f.default):
+            raise OcnetInputError(name, f"must be a list of {len(f.default)} numbers, got {value!r}")
+        return tuple(_number(f"{name}[{i}]", v) for i, v in enumerate(value))
+    if isinstance(f.default, int) and not isinstance(f.default, bool):
+        v = _number(name, value)
+        if v != int(v):
+            raise OcnetInputError(name, f"must be an integer, got {value!r}")
+        return int(v)
+    return _number(name, value)
+
+
+def _number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise OcnetInputError(name, f"must be a number, got {value!r}")
+    return float(value)

@@ -1,0 +1,1 @@
+"""Integration of the full model: compiled kernels and the mission phases."""

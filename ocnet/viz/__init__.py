@@ -1,0 +1,1 @@
+"""Figures and animations of recorded missions (matplotlib, loaded on use)."""

@@ -1,0 +1,30 @@
+"""Scenario files and reference decisions shipped with ocnet (installed as ``ocnet.problems``).
+
+* ``scenarios/default.toml`` — the paper's scenario (SPEC §1) with ocnet's documented defaults.
+* ``scenarios/known_good.toml`` — a capture of the default scenario, used by ``ocnet simulate`` when no
+  action flags are given. How it was found is recorded in that file.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from importlib.resources import files
+from pathlib import Path
+
+from ..actions import Actions
+from ..scenario import Scenario
+
+SCENARIO_DIR = Path(str(files(__name__).joinpath("scenarios")))
+DEFAULT_SCENARIO_PATH = SCENARIO_DIR / "default.toml"
+KNOWN_GOOD_PATH = SCENARIO_DIR / "known_good.toml"
+
+
+def default_scenario() -> Scenario:
+    """The built-in default scenario, read from ``scenarios/default.toml``."""
+    return Scenario.load(DEFAULT_SCENARIO_PATH)
+
+
+def known_good_actions() -> Actions:
+    """The known-good capture of the default scenario (``scenarios/known_good.toml``)."""
+    data = tomllib.loads(KNOWN_GOOD_PATH.read_text(encoding="utf-8"))
+    return Actions.from_dict(data["actions"], source=str(KNOWN_GOOD_PATH))

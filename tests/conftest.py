@@ -1,0 +1,58 @@
+"""Shared fixtures: full missions are flown once per test session and reused."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ocnet import Actions, Scenario, simulate
+from ocnet.model.system import build_model
+from ocnet.problems import default_scenario, known_good_actions
+from ocnet.sim.mission import Stepper
+
+# Thrust pointing away from the target (which sits at +X, -Z): -X and back towards the chaser.
+MISS_ACTIONS = Actions(psi_deg=(180.0, 180.0, 180.0, 180.0), theta_deg=120.0)
+
+
+@pytest.fixture(scope="session")
+def capture():
+    """The known-good capture of the default scenario, recorded every 0.1 s."""
+    return simulate(default_scenario(), known_good_actions(), record=True, record_interval_s=0.1)
+
+
+@pytest.fixture(scope="session")
+def miss():
+    return simulate(default_scenario(), MISS_ACTIONS, record=True, record_interval_s=0.5)
+
+
+def small_scenario(**changes) -> Scenario:
+    """A 6 m net (7 x 7 nodes) with the target just in front of it: cheap runs with contact."""
+    base = {
+        "net": {"side_length_m": 6.0, "stowed_side_length_m": 0.6},
+        "target": {"position_m": (0.0, 0.0, -4.5)},
+    }
+    for k, v in changes.items():
+        base.setdefault(k, {}).update(v)
+    return Scenario().with_changes(**base)
+
+
+def stepper(scenario: Scenario, actions: Actions | None = None) -> Stepper:
+    actions = actions or Actions(psi_deg=(45.0, 135.0, 225.0, 315.0), theta_deg=30.0)
+    return Stepper(build_model(scenario, actions), scenario)
+
+
+def linear_momentum(st: Stepper) -> np.ndarray:
+    s = st.s
+    return (s.mass[:, None] * s.vel).sum(axis=0) + st.scenario.target.mass_kg * s.target_vel
+
+
+def angular_momentum(st: Stepper) -> np.ndarray:
+    """About the origin: point bodies, target translation and target spin."""
+    from ocnet.viz.figures import _rotation
+
+    s = st.s
+    L = np.cross(s.pos, s.mass[:, None] * s.vel).sum(axis=0)
+    L += np.cross(s.target_pos, st.scenario.target.mass_kg * s.target_vel)
+    R = _rotation(s.target_quat)
+    L += R @ (st.model.target_inertia * s.target_omega)
+    return L

@@ -1,0 +1,95 @@
+"""The ``ocnet`` command line: JSON output, run directories, refusals with exit code 2, light start-up."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+OCNET = [sys.executable, "-m", "ocnet.cli"]
+JSON_KEYS = {"cqi_settled", "locked_pairs", "fuel_per_mu_kg", "final_mu_mass_kg", "burn_time_s", "sim_time_s",
+             "closing_triggered", "success", "diverged", "wall_time_s"}
+
+
+def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    return subprocess.run([*OCNET, *args], capture_output=True, text=True, cwd=cwd, env=env, timeout=600)
+
+
+def test_help_does_not_import_heavy_libraries():
+    code = ("import sys, ocnet.cli\n"
+            "try:\n    ocnet.cli.main(['--help'])\nexcept SystemExit:\n    pass\n"
+            "print(sorted(m for m in ('torch', 'stable_baselines3', 'casadi', 'numba', 'skopt') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.stdout.strip().splitlines()[-1] == "[]"
+    assert "simulate" in out.stdout
+
+
+def test_simulate_does_not_import_torch_sb3_or_casadi():
+    code = ("import sys, ocnet.cli\n"
+            "args = ocnet.cli.build_parser().parse_args(['simulate'])\n"
+            "ocnet.cli._resolve_inputs(args)\n"
+            "from ocnet.sim.mission import simulate\n"
+            "print(sorted(m for m in ('torch', 'stable_baselines3', 'casadi', 'skopt', 'gymnasium') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_simulate_json_and_run_directory(tmp_path):
+    out_dir = tmp_path / "run"
+    res = run("simulate", "--json", "--plot", "--out", str(out_dir), "--record-interval", "0.2")
+    assert res.returncode == 0, res.stderr
+    data = json.loads(res.stdout)
+    assert JSON_KEYS <= set(data)
+    assert data["success"] is True and data["diverged"] is False
+    assert data["cqi_settled"] <= 2.5 and data["locked_pairs"] >= 8
+    for name in ("outcome.json", "scenario.toml", "manifest.json", "snapshots.png", "cqi.png", "mu_tracks.png",
+                 "trajectory.npz"):
+        assert (out_dir / name).stat().st_size > 0, name
+    manifest = json.loads((out_dir / "manifest.json").read_text())
+    assert manifest["versions"]["numpy"] and "seed" in manifest and "git_commit" in manifest
+    assert manifest["config"]["actions"]["psi_deg"] == data["actions"]["psi_deg"]
+    assert json.loads((out_dir / "outcome.json").read_text())["cqi_settled"] == data["cqi_settled"]
+
+
+def test_simulate_table_and_flags_reach_the_model():
+    res = run("simulate", "--psi", "180", "180", "180", "180", "--theta", "120", "--z-offset", "2")
+    assert res.returncode == 0, res.stderr
+    assert "success" in res.stdout and "no (" in res.stdout
+    assert "miss cap" in res.stdout
+
+
+@pytest.mark.parametrize(
+    "args, field",
+    [
+        (["--psi", "10", "20", "30", "nan", "--theta", "40"], "actions.psi_deg[3]"),
+        (["--theta", "inf"], "actions.theta_deg"),
+        (["--theta", "200"], "actions.theta_deg"),
+        (["--m0", "1.5"], "actions.m0_kg"),
+        (["--thrust", "-3"], "actions.thrust_n"),
+        (["--z-offset", "nan"], "target.z_offset_m"),
+        (["--record-interval", "0"], "--record-interval"),
+    ],
+)
+def test_bad_flags_exit_2_naming_the_field(tmp_path, args, field):
+    out_dir = tmp_path / "never"
+    res = run("simulate", *args, "--out", str(out_dir), "--plot")
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0] and ("allowed" in lines[0] or "must" in lines[0])
+    assert not out_dir.exists(), "nothing may be written for refused input"
+
+
+def test_broken_scenario_file_and_unknown_flag_exit_2(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[net]\nside_length_m = 22.0\n")
+    res = run("simulate", "--scenario", str(bad))
+    assert res.returncode == 2 and "field missing" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    res = run("simulate", "--bogus")
+    assert res.returncode == 2 and "--bogus" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    res = run("simulate", "--psi", "1", "2")
+    assert res.returncode == 2 and "--psi" in res.stderr

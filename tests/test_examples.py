@@ -1,0 +1,18 @@
+"""Every tutorial runs end to end (in its fast mode), so they never rot."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def test_01_simulate_capture(tmp_path):
+    res = subprocess.run([sys.executable, str(EXAMPLES / "01_simulate_capture.py"), "--fast", "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "success                  yes" in res.stdout
+    for name in ("snapshots.png", "cqi.png", "mu_tracks.png"):
+        assert (tmp_path / name).stat().st_size > 10_000

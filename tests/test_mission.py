@@ -1,0 +1,119 @@
+"""Whole missions on the full model: deployment, capture, miss, closing, fuel, divergence."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ocnet import Actions, Scenario, simulate
+from ocnet.model.system import build_model
+from ocnet.sim.mission import Stepper
+
+
+def _deploy(dt: float, seconds: float) -> Stepper:
+    sc = Scenario().with_changes(mission={"time_step_s": dt})
+    st = Stepper(build_model(sc, Actions(psi_deg=(60, 80, -80, -60), theta_deg=45)), sc)
+    status, _ = st.advance(int(round(seconds / dt)), burning=False, closing=False, tether_locked=False, stop=False)
+    assert status == 0
+    return st
+
+
+def test_net_opens_to_nearly_full_span_by_ignition():
+    st = _deploy(1e-4, 15.0)
+    corners = st.s.pos[st.model.topology.corners]
+    edges = np.linalg.norm(corners - np.roll(corners, -1, axis=0), axis=1)
+    assert np.all(edges > 0.9 * 22.0), edges
+    assert np.all(edges < 22.0 * 1.01)  # threads barely stretch
+    # deployed along -Z, still centred on the Z axis (the ejection is symmetric; round-off, amplified
+    # by the slack net's chaotic snapping, breaks the mirror symmetry by millimetres)
+    com = st.s.pos[: st.model.n_net].mean(axis=0)
+    assert com[2] < -10.0 and abs(com[0]) < 0.05 and abs(com[1]) < 0.05
+
+
+def test_deployment_converges_as_the_step_shrinks():
+    """MU positions after 4 s agree to millimetres as dt halves (the net's slack interior is chaotic,
+    so the check is on the MUs and the net's centre of mass, which the dynamics determine)."""
+    runs = [_deploy(dt, 4.0) for dt in (1e-4, 5e-5, 2.5e-5)]
+    mus = [r.s.pos[r.model.mu_index] for r in runs]
+    coms = [r.s.pos[: r.model.n_net].mean(axis=0) for r in runs]
+    travelled = np.linalg.norm(mus[-1] - runs[-1].model.initial.pos[runs[-1].model.mu_index], axis=1).min()
+    assert travelled > 8.0
+    for a, b in ((0, 2), (1, 2)):
+        assert np.linalg.norm(mus[a] - mus[b], axis=1).max() < 5e-3
+        assert np.linalg.norm(coms[a] - coms[b]) < 5e-3
+
+
+def test_default_capture_succeeds(capture):
+    assert capture.success and not capture.diverged and capture.failure is None
+    assert capture.cqi_settled <= 2.5
+    assert capture.locked_pairs >= 8
+    assert capture.closing_triggered
+    assert capture.final_mu_mass_kg >= 2.0
+    # the net wrapped the target: the hull now surrounds it and the centres nearly coincide
+    assert capture.com_distance_m < 2.5
+    assert capture.hull_volume_m3 > 125.3
+    tr = capture.trajectory
+    assert tr.cqi[-1] == pytest.approx(capture.cqi_settled, rel=1e-5)  # samples are float32
+
+
+def test_thrust_stops_at_the_closing_distance(capture):
+    tr = capture.trajectory
+    assert capture.burn_time_s == pytest.approx(capture.closing_time_s - 15.0, abs=1e-6)
+    before = tr.time_s < capture.closing_time_s - 1e-9
+    assert np.all(tr.com_distance_m[before] > 2.5)
+    k = int(np.argmin(np.abs(tr.time_s - capture.closing_time_s)))
+    assert tr.com_distance_m[k] <= 2.5
+    assert capture.fuel_per_mu_kg == pytest.approx(0.0121 * capture.burn_time_s)
+    assert capture.final_mu_mass_kg == pytest.approx(2.5 - capture.fuel_per_mu_kg)
+    assert capture.sim_time_s == pytest.approx(capture.closing_time_s + 20.0, abs=1e-6)
+
+
+def test_closing_locks_only_below_lock_distance_and_pairs_stay_locked(capture):
+    tr = capture.trajectory
+    locked, dist = tr.pair_locked, tr.pair_distance_m
+    assert locked[-1].sum() == capture.locked_pairs
+    # no pair is locked before closing starts; once locked, always locked
+    assert not locked[tr.time_s < capture.closing_time_s - 1e-9].any()
+    assert np.all(np.diff(locked.astype(int), axis=0) >= 0)
+    for q in range(12):
+        if not locked[-1, q]:
+            continue
+        first = int(np.argmax(locked[:, q]))
+        assert dist[first, q] < 2.0 + 0.05  # within one sample of the lock instant
+        # locked pairs can no longer separate: the link only stretches elastically
+        assert dist[first:, q].max() < 2.0 * 1.01
+        t_lock = capture.lock_times_s[q]
+        assert t_lock is not None and capture.closing_time_s <= t_lock <= tr.time_s[first]
+    # pairs still open at the end are farther apart than the lock distance
+    assert np.all(dist[-1][~locked[-1]] >= 2.0)
+
+
+def test_deliberate_miss_fails_with_large_cqi(miss):
+    assert not miss.success and not miss.diverged
+    assert not miss.closing_triggered
+    assert miss.cqi_settled > 20.0
+    assert miss.burn_time_s == pytest.approx(30.0, abs=1e-6)
+    assert miss.max_penetration_m == 0.0
+    assert "settled CQI" in miss.failure
+
+
+def test_divergence_is_reported_never_a_capture():
+    # threads 13x stiffer than the paper's 70 GPa break the explicit step's stability limit
+    sc = Scenario().with_changes(net={"youngs_modulus_pa": 9e11},
+                                 mission={"capture_duration_s": 1.0})
+    out = simulate(sc, Actions(psi_deg=(60, 80, -80, -60), theta_deg=45))
+    assert out.diverged and not out.success and out.failure == "diverged"
+    assert out.cqi_settled == float("inf")
+    assert out.to_dict()["cqi_settled"] is None  # JSON-safe
+
+
+def test_target_spin_and_z_offset_reach_the_model():
+    sc = Scenario().with_changes(target={"z_offset_m": -3.0, "angular_velocity_rad_s": (0.0, 0.0, 0.05)})
+    model = build_model(sc, Actions(psi_deg=(60, 80, -80, -60), theta_deg=45))
+    assert np.allclose(model.initial.target_pos, (9.0, 0.0, -53.0))
+    st = Stepper(model, sc)
+    st.advance(20000, burning=False, closing=False, tether_locked=False, stop=False)
+    # 2 s at 0.05 rad/s about Z: the cylinder's axis turned by 0.1 rad
+    w, x, y, z = st.s.target_quat
+    assert 2 * np.arctan2(np.linalg.norm([x, y, z]), w) == pytest.approx(0.1, rel=1e-4)
+

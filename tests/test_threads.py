@@ -1,0 +1,75 @@
+"""A single thread against the analytic spring-damper, and its tension-only law."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ocnet import Actions, Scenario
+from ocnet.model.system import build_model
+from ocnet.sim.kernels import thread_forces
+
+K = 2.0e5  # N/m
+M = 0.01  # kg each end
+ZETA = 0.106
+MRED = M / 2
+C = 2 * ZETA * math.sqrt(K * MRED)
+L0 = 1.0
+
+
+def _integrate(x0: float, v0: float, t_end: float, dt: float = 1e-7):
+    """Two bodies on a line joined by one thread; returns (t, extension, force history)."""
+    pos = np.array([[0.0, 0, 0], [L0 + x0, 0, 0]])
+    vel = np.array([[0.0, 0, 0], [v0, 0, 0]])
+    f = np.zeros((2, 3))
+    ti, tj = np.array([0]), np.array([1])
+    l0, kk, cc = np.array([L0]), np.array([K]), np.array([C])
+    n = int(round(t_end / dt))
+    ts, xs, fs = [], [], []
+    for step in range(n):
+        f[:] = 0.0
+        thread_forces(pos, vel, f, ti, tj, l0, kk, cc)
+        vel += dt * f / M
+        pos += dt * vel
+        if step % 20 == 0:
+            ts.append((step + 1) * dt)
+            xs.append(pos[1, 0] - pos[0, 0] - L0)
+            fs.append(f[1, 0])
+    return np.array(ts), np.array(xs), np.array(fs)
+
+
+def test_thread_matches_damped_oscillator_while_taut():
+    x0 = 1e-3
+    w = math.sqrt(K / MRED)
+    wd = w * math.sqrt(1 - ZETA**2)
+    t, x, _ = _integrate(x0, 0.0, 0.9 * math.pi / wd)
+    exact = x0 * np.exp(-ZETA * w * t) * (np.cos(wd * t) + ZETA / math.sqrt(1 - ZETA**2) * np.sin(wd * t))
+    taut = exact > 0
+    assert taut.sum() > 10
+    assert np.max(np.abs(x[taut] - exact[taut])) < 2e-3 * x0
+
+
+def test_thread_carries_no_compression():
+    # start slack and closing: no force at all, so the bodies coast
+    t, x, f = _integrate(-0.2, -1.0, 0.05)
+    assert np.all(f == 0.0)
+    assert np.allclose(np.diff(x) / np.diff(t), -1.0)
+    # taut and released: once it goes slack the bodies separate at constant speed, no push back
+    t, x, f = _integrate(1e-3, 0.0, 2.0 * math.pi / math.sqrt(K / MRED) * 2)
+    slack = x < 0
+    assert slack.any()
+    assert np.all(f[slack] == 0.0)
+    assert np.all(f <= 0.0)  # on body 1 the thread only ever pulls (towards body 0)
+    v_rel = np.diff(x[slack]) / np.diff(t[slack])
+    assert np.allclose(v_rel, v_rel[0])
+
+
+def test_damping_from_ratio_and_reduced_mass():
+    model = build_model(Scenario(), Actions(psi_deg=(0, 0, 0, 0), theta_deg=0))
+    m = model.initial.mass
+    mred = m[model.thread_i] * m[model.thread_j] / (m[model.thread_i] + m[model.thread_j])
+    assert np.allclose(model.thread_c, 2 * 0.106 * np.sqrt(model.thread_k * mred))
+    EA = 70e9 * math.pi * 0.0011**2
+    assert np.allclose(model.thread_k[:1012], EA / 1.0)
+    assert len(model.thread_k) == 1012 + 4
