@@ -1,9 +1,17 @@
-"""Benchmark: one full mission of the default scenario on the reference integrator.
+"""Benchmark of the full-model simulator. Prints one JSON object.
 
-Prints one JSON object: compile (or cache-load) time, per-mission wall time (median, min, max over
-``--repeats`` runs after warm-up), the per-phase split, and integration steps per second.
+* ``missions``: wall time of one whole mission (ejection to the end of capture, no cache) of the default
+  scenario with the known-good actions, per integrator: median, min, max of ``--repeats`` runs after a
+  warm-up, in the same process, plus the per-phase split and steps per second.
+* ``cached_mission_s``: the same mission starting from a cached state at ignition.
+* ``compile_s``: compiling (or loading from numba's cache) both kernels in this process.
+* ``campaign``: the 50-scenario robustness campaign (Z noise U(-5, 5) m) on ``--workers`` processes.
+* ``agreement``: five scenarios (nominal, Z -4 / +4 m, spinning target, a miss) on the fast integrator,
+  the reference, and the reference at a second step (0.07 ms) to show the reference's own spread.
+* ``convergence``: the fast integrator's outcome as its step halves.
 
-    python benchmarks/bench_sim.py --repeats 5
+    python benchmarks/bench_sim.py                  # everything (about 3 minutes on 2 cores)
+    python benchmarks/bench_sim.py --quick          # missions and campaign only
 """
 
 from __future__ import annotations
@@ -13,63 +21,142 @@ import json
 import os
 import platform
 import statistics
+import tempfile
 import time
 
+from ocnet import Actions, Scenario
 from ocnet.model.system import build_model
-from ocnet.problems import default_scenario, known_good_actions
+from ocnet.problems import known_good_actions
 from ocnet.sim import kernels as K
+from ocnet.sim.batch import simulate_many
+from ocnet.sim.cache import DeploymentCache
 from ocnet.sim.mission import Stepper, ensure_compiled, simulate
 
+MISS = Actions(psi_deg=(180.0, 180.0, 180.0, 180.0), theta_deg=120.0)
+CASES = {
+    "nominal": ({}, None),
+    "z_offset_-4": ({"z_offset_m": -4.0}, None),
+    "z_offset_+4": ({"z_offset_m": 4.0}, None),
+    "spinning_0.05rad_s": ({"angular_velocity_rad_s": (0.05, 0.0, 0.0)}, None),
+    "miss": ({}, MISS),
+}
 
-def phase_split(scenario, actions) -> dict[str, float]:
+
+def on(integrator: str, **mission) -> Scenario:
+    return Scenario().with_changes(mission={"integrator": integrator, **mission})
+
+
+def phase_split(scenario: Scenario, actions: Actions) -> dict[str, float]:
     """Wall time of deploy / burn / capture for one mission, run phase by phase."""
     st = Stepper(build_model(scenario, actions), scenario)
     dt = st.model.dt
     out = {}
-    t0 = time.perf_counter()
-    st.advance(int(round(scenario.thrusters.ignition_time_s / dt)), burning=False, closing=False,
-               tether_locked=False, stop=False)
-    out["deploy_s"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    st.advance(int(round(scenario.thrusters.closing_cap_s / dt)), burning=True, closing=False,
-               tether_locked=False, stop=True)
-    out["burn_s"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    st.advance(int(round(scenario.mission.capture_duration_s / dt)), burning=False, closing=True,
-               tether_locked=True, stop=False)
-    out["capture_s"] = time.perf_counter() - t0
+    for name, seconds, flags in (
+        ("deploy_s", scenario.thrusters.ignition_time_s, dict(burning=False, closing=False, tether_locked=False, stop=False)),
+        ("burn_s", scenario.thrusters.closing_cap_s, dict(burning=True, closing=False, tether_locked=False, stop=True)),
+        ("capture_s", scenario.mission.capture_duration_s, dict(burning=False, closing=True, tether_locked=True, stop=False)),
+    ):
+        t0 = time.perf_counter()
+        st.advance(int(round(seconds / dt)), **flags)
+        out[name] = time.perf_counter() - t0
     out["steps"] = int(st.s.scalars[K.S_STEP])
+    out["steps_per_s"] = out["steps"] / (out["deploy_s"] + out["burn_s"] + out["capture_s"])
     return out
+
+
+def missions(actions: Actions, repeats: int) -> dict:
+    out = {}
+    for integrator in ("fast", "reference"):
+        sc = on(integrator)
+        simulate(sc, actions)  # warm-up
+        walls = [simulate(sc, actions).wall_time_s for _ in range(repeats)]
+        out[integrator] = {
+            "time_step_s": sc.time_step_s,
+            "median_s": statistics.median(walls), "min_s": min(walls), "max_s": max(walls), "repeats": repeats,
+            "phases": phase_split(sc, actions),
+        }
+    out["reference_over_fast"] = out["reference"]["median_s"] / out["fast"]["median_s"]
+    out["paper_over_fast"] = 105.0 / out["fast"]["median_s"]
+    cache = DeploymentCache()
+    simulate(on("fast"), actions, deployment_cache=cache)
+    cached = [simulate(on("fast"), actions, deployment_cache=cache).wall_time_s for _ in range(repeats)]
+    out["fast_cached_deployment_median_s"] = statistics.median(cached)
+    return out
+
+
+def campaign(actions: Actions, workers: int) -> dict:
+    from ocnet.campaign import robustness_campaign
+
+    with tempfile.TemporaryDirectory() as d:
+        t0 = time.perf_counter()
+        res = robustness_campaign(actions, samples=50, seed=0, out_dir=d, workers=workers, plot=False)
+        total = time.perf_counter() - t0
+    return {"samples": 50, "workers": workers, "wall_s": total, "success_rate": res.summary["success_rate"],
+            "mean_fuel_per_mu_kg": res.summary["mean_fuel_per_mu_kg"]}
+
+
+def _row(o) -> dict:
+    return {"success": o.success, "cqi_settled": o.cqi_settled, "locked_pairs": o.locked_pairs,
+            "burn_time_s": o.burn_time_s, "wall_time_s": o.wall_time_s}
+
+
+def agreement(actions: Actions, workers: int) -> dict:
+    variants = [("fast", {}), ("reference", {}), ("reference", {"reference_time_step_s": 7e-5})]
+    jobs, keys = [], []
+    for name, (target, act) in CASES.items():
+        for integ, extra in variants:
+            jobs.append((Scenario().with_changes(target=target, mission={"integrator": integ, **extra}), act or actions))
+            keys.append((name, integ + ("_7e-5" if extra else "")))
+    res = simulate_many(jobs, workers=workers, reuse_deployment=False)
+    table: dict[str, dict] = {}
+    for (name, label), o in zip(keys, res):
+        table.setdefault(name, {})[label] = _row(o)
+    for name, row in table.items():
+        f, r, r2 = row["fast"], row["reference"], row["reference_7e-5"]
+        row["fast_vs_reference"] = {
+            "same_success": f["success"] == r["success"],
+            "locked_pairs_diff": f["locked_pairs"] - r["locked_pairs"],
+            "cqi_rel_diff": (f["cqi_settled"] - r["cqi_settled"]) / r["cqi_settled"],
+            "burn_rel_diff": (f["burn_time_s"] - r["burn_time_s"]) / r["burn_time_s"],
+        }
+        row["reference_vs_reference_7e-5"] = {
+            "same_success": r2["success"] == r["success"],
+            "locked_pairs_diff": r2["locked_pairs"] - r["locked_pairs"],
+            "cqi_rel_diff": (r2["cqi_settled"] - r["cqi_settled"]) / r["cqi_settled"],
+            "burn_rel_diff": (r2["burn_time_s"] - r["burn_time_s"]) / r["burn_time_s"],
+        }
+    return table
+
+
+def convergence(actions: Actions, workers: int) -> dict:
+    steps = (2e-3, 1e-3, 5e-4, 2.5e-4)
+    res = simulate_many([(on("fast", fast_time_step_s=h), actions) for h in steps], workers=workers,
+                        reuse_deployment=False)
+    return {f"{h:g}": _row(o) for h, o in zip(steps, res)}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--repeats", type=int, default=5, help="timed missions after one warm-up (default 5)")
+    ap.add_argument("--repeats", type=int, default=5, help="timed missions per integrator (default 5)")
+    ap.add_argument("--workers", type=int, default=2, help="processes for the campaign and the tables (default 2)")
+    ap.add_argument("--quick", action="store_true", help="skip the agreement and convergence tables")
     args = ap.parse_args()
-    scenario, actions = default_scenario(), known_good_actions()
+    actions = known_good_actions()
+    t0 = time.perf_counter()
     compile_s = ensure_compiled()
-    simulate(scenario, actions)  # warm-up
-    walls, outcome = [], None
-    for _ in range(args.repeats):
-        outcome = simulate(scenario, actions)
-        walls.append(outcome.wall_time_s)
-    split = phase_split(scenario, actions)
-    med = statistics.median(walls)
-    print(json.dumps({
-        "benchmark": "full mission, default scenario, known-good actions, reference integrator",
+    out = {
         "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
-                    "cpus": os.cpu_count()},
-        "time_step_s": scenario.mission.time_step_s,
-        "compile_or_cache_load_s": compile_s,
-        "mission_wall_s": {"median": med, "min": min(walls), "max": max(walls), "repeats": len(walls)},
-        "sim_time_s": outcome.sim_time_s,
-        "realtime_factor": outcome.sim_time_s / med,
-        "phase_split_s": split,
-        "steps_per_s": split["steps"] / (split["deploy_s"] + split["burn_s"] + split["capture_s"]),
+                    "cpus": os.cpu_count(), "python": platform.python_version()},
+        "compile_s": compile_s,
+        "missions": missions(actions, args.repeats),
+        "campaign": campaign(actions, args.workers),
         "paper_vortex_s_per_mission": 105.0,
-        "speedup_vs_paper": 105.0 / med,
-        "outcome": {"success": outcome.success, "cqi_settled": outcome.cqi_settled, "locked_pairs": outcome.locked_pairs},
-    }, indent=2))
+    }
+    if not args.quick:
+        out["agreement"] = agreement(actions, args.workers)
+        out["convergence"] = convergence(actions, args.workers)
+    out["benchmark_wall_s"] = time.perf_counter() - t0
+    print(json.dumps(out, indent=2))
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@ fuel-optimal planning of its corner thrusters, and learnt policies.
 
 Public API::
 
-    from ocnet import Scenario, Actions, Outcome, simulate
+    from ocnet import Scenario, Actions, Outcome, simulate, simulate_many
 
 The names load on first use, so ``import ocnet`` (and ``ocnet --help``) stays light: numba is loaded
 with the simulator, and torch, Stable-Baselines3 or CasADi never here.
@@ -22,6 +22,8 @@ _EXPORTS = {
     "Outcome": "ocnet.outcome",
     "Trajectory": "ocnet.outcome",
     "simulate": "ocnet.sim.mission",
+    "simulate_many": "ocnet.sim.batch",
+    "DeploymentCache": "ocnet.sim.cache",
     "OcnetInputError": "ocnet.errors",
 }
 __all__ = [*_EXPORTS, "__version__"]
@@ -31,6 +33,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from .errors import OcnetInputError
     from .outcome import Outcome, Trajectory
     from .scenario import Scenario
+    from .sim.batch import simulate_many
+    from .sim.cache import DeploymentCache
     from .sim.mission import simulate
 
 

@@ -55,21 +55,12 @@ def build_parser() -> argparse.ArgumentParser:
             "that known-good action."
         ),
     )
-    act = sim.add_argument_group("actions (degrees, kg, N)")
-    act.add_argument("--psi", nargs=4, type=_float, metavar=("P1", "P2", "P3", "P4"),
-                     help="in-plane thrust angle of MU 1..4, degrees from +X in the X-Y plane "
-                          "(MU 1 at the (+X,+Y) corner, then counter-clockwise seen from +Z); allowed [-360, 360]")
-    act.add_argument("--theta", type=_float, metavar="T",
-                     help="thrust angle from the deployment axis -Z, shared by all MUs, degrees; allowed [0, 180]")
-    act.add_argument("--m0", type=_float, metavar="KG",
-                     help="initial (wet) mass of each MU in kg; must exceed the dry mass (default 2.5)")
-    act.add_argument("--thrust", type=_float, metavar="N", help="thrust magnitude per MU in N; allowed (0, 1000] (default 8.9)")
-    scn = sim.add_argument_group("scenario")
-    scn.add_argument("--scenario", type=Path, metavar="FILE",
-                     help="a complete scenario TOML file (default: the built-in problems/scenarios/default.toml)")
-    scn.add_argument("--z-offset", type=_float, metavar="M",
-                     help="target Z deviation from its nominal position in m (the noise of the learning task, "
-                          "-5 ... +5 m there); overrides the scenario's target.z_offset_m")
+    _add_action_flags(sim)
+    _add_scenario_flags(sim)
+    sim.add_argument("--reuse-deployment", action="store_true",
+                     help="start from a cached state at ignition for this (scenario, m0) if one exists, else fly "
+                          "the deployment and cache it (in $OCNET_CACHE_DIR or ~/.cache/ocnet); the JSON's "
+                          "deployment_cached says which")
     out = sim.add_argument_group("output")
     out.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     out.add_argument("--out", type=Path, metavar="DIR",
@@ -82,7 +73,58 @@ def build_parser() -> argparse.ArgumentParser:
                      help="sampling interval of the recorded trajectory in s (default: the scenario's, 0.1 s)")
     out.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     sim.set_defaults(func=cmd_simulate)
+
+    ev = sub.add_parser(
+        "evaluate",
+        help="robustness test: one fixed action against many targets with Z noise",
+        description=(
+            "The paper's robustness test: fly one fixed action against --samples targets whose Z position gets "
+            "U(-5, +5) m noise drawn from --seed, on all local cores (or a Dask cluster). Each finished mission is "
+            "appended to DIR/evaluations.jsonl at once; a killed campaign continues with --resume. Writes "
+            "summary.json, captures_vs_z.png (captures over Z offset) and distributions.png (box plots)."
+        ),
+    )
+    _add_action_flags(ev)
+    _add_scenario_flags(ev, z_offset=False)
+    ev.add_argument("--samples", type=int, default=50, metavar="N", help="number of noisy scenarios (default 50)")
+    ev.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the Z-offset draws (default 0)")
+    ev.add_argument("--z-range", type=_float, nargs=2, default=(-5.0, 5.0), metavar=("MIN", "MAX"),
+                    help="range of the uniform Z offset in m (default -5 5)")
+    ev.add_argument("--out", type=Path, metavar="DIR",
+                    help="run directory (default runs/evaluate-<UTC time>)")
+    ev.add_argument("--resume", action="store_true", help="continue the campaign in --out, skipping finished missions")
+    ev.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: all cores)")
+    ev.add_argument("--scheduler", metavar="ADDR", help="run on this Dask distributed scheduler, e.g. tcp://host:8786")
+    ev.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    ev.add_argument("--no-plot", action="store_true", help="skip the figures")
+    ev.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    ev.set_defaults(func=cmd_evaluate)
     return parser
+
+
+def _add_action_flags(p: argparse.ArgumentParser) -> None:
+    act = p.add_argument_group("actions (degrees, kg, N); any flag left out comes from the known-good capture")
+    act.add_argument("--psi", nargs=4, type=_float, metavar=("P1", "P2", "P3", "P4"),
+                     help="in-plane thrust angle of MU 1..4, degrees from +X in the X-Y plane "
+                          "(MU 1 at the (+X,+Y) corner, then counter-clockwise seen from +Z); allowed [-360, 360]")
+    act.add_argument("--theta", type=_float, metavar="T",
+                     help="thrust angle from the deployment axis -Z, shared by all MUs, degrees; allowed [0, 180]")
+    act.add_argument("--m0", type=_float, metavar="KG",
+                     help="initial (wet) mass of each MU in kg; must exceed the dry mass (default 2.5)")
+    act.add_argument("--thrust", type=_float, metavar="N", help="thrust magnitude per MU in N; allowed (0, 1000] (default 8.9)")
+
+
+def _add_scenario_flags(p: argparse.ArgumentParser, z_offset: bool = True) -> None:
+    scn = p.add_argument_group("scenario")
+    scn.add_argument("--scenario", type=Path, metavar="FILE",
+                     help="a complete scenario TOML file (default: the built-in problems/scenarios/default.toml)")
+    if z_offset:
+        scn.add_argument("--z-offset", type=_float, metavar="M",
+                         help="target Z deviation from its nominal position in m (the noise of the learning task, "
+                              "-5 ... +5 m there); overrides the scenario's target.z_offset_m")
+    scn.add_argument("--integrator", choices=("fast", "reference"),
+                     help="fast: XPBD at mission.fast_time_step_s (1 ms); reference: explicit Kelvin-Voigt at "
+                          "mission.reference_time_step_s (1e-4 s), the ground truth; default: the scenario's (fast)")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -112,8 +154,10 @@ def _resolve_inputs(args: argparse.Namespace):
     from .scenario import Scenario
 
     scenario = Scenario.load(args.scenario) if args.scenario else default_scenario()
-    if args.z_offset is not None:
+    if getattr(args, "z_offset", None) is not None:
         scenario = scenario.with_changes(target={"z_offset_m": args.z_offset})
+    if args.integrator is not None:
+        scenario = scenario.with_changes(mission={"integrator": args.integrator})
     base = known_good_actions()
     actions = Actions(
         psi_deg=tuple(args.psi) if args.psi is not None else base.psi_deg,
@@ -122,10 +166,10 @@ def _resolve_inputs(args: argparse.Namespace):
         thrust_n=args.thrust if args.thrust is not None else base.thrust_n,
     )
     actions.check_for(scenario.mu.dry_mass_kg)
-    if args.record_interval is not None:
+    if getattr(args, "record_interval", None) is not None:
         from .errors import check_range
 
-        check_range("--record-interval", args.record_interval, scenario.mission.time_step_s, 100.0, unit="s")
+        check_range("--record-interval", args.record_interval, scenario.time_step_s, 100.0, unit="s")
     return scenario, actions
 
 
@@ -151,8 +195,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             bar.n = round(100 * t / t_max, 1)
             bar.refresh()
 
+    cache = None
+    if args.reuse_deployment:
+        from .sim.cache import DeploymentCache, default_cache_dir
+
+        cache = DeploymentCache(default_cache_dir())
     outcome = simulate(scenario, actions, record=wants_files, record_interval_s=args.record_interval,
-                       progress=progress)
+                       progress=progress, deployment_cache=cache)
     if bar is not None:
         bar.close()
     result = {**outcome.to_dict(), "compile_time_s": compile_s, "actions": actions.to_dict(),
@@ -164,6 +213,56 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         print(json.dumps(result))
     else:
         _print_table(outcome, actions, out_dir)
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    scenario, actions = _resolve_inputs(args)
+    from .errors import OcnetInputError, check_range
+
+    if not 1 <= args.samples <= 100_000:
+        raise OcnetInputError("--samples", f"{args.samples} is out of range; allowed [1, 100000]")
+    if args.workers is not None and not 1 <= args.workers <= 1024:
+        raise OcnetInputError("--workers", f"{args.workers} is out of range; allowed [1, 1024]")
+    z_lo = check_range("--z-range MIN", args.z_range[0], -1e3, 1e3, unit="m")
+    z_hi = check_range("--z-range MAX", args.z_range[1], z_lo, 1e3, unit="m")
+    out_dir = args.out
+    if out_dir is None:
+        if args.resume:
+            raise OcnetInputError("--resume", "needs --out DIR, the campaign to continue")
+        from datetime import datetime, timezone
+
+        out_dir = Path("runs") / ("evaluate-" + datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ"))
+    from .campaign import robustness_campaign
+
+    bar = None
+    progress = None
+    if not args.no_progress and not args.json and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=args.samples, unit="mission", desc="evaluating", file=sys.stderr)
+
+        def progress(done: int, total: int) -> None:
+            bar.n = done
+            bar.refresh()
+
+    res = robustness_campaign(actions, samples=args.samples, seed=args.seed, scenario=scenario,
+                              z_range_m=(z_lo, z_hi), out_dir=out_dir, resume=args.resume, workers=args.workers,
+                              scheduler=args.scheduler, progress=progress, plot=not args.no_plot)
+    if bar is not None:
+        bar.close()
+    summary = {**res.summary, "run_dir": str(out_dir)}
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        s = res.summary
+        print(f"ocnet evaluate: {s['samples']} scenarios, Z offset U({z_lo:g}, {z_hi:g}) m, seed {args.seed}")
+        print(f"  captures            {s['successes']} / {s['samples']}  ({100 * s['success_rate']:.0f} %)")
+        fuel = s["mean_fuel_per_mu_kg"]
+        print(f"  mean fuel per MU    {fuel:.4f} kg" if fuel is not None else "  mean fuel per MU    -")
+        print(f"  diverged / errors   {s['diverged']} / {s['errors']}")
+        print(f"  campaign wall time  {s['campaign_wall_time_s']:.1f} s ({s['resumed_from']} from an earlier run)")
+        print(f"  run directory       {out_dir}")
     return 0
 
 

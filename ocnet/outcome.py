@@ -87,6 +87,10 @@ class Outcome:
     max_penetration_m: float
     """Deepest penetration of any body into the target seen at a sample (contact accuracy)."""
     lock_times_s: list[float | None]
+    deployment_cached: bool = False
+    """True when the state at ignition came from a :class:`~ocnet.sim.cache.DeploymentCache`."""
+    integrator: str = "fast"
+    time_step_s: float = 0.0
     trajectory: Trajectory | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict[str, Any]:

@@ -39,6 +39,14 @@ def _p(default: Any, lo: float | None, hi: float | None, unit: str = "", *, lo_o
     return field(default=default, metadata=meta)
 
 
+def _choice(default: str, choices: tuple[str, ...], doc: str = "") -> Any:
+    """A parameter that takes one of a few names."""
+    return field(default=default, metadata={"choices": choices, "doc": doc})
+
+
+INTEGRATORS = ("fast", "reference")
+
+
 @dataclass(frozen=True)
 class NetParams:
     """The square net (paper Table 1)."""
@@ -168,8 +176,11 @@ class MissionParams:
     """Phase durations, the integration step and what is recorded."""
 
     capture_duration_s: float = _p(20.0, 0.0, 1e3, "s")
-    time_step_s: float = _p(1e-4, 0.0, 1.5e-4, "s", lo_open=True,
-                            doc="explicit reference integrator; unstable above ~1.5e-4 s")
+    integrator: str = _choice("fast", INTEGRATORS,
+                              doc="fast: XPBD at fast_time_step_s; reference: explicit at reference_time_step_s")
+    reference_time_step_s: float = _p(1e-4, 0.0, 1.5e-4, "s", lo_open=True,
+                                      doc="explicit reference integrator; unstable above ~1.5e-4 s")
+    fast_time_step_s: float = _p(1e-3, 0.0, 5e-3, "s", lo_open=True, doc="XPBD step of the fast integrator")
     record_interval_s: float = _p(0.1, 0.0, 100.0, "s", lo_open=True)
     max_speed_m_s: float = _p(2000.0, 0.0, 1e5, "m/s", lo_open=True,
                               doc="any body faster than this marks the run diverged (a real whip-crack "
@@ -210,6 +221,12 @@ class Scenario:
 
     # ------------------------------------------------------------------ derived quantities
     @property
+    def time_step_s(self) -> float:
+        """The step of the chosen integrator (``mission.integrator``)."""
+        m = self.mission
+        return m.fast_time_step_s if m.integrator == "fast" else m.reference_time_step_s
+
+    @property
     def nodes_per_side(self) -> int:
         """Nodes along one edge of the net (23 for the paper's 22 m net with a 1 m mesh)."""
         return int(round(self.net.side_length_m / self.net.mesh_length_m)) + 1
@@ -242,10 +259,10 @@ class Scenario:
             raise OcnetInputError("target.axis", "must be a non-zero vector")
         if self.capture_quality.min_locked_pairs != int(self.capture_quality.min_locked_pairs):
             raise OcnetInputError("capture_quality.min_locked_pairs", "must be an integer in [0, 12]")
-        if self.mission.record_interval_s < self.mission.time_step_s:
+        if self.mission.record_interval_s < self.time_step_s:
             raise OcnetInputError(
                 "mission.record_interval_s",
-                f"must be at least mission.time_step_s ({self.mission.time_step_s:g} s)",
+                f"must be at least the integrator's time step ({self.time_step_s:g} s)",
             )
 
     # ------------------------------------------------------------------ changes and I/O
@@ -335,6 +352,10 @@ def _plain(v: Any) -> Any:
 
 
 def _check_field(name: str, f: dataclasses.Field, value: Any) -> None:
+    if "choices" in f.metadata:
+        if value not in f.metadata["choices"]:
+            raise OcnetInputError(name, f"{value!r} is not allowed; allowed: {', '.join(f.metadata['choices'])}")
+        return
     lo, hi, lo_open, hi_open = f.metadata["range"]
     unit = f.metadata["unit"]
     if isinstance(f.default, tuple):
@@ -348,6 +369,10 @@ def _check_field(name: str, f: dataclasses.Field, value: Any) -> None:
 
 def _coerce_value(name: str, f: dataclasses.Field, value: Any) -> Any:
     """Turn a TOML value into the field's type, refusing the wrong shape with the field's name."""
+    if "choices" in f.metadata:
+        if not isinstance(value, str):
+            raise OcnetInputError(name, f"must be one of {', '.join(f.metadata['choices'])}, got {value!r}")
+        return value
     if isinstance(f.default, tuple):
         if not isinstance(value, (list, tuple)) or len(value) != len(f.default):
             raise OcnetInputError(name, f"must be a list of {len(f.default)} numbers, got {value!r}")

@@ -14,15 +14,19 @@ from ocnet.sim.mission import Stepper
 MISS_ACTIONS = Actions(psi_deg=(180.0, 180.0, 180.0, 180.0), theta_deg=120.0)
 
 
-@pytest.fixture(scope="session")
-def capture():
-    """The known-good capture of the default scenario, recorded every 0.1 s."""
-    return simulate(default_scenario(), known_good_actions(), record=True, record_interval_s=0.1)
+def _on(integrator: str) -> Scenario:
+    return default_scenario().with_changes(mission={"integrator": integrator})
 
 
-@pytest.fixture(scope="session")
-def miss():
-    return simulate(default_scenario(), MISS_ACTIONS, record=True, record_interval_s=0.5)
+@pytest.fixture(scope="session", params=["fast", "reference"])
+def capture(request):
+    """The known-good capture of the default scenario, recorded every 0.1 s, on each integrator."""
+    return simulate(_on(request.param), known_good_actions(), record=True, record_interval_s=0.1)
+
+
+@pytest.fixture(scope="session", params=["fast", "reference"])
+def miss(request):
+    return simulate(_on(request.param), MISS_ACTIONS, record=True, record_interval_s=0.5)
 
 
 def small_scenario(**changes) -> Scenario:

@@ -93,3 +93,22 @@ def test_broken_scenario_file_and_unknown_flag_exit_2(tmp_path):
     assert res.returncode == 2 and "--bogus" in res.stderr and len(res.stderr.strip().splitlines()) == 1
     res = run("simulate", "--psi", "1", "2")
     assert res.returncode == 2 and "--psi" in res.stderr
+
+
+def test_simulate_integrator_flag_and_deployment_reuse(tmp_path):
+    env = {**os.environ, "OCNET_CACHE_DIR": str(tmp_path / "cache")}
+
+    def sim(*args):
+        res = subprocess.run([*OCNET, "simulate", "--json", *args], capture_output=True, text=True, env=env, timeout=600)
+        assert res.returncode == 0, res.stderr
+        return json.loads(res.stdout)
+
+    ref = sim("--integrator", "reference")
+    assert ref["integrator"] == "reference" and ref["time_step_s"] == 1e-4
+    first = sim("--reuse-deployment")
+    second = sim("--reuse-deployment", "--z-offset", "1.5")
+    plain = sim("--z-offset", "1.5")
+    assert first["integrator"] == "fast" and first["time_step_s"] == 1e-3
+    assert not first["deployment_cached"] and second["deployment_cached"] and not plain["deployment_cached"]
+    assert second["cqi_settled"] == plain["cqi_settled"]
+    assert plain["compile_time_s"] >= 0 and plain["wall_time_s"] > 0

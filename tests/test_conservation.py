@@ -3,8 +3,24 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from conftest import angular_momentum, linear_momentum, small_scenario, stepper
+
+# every test runs on both integrators: the explicit reference and the fast XPBD one
+pytestmark = pytest.mark.parametrize("integrator", ["reference", "fast"])
+
+# Relative angular-momentum error allowed: the explicit step keeps it to round-off for central
+# forces; XPBD's central position corrections keep it only to a discretisation error (the velocity is
+# taken from the positions before and after, whose connecting lines differ slightly). Measured through
+# contact: 5.1e-3, 1.2e-3, 2.2e-4 kg m^2/s at h = 1, 0.5, 0.25 ms (about h^2), i.e. 3e-4 of the scale.
+L_TOL = {"reference": 1e-9, "fast": 1e-3}
+
+
+def angular_scale(st) -> float:
+    """Sum of |x| |m v| over the bodies: the size of the angular momentum terms that must cancel."""
+    s = st.s
+    return float((np.linalg.norm(s.pos, axis=1) * np.linalg.norm(s.mass[:, None] * s.vel, axis=1)).sum())
 
 
 def _run(st, seconds, **flags):
@@ -12,17 +28,16 @@ def _run(st, seconds, **flags):
     assert status == 0, "the run diverged or stopped early"
 
 
-def test_momentum_conserved_without_contact():
+def test_momentum_conserved_without_contact(integrator):
     # target far away: only threads, the (locked) tether and the closing mechanism act
-    st = stepper(small_scenario(target={"position_m": (0.0, 0.0, -500.0)}))
+    st = stepper(small_scenario(target={"position_m": (0.0, 0.0, -500.0)}, mission={"integrator": integrator}))
     p0, L0 = linear_momentum(st), angular_momentum(st)
     _run(st, 3.0, burning=False, closing=True, tether_locked=False, stop=False)
     assert st.s.locked.sum() > 0
     scale = np.abs(st.s.mass[:, None] * st.s.vel).sum()
     assert scale > 1.0  # things really moved
     assert np.linalg.norm(linear_momentum(st) - p0) < 1e-10 * scale
-    # symplectic Euler with central pair forces keeps angular momentum exactly
-    assert np.linalg.norm(angular_momentum(st) - L0) < 1e-9 * scale
+    assert np.linalg.norm(angular_momentum(st) - L0) < L_TOL[integrator] * angular_scale(st)
     # the locked tether pulls the chaser's winch point, off its centre; the chaser's attitude is not
     # modelled, so from here on only linear momentum is a conserved quantity
     _run(st, 2.0, burning=False, closing=True, tether_locked=True, stop=False)
@@ -30,8 +45,8 @@ def test_momentum_conserved_without_contact():
     assert np.linalg.norm(linear_momentum(st) - p0) < 1e-10 * scale
 
 
-def test_momentum_conserved_through_contact():
-    st = stepper(small_scenario())
+def test_momentum_conserved_through_contact(integrator):
+    st = stepper(small_scenario(mission={"integrator": integrator}))
     p0, L0 = linear_momentum(st), angular_momentum(st)
     _run(st, 2.5, burning=False, closing=True, tether_locked=False, stop=False)
     assert st.s.scalars[3] > 1e-4, "the MUs should have hit the target"
@@ -39,17 +54,17 @@ def test_momentum_conserved_through_contact():
     scale = np.abs(st.s.mass[:, None] * st.s.vel).sum() + np.abs(linear_momentum(st)).sum()
     assert np.linalg.norm(linear_momentum(st) - p0) < 1e-9 * scale
     # the target's rotation is integrated explicitly in its body frame: conserved to O(dt)
-    assert np.linalg.norm(angular_momentum(st) - L0) < 1e-4 * max(1.0, np.linalg.norm(L0))
+    assert np.linalg.norm(angular_momentum(st) - L0) < max(L_TOL[integrator], 1e-4) * angular_scale(st)
 
 
-def test_thrust_impulse_matches_momentum_change():
+def test_thrust_impulse_matches_momentum_change(integrator):
     """With thrust on and nothing else external, dp = 4 F (sum of directions) t_burn.
 
     The propellant flow is made negligible here, because the exhaust carries away the momentum
     ``dm * v`` of the mass it takes from the MUs; the mass loss is checked in the next test.
     """
     sc = small_scenario(target={"position_m": (0.0, 0.0, -500.0)},
-                        thrusters={"reference_propellant_rate_kg_s": 1e-12})
+                        thrusters={"reference_propellant_rate_kg_s": 1e-12}, mission={"integrator": integrator})
     st = stepper(sc)
     p0 = linear_momentum(st)
     _run(st, 0.8, burning=True, closing=False, tether_locked=False, stop=False)
@@ -59,8 +74,8 @@ def test_thrust_impulse_matches_momentum_change():
     assert np.allclose(linear_momentum(st) - p0, expected, rtol=1e-9, atol=1e-9)
 
 
-def test_mu_mass_falls_with_propellant_rate():
-    st = stepper(small_scenario(target={"position_m": (0.0, 0.0, -500.0)}))
+def test_mu_mass_falls_with_propellant_rate(integrator):
+    st = stepper(small_scenario(target={"position_m": (0.0, 0.0, -500.0)}, mission={"integrator": integrator}))
     _run(st, 0.8, burning=True, closing=False, tether_locked=False, stop=False)
     rate = 0.0121  # kg/s at the default 8.9 N
     m_ct_half = st.model.initial.mass[st.model.mu_index[0]] - 2.5
@@ -68,8 +83,9 @@ def test_mu_mass_falls_with_propellant_rate():
     assert abs(st.s.scalars[2] - 0.8) < 1e-9  # burn time accumulated
 
 
-def test_free_target_rotation_keeps_angular_momentum_and_energy():
-    sc = small_scenario(target={"position_m": (0.0, 0.0, -500.0), "angular_velocity_rad_s": (0.05, 0.2, 0.03)})
+def test_free_target_rotation_keeps_angular_momentum_and_energy(integrator):
+    sc = small_scenario(target={"position_m": (0.0, 0.0, -500.0), "angular_velocity_rad_s": (0.05, 0.2, 0.03)},
+                        mission={"integrator": integrator})
     st = stepper(sc)
     I = st.model.target_inertia
 

@@ -56,8 +56,10 @@ def test_out_of_range_and_impossible_scenarios():
         Scenario().with_changes(net={"stowed_side_length_m": 30.0})
     with pytest.raises(OcnetInputError, match=r"target.position_m\[2\]: must be finite"):
         Scenario().with_changes(target={"position_m": (0.0, 0.0, math.nan)})
-    with pytest.raises(OcnetInputError, match="mission.time_step_s"):
-        Scenario().with_changes(mission={"time_step_s": 1e-3})
+    with pytest.raises(OcnetInputError, match="mission.reference_time_step_s"):
+        Scenario().with_changes(mission={"reference_time_step_s": 1e-3})
+    with pytest.raises(OcnetInputError, match="mission.integrator: 'rk4' is not allowed; allowed: fast, reference"):
+        Scenario().with_changes(mission={"integrator": "rk4"})
     with pytest.raises(OcnetInputError, match="target.axis"):
         Scenario().with_changes(target={"axis": (0.0, 0.0, 0.0)})
 

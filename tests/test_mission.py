@@ -11,7 +11,7 @@ from ocnet.sim.mission import Stepper
 
 
 def _deploy(dt: float, seconds: float) -> Stepper:
-    sc = Scenario().with_changes(mission={"time_step_s": dt})
+    sc = Scenario().with_changes(mission={"integrator": "reference", "reference_time_step_s": dt})
     st = Stepper(build_model(sc, Actions(psi_deg=(60, 80, -80, -60), theta_deg=45)), sc)
     status, _ = st.advance(int(round(seconds / dt)), burning=False, closing=False, tether_locked=False, stop=False)
     assert status == 0
@@ -100,11 +100,20 @@ def test_deliberate_miss_fails_with_large_cqi(miss):
 def test_divergence_is_reported_never_a_capture():
     # threads 13x stiffer than the paper's 70 GPa break the explicit step's stability limit
     sc = Scenario().with_changes(net={"youngs_modulus_pa": 9e11},
-                                 mission={"capture_duration_s": 1.0})
+                                 mission={"capture_duration_s": 1.0, "integrator": "reference"})
     out = simulate(sc, Actions(psi_deg=(60, 80, -80, -60), theta_deg=45))
     assert out.diverged and not out.success and out.failure == "diverged"
     assert out.cqi_settled == float("inf")
     assert out.to_dict()["cqi_settled"] is None  # JSON-safe
+    assert out.sim_time_s < 15.0  # stopped where it blew up, long before the capture phase
+
+
+def test_fast_integrator_reports_runaway_speed_as_divergence():
+    # XPBD stays stable with those threads; its runaway detector is the same speed check, which a
+    # 1 m/s limit trips as soon as the MUs leave at 2.5 m/s
+    sc = Scenario().with_changes(mission={"max_speed_m_s": 1.0, "integrator": "fast"})
+    out = simulate(sc, Actions(psi_deg=(60, 80, -80, -60), theta_deg=45))
+    assert out.diverged and not out.success and out.sim_time_s <= 0.05 + 1e-9
 
 
 def test_target_spin_and_z_offset_reach_the_model():
@@ -112,7 +121,7 @@ def test_target_spin_and_z_offset_reach_the_model():
     model = build_model(sc, Actions(psi_deg=(60, 80, -80, -60), theta_deg=45))
     assert np.allclose(model.initial.target_pos, (9.0, 0.0, -53.0))
     st = Stepper(model, sc)
-    st.advance(20000, burning=False, closing=False, tether_locked=False, stop=False)
+    st.advance(int(round(2.0 / model.dt)), burning=False, closing=False, tether_locked=False, stop=False)
     # 2 s at 0.05 rad/s about Z: the cylinder's axis turned by 0.1 rad
     w, x, y, z = st.s.target_quat
     assert 2 * np.arctan2(np.linalg.norm([x, y, z]), w) == pytest.approx(0.1, rel=1e-4)

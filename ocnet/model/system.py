@@ -74,6 +74,7 @@ class SystemModel:
     target_inertia: np.ndarray  # (3,) kg m^2 principal, body frame (axis = body y)
     thrust_dir: np.ndarray  # (4, 3) unit vectors
     params: np.ndarray  # (P_SIZE,)
+    integrator: str  # "fast" or "reference"
     initial: SystemState
     net_mass_kg: float
     tether_mass_kg: float
@@ -177,7 +178,7 @@ def build_model(scenario: Scenario, actions: Actions) -> SystemModel:
     w_body = Rm.T @ w_world
 
     p = np.zeros(K.P_SIZE)
-    p[K.P_DT] = scenario.mission.time_step_s
+    p[K.P_DT] = scenario.time_step_s
     p[K.P_N_NET] = n_net
     p[K.P_CENTRE] = topo.centre
     p[K.P_CHASER] = chaser
@@ -238,6 +239,7 @@ def build_model(scenario: Scenario, actions: Actions) -> SystemModel:
         target_inertia=inertia,
         thrust_dir=actions.thrust_directions(),
         params=p,
+        integrator=scenario.mission.integrator,
         initial=initial,
         net_mass_kg=net_mass,
         tether_mass_kg=m_tether,

@@ -86,9 +86,10 @@ def thread_forces(pos, vel, force, ti, tj, l0, kk, cc) -> None:
         if l2 <= l0[e] * l0[e]:
             continue
         l = math.sqrt(l2)
-        ex = dx / l
-        ey = dy / l
-        ez = dz / l
+        il = 1.0 / l
+        ex = dx * il
+        ey = dy * il
+        ez = dz * il
         vr = (vel[b, 0] - vel[a, 0]) * ex + (vel[b, 1] - vel[a, 1]) * ey + (vel[b, 2] - vel[a, 2]) * ez
         t = kk[e] * (l - l0[e]) + cc[e] * vr
         if t <= 0.0:

@@ -24,6 +24,10 @@ from ..model.system import SystemModel, SystemState, build_model
 from ..outcome import Event, Outcome, Trajectory
 from ..scenario import Scenario
 from . import kernels as K
+from .cache import DeploymentCache
+from .xpbd import advance_fast
+
+_KERNELS = {"reference": K.advance, "fast": advance_fast}
 
 _COMPILE_TIME_S: float | None = None
 
@@ -33,9 +37,11 @@ def ensure_compiled() -> float:
     global _COMPILE_TIME_S
     if _COMPILE_TIME_S is None:
         t0 = time.perf_counter()
-        small = Scenario().with_changes(net={"side_length_m": 4.0, "stowed_side_length_m": 0.4})
-        model = build_model(small, Actions(psi_deg=(45, 135, 225, 315), theta_deg=45))
-        Stepper(model, small).advance(2, burning=True, closing=True, tether_locked=True, stop=True)
+        for integrator in _KERNELS:
+            small = Scenario().with_changes(net={"side_length_m": 4.0, "stowed_side_length_m": 0.4},
+                                            mission={"integrator": integrator})
+            model = build_model(small, Actions(psi_deg=(45, 135, 225, 315), theta_deg=45))
+            Stepper(model, small).advance(2, burning=True, closing=True, tether_locked=True, stop=True)
         _COMPILE_TIME_S = time.perf_counter() - t0
     return _COMPILE_TIME_S
 
@@ -62,7 +68,7 @@ class Stepper:
 
     def advance(self, n_steps: int, *, burning: bool, closing: bool, tether_locked: bool, stop: bool) -> tuple[int, int]:
         m, s = self.model, self.s
-        return K.advance(
+        return _KERNELS[m.integrator](
             s.pos, s.vel, s.mass, m.radius, self.force,
             m.thread_i, m.thread_j, m.thread_l0, m.thread_k, m.thread_c,
             m.ring, s.locked, s.lock_len, s.lock_k, s.lock_c, s.lock_step,
@@ -132,6 +138,7 @@ def simulate(
     record: bool = False,
     record_interval_s: float | None = None,
     progress: Callable[[float, float], None] | None = None,
+    deployment_cache: "DeploymentCache | None" = None,
 ) -> Outcome:
     """Fly one mission on the full model and return its :class:`~ocnet.Outcome`.
 
@@ -147,6 +154,9 @@ def simulate(
         Sampling interval (default ``scenario.mission.record_interval_s``); rounded to whole steps.
     progress
         Called as ``progress(sim_time_s, max_sim_time_s)`` after every chunk.
+    deployment_cache
+        Reuse (or fill) a :class:`~ocnet.sim.cache.DeploymentCache` of states at ignition, so only the
+        approach and capture are flown. A recorded trajectory then starts at ignition.
 
     Examples
     --------
@@ -163,14 +173,16 @@ def simulate(
     model = build_model(scenario, actions)
     ensure_compiled()
     t_wall = time.perf_counter()
-    runner = Stepper(model, scenario)
-    outcome = _fly(runner, scenario, actions, record, record_interval_s, progress)
+    ignition = deployment_cache.lookup(scenario, actions.m0_kg) if deployment_cache is not None else None
+    runner = Stepper(model, scenario, ignition)
+    outcome = _fly(runner, scenario, actions, record, record_interval_s, progress,
+                   deployed=ignition is not None, cache=deployment_cache)
     outcome.wall_time_s = time.perf_counter() - t_wall
     return outcome
 
 
 def _fly(runner: Stepper, scenario: Scenario, actions: Actions, record: bool,
-         record_interval_s: float | None, progress) -> Outcome:
+         record_interval_s: float | None, progress, deployed: bool = False, cache=None) -> Outcome:
     dt = runner.model.dt
     th, mis = scenario.thrusters, scenario.mission
     interval = record_interval_s if record_interval_s is not None else mis.record_interval_s
@@ -204,7 +216,12 @@ def _fly(runner: Stepper, scenario: Scenario, actions: Actions, record: bool,
 
     if recorder is not None:
         recorder.sample(runner)
-    status = run_phase(ign_steps, burning=False, closing=False, tether_locked=False, stop=False)
+    if deployed:
+        status = K.RUNNING
+    else:
+        status = run_phase(ign_steps, burning=False, closing=False, tether_locked=False, stop=False)
+        if cache is not None and status == K.RUNNING:
+            cache.store(scenario, actions.m0_kg, runner.s)
     closing_triggered = False
     closing_time = None
     if status != K.DIVERGED:
@@ -274,5 +291,8 @@ def _fly(runner: Stepper, scenario: Scenario, actions: Actions, record: bool,
         tether_payout_m=float(s.scalars[K.S_PAYOUT]),
         max_penetration_m=float(s.scalars[K.S_MAX_PEN]),
         lock_times_s=lock_times,
+        deployment_cached=deployed,
+        integrator=runner.model.integrator,
+        time_step_s=runner.model.dt,
         trajectory=recorder.finish(scenario, events) if recorder is not None else None,
     )

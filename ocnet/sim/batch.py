@@ -1,0 +1,161 @@
+"""Many missions at once: a local process pool by default, a Dask distributed cluster on request.
+
+Every member's result lands in its own slot: an :class:`~ocnet.Outcome` (a diverged mission is an
+Outcome with ``diverged=True``) or a :class:`MissionError` if the member could not be flown at all
+(bad input, a crash in a worker). A failure never drops the batch.
+
+Examples
+--------
+>>> from ocnet import Scenario, Actions
+>>> from ocnet.sim.batch import simulate_many
+>>> jobs = [(Scenario().with_changes(target={"z_offset_m": z}), Actions((60, 80, -80, -60), 45))
+...         for z in (-2.0, 0.0, 2.0)]
+>>> results = simulate_many(jobs, workers=2)  # doctest: +SKIP
+>>> [r.success for r in results]  # doctest: +SKIP
+[True, True, True]
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import traceback
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from typing import Callable, Iterable, Iterator, Sequence
+
+from ..actions import Actions
+from ..outcome import Outcome
+from ..scenario import Scenario
+from .cache import DeploymentCache
+
+
+@dataclass
+class MissionError:
+    """A batch member that could not be flown: why, and where it failed."""
+
+    error: str
+    message: str
+    traceback: str = ""
+
+    success = False
+    diverged = False
+
+    def to_dict(self) -> dict:
+        return {"error": self.error, "message": self.message}
+
+
+_WORKER_CACHE: DeploymentCache | None = None
+
+
+def _init_worker(cache_dir: str | None) -> None:
+    global _WORKER_CACHE
+    _WORKER_CACHE = DeploymentCache(cache_dir)
+
+
+def fly_one(scenario: Scenario, actions: Actions, reuse_deployment: bool = True,
+            cache_dir: str | None = None) -> Outcome | MissionError:
+    """Fly one member, turning any exception into a :class:`MissionError` (runs in a worker)."""
+    global _WORKER_CACHE
+    try:
+        from .mission import simulate
+
+        cache = None
+        if reuse_deployment:
+            if _WORKER_CACHE is None:
+                _WORKER_CACHE = DeploymentCache(cache_dir)
+            cache = _WORKER_CACHE
+        return simulate(scenario, actions, deployment_cache=cache)
+    except Exception as exc:  # noqa: BLE001 - every failure must land in its slot
+        return MissionError(type(exc).__name__, str(exc), traceback.format_exc())
+
+
+def iter_simulate(
+    jobs: Sequence[tuple[Scenario, Actions]],
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    reuse_deployment: bool = True,
+    cache_dir: str | os.PathLike | None = None,
+) -> Iterator[tuple[int, Outcome | MissionError]]:
+    """Yield ``(index, result)`` for every job, in the order they finish.
+
+    Parameters
+    ----------
+    jobs
+        ``(scenario, actions)`` pairs.
+    workers
+        Local worker processes (default: all cores); 1 runs in this process. Ignored with ``scheduler``.
+    scheduler
+        Address of a Dask distributed scheduler (``"tcp://host:8786"``) or a ``distributed.Client``;
+        the jobs then run on that cluster.
+    reuse_deployment
+        Share the state at ignition between members with the same (scenario, m₀).
+    cache_dir
+        Also keep deployments on disk there (shared by local workers).
+    """
+    jobs = list(jobs)
+    cache_dir = None if cache_dir is None else str(cache_dir)
+    if not jobs:
+        return
+    if scheduler is not None:
+        yield from _iter_dask(jobs, scheduler, reuse_deployment, cache_dir)
+        return
+    workers = workers or os.cpu_count() or 1
+    if workers <= 1 or len(jobs) == 1:
+        for i, (sc, ac) in enumerate(jobs):
+            yield i, fly_one(sc, ac, reuse_deployment, cache_dir)
+        return
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx,
+                             initializer=_init_worker, initargs=(cache_dir,)) as pool:
+        pending = {pool.submit(fly_one, sc, ac, reuse_deployment, cache_dir): i for i, (sc, ac) in enumerate(jobs)}
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                i = pending.pop(fut)
+                try:
+                    yield i, fut.result()
+                except Exception as exc:  # a worker died (killed, out of memory)
+                    yield i, MissionError(type(exc).__name__, str(exc))
+
+
+def _iter_dask(jobs, scheduler, reuse_deployment, cache_dir):
+    from distributed import Client, as_completed
+
+    client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+    try:
+        futures = {client.submit(fly_one, sc, ac, reuse_deployment, cache_dir, pure=False): i
+                   for i, (sc, ac) in enumerate(jobs)}
+        for fut in as_completed(futures):
+            i = futures[fut]
+            try:
+                yield i, fut.result()
+            except Exception as exc:  # noqa: BLE001
+                yield i, MissionError(type(exc).__name__, str(exc))
+    finally:
+        if client is not scheduler:
+            client.close()
+
+
+def simulate_many(
+    jobs: Iterable[tuple[Scenario, Actions]],
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    reuse_deployment: bool = True,
+    cache_dir: str | os.PathLike | None = None,
+    on_result: Callable[[int, Outcome | MissionError], None] | None = None,
+) -> list[Outcome | MissionError]:
+    """Fly every ``(scenario, actions)`` job; results in job order (see :func:`iter_simulate`).
+
+    ``on_result(index, result)`` is called as each one finishes (e.g. to append it to a log).
+    """
+    jobs = list(jobs)
+    results: list[Outcome | MissionError | None] = [None] * len(jobs)
+    for i, res in iter_simulate(jobs, workers=workers, scheduler=scheduler,
+                                reuse_deployment=reuse_deployment, cache_dir=cache_dir):
+        results[i] = res
+        if on_result is not None:
+            on_result(i, res)
+    return results  # type: ignore[return-value]

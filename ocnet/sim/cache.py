@@ -1,0 +1,120 @@
+"""Cache of the state at ignition: the deployment (0 → ignition) does not depend on the thrust angles
+or the thrust magnitude, so optimisation and learning pay for it once per (scenario, m₀).
+
+A deployment during which nothing touched the target does not depend on where the target is either
+(its position only enters through contact, and a target with no linear velocity stays put), so such an
+entry is keyed *without* the target's position and Z offset and serves every Z offset of a campaign.
+The target's attitude at ignition (a spinning target turns during deployment) is part of the state,
+and its spin is part of the key. A deployment that did touch the target is keyed on the whole scenario.
+Either way a cached mission is bit-for-bit the mission flown from t = 0 (a test checks it).
+
+Entries live in memory (per process) and, when a directory is given, on disk as ``.npz`` files, so
+the workers of a process pool share them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections import OrderedDict
+from pathlib import Path
+
+import numpy as np
+
+from ..model.system import SystemState
+from ..scenario import Scenario
+from . import kernels as K
+
+CACHE_FORMAT = 1
+
+
+def default_cache_dir() -> Path:
+    """``$OCNET_CACHE_DIR``, else ``~/.cache/ocnet``, plus ``deployments/``."""
+    base = os.environ.get("OCNET_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "ocnet")
+    return Path(base) / "deployments"
+
+
+def deployment_keys(scenario: Scenario, m0_kg: float) -> tuple[str, str]:
+    """(target-free key, full key) of the deployment of ``scenario`` with MUs of mass ``m0_kg``."""
+    d = scenario.to_dict()
+    d.pop("capture_quality")  # never enters the dynamics
+    full = {"format": CACHE_FORMAT, "scenario": d, "m0_kg": float(m0_kg)}
+    free = json.loads(json.dumps(full))
+    free["scenario"]["target"].pop("position_m")
+    free["scenario"]["target"].pop("z_offset_m")
+
+    def h(obj) -> str:
+        return hashlib.sha256(json.dumps(obj, sort_keys=True).encode()).hexdigest()[:24]
+
+    return "free-" + h(free), "full-" + h(full)
+
+
+class DeploymentCache:
+    """States at ignition, in memory and optionally on disk.
+
+    Parameters
+    ----------
+    directory
+        Where entries are also written as ``.npz`` (``None``: memory only).
+    max_entries
+        Entries kept in memory (least recently used dropped first).
+    """
+
+    def __init__(self, directory: str | Path | None = None, max_entries: int = 64):
+        self.directory = Path(directory) if directory is not None else None
+        self.max_entries = max_entries
+        self._mem: OrderedDict[str, SystemState] = OrderedDict()
+        self.hits = 0
+        self.misses = 0
+
+    def lookup(self, scenario: Scenario, m0_kg: float) -> SystemState | None:
+        """The state at ignition for this scenario, placed at its target, or ``None``."""
+        free, full = deployment_keys(scenario, m0_kg)
+        for key in (free, full):
+            state = self._get(key)
+            if state is not None:
+                self.hits += 1
+                state = state.copy()
+                if key == free:
+                    state.target_pos[:] = scenario.target.centre_m
+                return state
+        self.misses += 1
+        return None
+
+    def store(self, scenario: Scenario, m0_kg: float, state: SystemState) -> None:
+        """Remember the state at ignition (target-free when nothing touched the target)."""
+        free, full = deployment_keys(scenario, m0_kg)
+        key = free if state.scalars[K.S_MAX_PEN] == 0.0 else full
+        self._put(key, state.copy())
+
+    # ---------------------------------------------------------------- storage
+    def _get(self, key: str) -> SystemState | None:
+        if key in self._mem:
+            self._mem.move_to_end(key)
+            return self._mem[key]
+        if self.directory is not None:
+            path = self.directory / f"{key}.npz"
+            if path.exists():
+                try:
+                    with np.load(path) as data:
+                        state = SystemState(**{k: data[k].copy() for k in data.files})
+                except (OSError, ValueError, KeyError, TypeError):
+                    return None  # a torn or foreign file: recompute
+                self._remember(key, state)
+                return state
+        return None
+
+    def _put(self, key: str, state: SystemState) -> None:
+        self._remember(key, state)
+        if self.directory is not None:
+            self.directory.mkdir(parents=True, exist_ok=True)
+            tmp = self.directory / f".{key}.{os.getpid()}.tmp.npz"
+            np.savez(tmp, **state.__dict__)
+            os.replace(tmp, self.directory / f"{key}.npz")
+
+    def _remember(self, key: str, state: SystemState) -> None:
+        self._mem[key] = state
+        self._mem.move_to_end(key)
+        while len(self._mem) > self.max_entries:
+            self._mem.popitem(last=False)

@@ -1,0 +1,392 @@
+"""The fast integrator: extended position-based dynamics (XPBD, "small steps" variant), numba.
+
+Same model, same state arrays and same phase flags as :mod:`ocnet.sim.kernels`; only the time
+integration differs. Every stiff element of the reference model becomes a *compliant constraint* with
+the reference's own stiffness ``k`` (compliance ``α = 1/k``) and damping ``c`` (XPBD damping
+``γ = c/(k·h)``), solved by one Gauss–Seidel pass per step of length ``h``:
+
+* net and corner threads, the locked closing links and the locked main tether: unilateral distance
+  constraints (they only pull, as the tension-only threads);
+* contact: a unilateral non-penetration constraint per sphere with ``k = m·ω²``, ``c = 2ζ·m·ω`` (the
+  reference's penalty law), plus positional Coulomb friction (static below μ times the normal
+  correction); the target is moved as a rigid body by the opposite impulses.
+
+The soft forces (thrust, the closing pull) are applied explicitly. Constraint corrections are
+equal-and-opposite impulses, so linear momentum is conserved as in the reference. Because the
+constraint solve is implicit in the stiffness, the step is no longer bound by ``2/ω`` of the threads
+(≈ 1.6e-4 s); its size is set by accuracy (see the convergence study in BENCHMARKS.md).
+
+Reference: M. Macklin, K. Storey, M. Lu, P. Terdiman, N. Chentanez, S. Jeschke, M. Müller,
+"Small Steps in Physics Simulation", SCA 2019; M. Macklin, M. Müller, N. Chentanez, "XPBD:
+Position-Based Simulation of Compliant Constrained Dynamics", MIG 2016.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .kernels import (
+    CLOSING_DISTANCE_REACHED,
+    DIVERGED,
+    P_CENTRE,
+    P_CHASER,
+    P_CLOSE_FORCE,
+    P_CLOSING_DIST,
+    P_CONTACT_OMEGA,
+    P_CONTACT_ZETA,
+    P_DT,
+    P_LOCK_DIST,
+    P_LOCK_EA,
+    P_LOCK_ZETA,
+    P_M0,
+    P_M_DRY,
+    P_MAX_RADIUS,
+    P_MAX_SPEED,
+    P_MU_FRICTION,
+    P_N_NET,
+    P_PROP_RATE,
+    P_TARGET_BOUND,
+    P_TARGET_HALF_LENGTH,
+    P_TARGET_MASS,
+    P_TARGET_RADIUS,
+    P_TETHER_EA,
+    P_TETHER_ZETA,
+    P_THRUST,
+    P_WINCH_OFFSET_Z,
+    RUNNING,
+    S_BURN,
+    S_MAX_PEN,
+    S_PAYOUT,
+    S_STEP,
+    cylinder_distance,
+    net_com_distance,
+    quat_to_matrix,
+)
+
+
+@njit(cache=True)
+def _pull(pos, prev, inv_mass, a, b, rest, k, c, h, ox, oy, oz):
+    """One Gauss–Seidel pass of a tension-only compliant distance constraint between ``a`` and
+    ``b + (ox, oy, oz)``; returns the constraint impulse-length Δλ (≤ 0) applied."""
+    dx = pos[b, 0] + ox - pos[a, 0]
+    dy = pos[b, 1] + oy - pos[a, 1]
+    dz = pos[b, 2] + oz - pos[a, 2]
+    l2 = dx * dx + dy * dy + dz * dz
+    if l2 <= rest * rest:
+        return 0.0
+    l = math.sqrt(l2)
+    ex = dx / l
+    ey = dy / l
+    ez = dz / l
+    wa = inv_mass[a]
+    wb = inv_mass[b]
+    alpha = 1.0 / (k * h * h)
+    gamma = c / (k * h)
+    rel = ((pos[b, 0] - prev[b, 0]) - (pos[a, 0] - prev[a, 0])) * ex \
+        + ((pos[b, 1] - prev[b, 1]) - (pos[a, 1] - prev[a, 1])) * ey \
+        + ((pos[b, 2] - prev[b, 2]) - (pos[a, 2] - prev[a, 2])) * ez
+    dl = (-(l - rest) - gamma * rel) / ((1.0 + gamma) * (wa + wb) + alpha)
+    if dl >= 0.0:
+        return 0.0  # a thread never pushes
+    pos[a, 0] -= wa * dl * ex
+    pos[a, 1] -= wa * dl * ey
+    pos[a, 2] -= wa * dl * ez
+    pos[b, 0] += wb * dl * ex
+    pos[b, 1] += wb * dl * ey
+    pos[b, 2] += wb * dl * ez
+    return dl
+
+
+@njit(cache=True)
+def thread_coefficients(inv_mass, ti, tj, kk, cc, h, alpha, gamma, inv_den, first, last) -> None:
+    """Per-thread XPBD constants for threads ``first..last-1``: compliance α/h², damping γ and the
+    inverse of the constraint's effective-mass denominator (recomputed when a mass changes)."""
+    for e in range(first, last):
+        k = kk[e]
+        alpha[e] = 1.0 / (k * h * h)
+        gamma[e] = cc[e] / (k * h)
+        inv_den[e] = 1.0 / ((1.0 + gamma[e]) * (inv_mass[ti[e]] + inv_mass[tj[e]]) + alpha[e])
+
+
+@njit(cache=True)
+def solve_threads(pos, prev, inv_mass, ti, tj, l0, gamma, inv_den) -> None:
+    """One Gauss–Seidel pass over all threads (the loop lives here so the arrays cross one call)."""
+    for e in range(ti.shape[0]):
+        a = ti[e]
+        b = tj[e]
+        dx = pos[b, 0] - pos[a, 0]
+        dy = pos[b, 1] - pos[a, 1]
+        dz = pos[b, 2] - pos[a, 2]
+        l2 = dx * dx + dy * dy + dz * dz
+        rest = l0[e]
+        if l2 <= rest * rest:
+            continue
+        l = math.sqrt(l2)
+        il = 1.0 / l
+        ex = dx * il
+        ey = dy * il
+        ez = dz * il
+        rel = ((pos[b, 0] - prev[b, 0]) - (pos[a, 0] - prev[a, 0])) * ex \
+            + ((pos[b, 1] - prev[b, 1]) - (pos[a, 1] - prev[a, 1])) * ey \
+            + ((pos[b, 2] - prev[b, 2]) - (pos[a, 2] - prev[a, 2])) * ez
+        dl = (rest - l - gamma[e] * rel) * inv_den[e]
+        if dl >= 0.0:
+            continue  # a thread never pushes
+        ca = inv_mass[a] * dl
+        cb = inv_mass[b] * dl
+        pos[a, 0] -= ca * ex
+        pos[a, 1] -= ca * ey
+        pos[a, 2] -= ca * ez
+        pos[b, 0] += cb * ex
+        pos[b, 1] += cb * ey
+        pos[b, 2] += cb * ez
+
+
+@njit(cache=True)
+def advance_fast(
+    pos, vel, mass, radius, force,
+    ti, tj, l0, kk, cc,
+    ring, locked, lock_len, lock_k, lock_c, lock_step,
+    tx, tv, tq, tw, t_inertia,
+    thrust_dir, st, p,
+    n_steps, burning, closing, tether_locked, stop_at_closing_distance,
+):
+    """XPBD counterpart of :func:`ocnet.sim.kernels.advance` (same arguments, flags and returns)."""
+    h = p[P_DT]
+    n_net = int(p[P_N_NET])
+    centre = int(p[P_CENTRE])
+    chaser = int(p[P_CHASER])
+    n_bodies = pos.shape[0]
+    n_mu_end = n_net + 4
+    prev = np.empty_like(pos)
+    inv_mass = np.empty(n_bodies)
+    R = np.empty((3, 3))
+    Rn = np.empty((3, 3))
+    w_world = np.empty(3)
+    t_imp = np.empty(3)
+    t_ang = np.empty(3)
+    Rc = p[P_TARGET_RADIUS]
+    H = p[P_TARGET_HALF_LENGTH]
+    om = p[P_CONTACT_OMEGA]
+    gamma_c = 2.0 * p[P_CONTACT_ZETA] / (om * h)
+    mu = p[P_MU_FRICTION]
+    bound = p[P_TARGET_BOUND] + p[P_MAX_RADIUS]
+    bound2 = bound * bound
+    mt = p[P_TARGET_MASS]
+    vmax2 = p[P_MAX_SPEED] * p[P_MAX_SPEED]
+    wz_off = p[P_WINCH_OFFSET_Z]
+    pos_f = pos.reshape(-1)
+    vel_f = vel.reshape(-1)
+    prev_f = prev.reshape(-1)
+    n_flat = pos_f.shape[0]
+    n_thr = ti.shape[0]
+    alpha_t = np.empty(n_thr)
+    gamma_t = np.empty(n_thr)
+    inv_den = np.empty(n_thr)
+    for i in range(n_bodies):
+        inv_mass[i] = 1.0 / mass[i]
+    thread_coefficients(inv_mass, ti, tj, kk, cc, h, alpha_t, gamma_t, inv_den, 0, n_thr)
+    for step in range(n_steps):
+        if burning:  # the MUs' masses fall: refresh them and their corner threads (the last four)
+            for i in range(n_net, n_mu_end):
+                inv_mass[i] = 1.0 / mass[i]
+            thread_coefficients(inv_mass, ti, tj, kk, cc, h, alpha_t, gamma_t, inv_den, n_thr - 4, n_thr)
+
+        # ---- explicit soft forces, straight into the velocities: thrust and the closing pull
+        if burning:
+            F = p[P_THRUST]
+            for k_mu in range(4):
+                i = n_net + k_mu
+                g = h * F * inv_mass[i]
+                vel[i, 0] += g * thrust_dir[k_mu, 0]
+                vel[i, 1] += g * thrust_dir[k_mu, 1]
+                vel[i, 2] += g * thrust_dir[k_mu, 2]
+        if closing:
+            n_ring = ring.shape[0]
+            for q in range(n_ring):
+                if locked[q]:
+                    continue
+                a = ring[q]
+                b = ring[(q + 1) % n_ring]
+                dx = pos[b, 0] - pos[a, 0]
+                dy = pos[b, 1] - pos[a, 1]
+                dz = pos[b, 2] - pos[a, 2]
+                l = math.sqrt(dx * dx + dy * dy + dz * dz)
+                if l > 0.0:
+                    f = h * p[P_CLOSE_FORCE] / l
+                    vel[a, 0] += f * dx * inv_mass[a]
+                    vel[a, 1] += f * dy * inv_mass[a]
+                    vel[a, 2] += f * dz * inv_mass[a]
+                    vel[b, 0] -= f * dx * inv_mass[b]
+                    vel[b, 1] -= f * dy * inv_mass[b]
+                    vel[b, 2] -= f * dz * inv_mass[b]
+
+        # ---- predict (flat loop: vectorised)
+        for k in range(n_flat):
+            prev_f[k] = pos_f[k]
+            pos_f[k] += h * vel_f[k]
+        # the target moves first (its velocity from the previous step's impulses), then the
+        # spheres are projected out of it at its new pose
+        quat_to_matrix(tq, R)
+        for a in range(3):
+            w_world[a] = R[a, 0] * tw[0] + R[a, 1] * tw[1] + R[a, 2] * tw[2]
+            tx[a] += h * tv[a]
+        qw, qx, qy, qz = tq[0], tq[1], tq[2], tq[3]
+        hh = 0.5 * h
+        tq[0] = qw + hh * (-qx * tw[0] - qy * tw[1] - qz * tw[2])
+        tq[1] = qx + hh * (qw * tw[0] + qy * tw[2] - qz * tw[1])
+        tq[2] = qy + hh * (qw * tw[1] + qz * tw[0] - qx * tw[2])
+        tq[3] = qz + hh * (qw * tw[2] + qx * tw[1] - qy * tw[0])
+        qn = math.sqrt(tq[0] * tq[0] + tq[1] * tq[1] + tq[2] * tq[2] + tq[3] * tq[3])
+        for a in range(4):
+            tq[a] /= qn
+        quat_to_matrix(tq, Rn)
+
+        # ---- constraints, one Gauss–Seidel pass: threads, locked links, tether
+        solve_threads(pos, prev, inv_mass, ti, tj, l0, gamma_t, inv_den)
+        if closing:
+            n_ring = ring.shape[0]
+            for q in range(n_ring):
+                if locked[q]:
+                    _pull(pos, prev, inv_mass, ring[q], ring[(q + 1) % n_ring], lock_len[q], lock_k[q],
+                          lock_c[q], h, 0.0, 0.0, 0.0)
+        dx = pos[centre, 0] - pos[chaser, 0]
+        dy = pos[centre, 1] - pos[chaser, 1]
+        dz = pos[centre, 2] - (pos[chaser, 2] + wz_off)
+        l_t = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if tether_locked:
+            s = st[S_PAYOUT]
+            k = p[P_TETHER_EA] / max(s, 1.0)
+            mred = mass[centre] * mass[chaser] / (mass[centre] + mass[chaser])
+            c = 2.0 * p[P_TETHER_ZETA] * math.sqrt(k * mred)
+            _pull(pos, prev, inv_mass, chaser, centre, s, k, c, h, 0.0, 0.0, -wz_off)
+        elif l_t > st[S_PAYOUT]:
+            st[S_PAYOUT] = l_t
+
+        # ---- contact: compliant non-penetration + positional Coulomb friction
+        t_imp[:] = 0.0
+        t_ang[:] = 0.0
+        for i in range(n_bodies):
+            r = radius[i]
+            if r <= 0.0:
+                continue
+            rx = pos[i, 0] - tx[0]
+            ry = pos[i, 1] - tx[1]
+            rz = pos[i, 2] - tx[2]
+            if rx * rx + ry * ry + rz * rz > bound2:
+                continue
+            lx = Rn[0, 0] * rx + Rn[1, 0] * ry + Rn[2, 0] * rz
+            ly = Rn[0, 1] * rx + Rn[1, 1] * ry + Rn[2, 1] * rz
+            lz = Rn[0, 2] * rx + Rn[1, 2] * ry + Rn[2, 2] * rz
+            dist, nx, ny, nz = cylinder_distance(lx, ly, lz, Rc, H)
+            pen = r - dist
+            if pen <= 0.0:
+                continue
+            wx = Rn[0, 0] * nx + Rn[0, 1] * ny + Rn[0, 2] * nz
+            wy = Rn[1, 0] * nx + Rn[1, 1] * ny + Rn[1, 2] * nz
+            wz = Rn[2, 0] * nx + Rn[2, 1] * ny + Rn[2, 2] * nz
+            # this step's motion of the body relative to the target's material point
+            mpx = h * (tv[0] + w_world[1] * rz - w_world[2] * ry)
+            mpy = h * (tv[1] + w_world[2] * rx - w_world[0] * rz)
+            mpz = h * (tv[2] + w_world[0] * ry - w_world[1] * rx)
+            ux = (pos[i, 0] - prev[i, 0]) - mpx
+            uy = (pos[i, 1] - prev[i, 1]) - mpy
+            uz = (pos[i, 2] - prev[i, 2]) - mpz
+            un = ux * wx + uy * wy + uz * wz
+            w_i = inv_mass[i]
+            alpha = w_i / (om * om * h * h)  # compliance 1/(m ω²) over h²
+            dl = (pen - gamma_c * un) / ((1.0 + gamma_c) * w_i + alpha)
+            if dl <= 0.0:
+                if pen > st[S_MAX_PEN]:
+                    st[S_MAX_PEN] = pen
+                continue
+            dn = w_i * dl  # normal correction (m)
+            if pen - dn > st[S_MAX_PEN]:  # penetration left after the projection
+                st[S_MAX_PEN] = pen - dn
+            cx = dn * wx
+            cy = dn * wy
+            cz = dn * wz
+            # friction: cancel the tangential slip, up to mu times the normal correction
+            tx_ = ux - un * wx
+            ty_ = uy - un * wy
+            tz_ = uz - un * wz
+            slip = math.sqrt(tx_ * tx_ + ty_ * ty_ + tz_ * tz_)
+            if slip > 1e-15 and mu > 0.0:
+                scale = 1.0 if slip <= mu * dn else mu * dn / slip
+                cx -= scale * tx_
+                cy -= scale * ty_
+                cz -= scale * tz_
+            pos[i, 0] += cx
+            pos[i, 1] += cy
+            pos[i, 2] += cz
+            # opposite impulse on the target, applied at the body's position
+            m = mass[i]
+            jx = -m * cx / h
+            jy = -m * cy / h
+            jz = -m * cz / h
+            t_imp[0] += jx
+            t_imp[1] += jy
+            t_imp[2] += jz
+            t_ang[0] += ry * jz - rz * jy
+            t_ang[1] += rz * jx - rx * jz
+            t_ang[2] += rx * jy - ry * jx
+
+        # ---- velocities from positions; the target takes the contact impulses
+        inv_h = 1.0 / h
+        for k in range(n_flat):
+            vel_f[k] = (pos_f[k] - prev_f[k]) * inv_h
+        for a in range(3):
+            tv[a] += t_imp[a] / mt
+        tb0 = Rn[0, 0] * t_ang[0] + Rn[1, 0] * t_ang[1] + Rn[2, 0] * t_ang[2]
+        tb1 = Rn[0, 1] * t_ang[0] + Rn[1, 1] * t_ang[1] + Rn[2, 1] * t_ang[2]
+        tb2 = Rn[0, 2] * t_ang[0] + Rn[1, 2] * t_ang[1] + Rn[2, 2] * t_ang[2]
+        I0, I1, I2 = t_inertia[0], t_inertia[1], t_inertia[2]
+        w0, w1, w2 = tw[0], tw[1], tw[2]
+        tw[0] += (tb0 - h * (I2 - I1) * w1 * w2) / I0
+        tw[1] += (tb1 - h * (I0 - I2) * w2 * w0) / I1
+        tw[2] += (tb2 - h * (I1 - I0) * w0 * w1) / I2
+
+        # ---- closing locks (after the solve, on the new positions)
+        if closing:
+            n_ring = ring.shape[0]
+            for q in range(n_ring):
+                if locked[q]:
+                    continue
+                a = ring[q]
+                b = ring[(q + 1) % n_ring]
+                dx = pos[b, 0] - pos[a, 0]
+                dy = pos[b, 1] - pos[a, 1]
+                dz = pos[b, 2] - pos[a, 2]
+                l = math.sqrt(dx * dx + dy * dy + dz * dz)
+                if l < p[P_LOCK_DIST]:
+                    locked[q] = 1
+                    lock_len[q] = l
+                    lock_k[q] = p[P_LOCK_EA] / p[P_LOCK_DIST]
+                    mred = mass[a] * mass[b] / (mass[a] + mass[b])
+                    lock_c[q] = 2.0 * p[P_LOCK_ZETA] * math.sqrt(lock_k[q] * mred)
+                    lock_step[q] = st[S_STEP] + step
+
+        # ---- propellant
+        if burning:
+            st[S_BURN] += h
+            m_now = p[P_M0] - p[P_PROP_RATE] * st[S_BURN]
+            if m_now < p[P_M_DRY]:
+                m_now = p[P_M_DRY]
+            for k_mu in range(4):
+                mass[n_net + k_mu] = m_now
+
+        if step % 50 == 49:
+            for i in range(n_bodies):
+                v2 = vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1] + vel[i, 2] * vel[i, 2]
+                if not (v2 <= vmax2):
+                    st[S_STEP] += step + 1
+                    return DIVERGED, step + 1
+        if burning and stop_at_closing_distance:
+            if net_com_distance(pos, mass, n_mu_end, tx) <= p[P_CLOSING_DIST]:
+                st[S_STEP] += step + 1
+                return CLOSING_DISTANCE_REACHED, step + 1
+    st[S_STEP] += n_steps
+    return RUNNING, n_steps

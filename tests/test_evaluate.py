@@ -1,0 +1,85 @@
+"""``ocnet evaluate``: the robustness campaign, its files, and resuming a killed run."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from ocnet.campaign import z_offsets
+from ocnet.runs import read_jsonl
+
+OCNET = [sys.executable, "-m", "ocnet.cli", "evaluate"]
+
+
+def _run(*args, check=True):
+    res = subprocess.run([*OCNET, *args], capture_output=True, text=True, timeout=600)
+    if check:
+        assert res.returncode == 0, res.stderr
+    return res
+
+
+def _strip(rec):
+    out = dict(rec)
+    out["outcome"] = {k: v for k, v in rec["outcome"].items() if k not in ("wall_time_s", "deployment_cached")}
+    return out
+
+
+def test_campaign_json_files_and_noise(tmp_path):
+    out = tmp_path / "ev"
+    res = _run("--samples", "6", "--seed", "3", "--workers", "2", "--json", "--out", str(out))
+    summary = json.loads(res.stdout)
+    assert summary["samples"] == 6 and 0 <= summary["successes"] <= 6
+    assert summary["success_rate"] == summary["successes"] / 6
+    assert summary["mean_fuel_per_mu_kg"] > 0
+    recs = read_jsonl(out / "evaluations.jsonl")
+    assert sorted(r["index"] for r in recs) == list(range(6))
+    zs = {r["index"]: r["z_offset_m"] for r in recs}
+    assert np.allclose([zs[i] for i in range(6)], z_offsets(6, 3))
+    assert all(-5.0 <= z <= 5.0 for z in zs.values())
+    for name in ("manifest.json", "scenario.toml", "summary.json", "captures_vs_z.png", "distributions.png"):
+        assert (out / name).stat().st_size > 0
+    assert json.loads((out / "manifest.json").read_text())["seed"] == 3
+
+
+def test_killed_campaign_resumes_without_repeating_or_losing(tmp_path):
+    full = tmp_path / "full"
+    _run("--samples", "8", "--seed", "5", "--workers", "1", "--no-plot", "--out", str(full))
+    part = tmp_path / "part"
+    proc = subprocess.Popen([*OCNET, "--samples", "8", "--seed", "5", "--workers", "1", "--no-plot",
+                             "--out", str(part)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    log = part / "evaluations.jsonl"
+    deadline = time.time() + 300
+    while time.time() < deadline:
+        if log.exists() and len(read_jsonl(log)) >= 3:
+            break
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = read_jsonl(log)
+    assert 3 <= len(before) < 8, "the kill should land mid-campaign"
+    res = _run("--samples", "8", "--seed", "5", "--workers", "1", "--no-plot", "--out", str(part), "--resume", "--json")
+    summary = json.loads(res.stdout)
+    assert summary["resumed_from"] == len(before)
+    after = read_jsonl(log)
+    assert sorted(r["index"] for r in after) == list(range(8))  # nothing repeated, nothing lost
+    assert after[: len(before)] == before  # finished records untouched
+    by_index = {r["index"]: _strip(r) for r in after}
+    assert [by_index[i] for i in range(8)] == [_strip(r) for r in sorted(read_jsonl(full / "evaluations.jsonl"),
+                                                                         key=lambda r: r["index"])]
+
+
+def test_resume_refuses_other_settings_and_reuse_needs_resume(tmp_path):
+    out = tmp_path / "ev"
+    _run("--samples", "2", "--seed", "1", "--workers", "1", "--no-plot", "--out", str(out))
+    res = _run("--samples", "2", "--seed", "2", "--out", str(out), "--resume", check=False)
+    assert res.returncode == 2 and "--resume (seed)" in res.stderr
+    res = _run("--samples", "2", "--seed", "1", "--out", str(out), check=False)
+    assert res.returncode == 2 and "--resume" in res.stderr
+    res = _run("--samples", "0", "--out", str(tmp_path / "x"), check=False)
+    assert res.returncode == 2 and "--samples" in res.stderr

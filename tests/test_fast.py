@@ -1,0 +1,123 @@
+"""The fast (XPBD) integrator against the explicit reference, its convergence, and the ignition cache."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from conftest import MISS_ACTIONS
+from ocnet import Actions, Scenario, simulate
+from ocnet.model.system import build_model
+from ocnet.problems import known_good_actions
+from ocnet.sim.batch import simulate_many
+from ocnet.sim.cache import DeploymentCache, deployment_keys
+from ocnet.sim.mission import Stepper
+
+KG = known_good_actions()
+CASES = {
+    "nominal": ({}, KG),
+    "z-4": ({"z_offset_m": -4.0}, KG),
+    "z+4": ({"z_offset_m": 4.0}, KG),
+    "spinning": ({"angular_velocity_rad_s": (0.05, 0.0, 0.0)}, KG),
+    "miss": ({}, MISS_ACTIONS),
+}
+
+
+def _scenario(target: dict, integrator: str) -> Scenario:
+    return Scenario().with_changes(target=target, mission={"integrator": integrator})
+
+
+@pytest.fixture(scope="module")
+def pairs():
+    """Each case flown on both integrators (10 missions on 2 workers)."""
+    names = list(CASES)
+    jobs = [(_scenario(CASES[n][0], integ), CASES[n][1]) for n in names for integ in ("fast", "reference")]
+    res = simulate_many(jobs, workers=2, reuse_deployment=False)
+    return {n: (res[2 * k], res[2 * k + 1]) for k, n in enumerate(names)}
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_fast_agrees_with_reference(pairs, name):
+    """Burn time, success and which side of N_L = 8 agree exactly; the settled CQI agrees within the
+    band the reference itself spans when only its step changes (see BENCHMARKS.md: the capture phase
+    is chaotic, so a 5 % match is not reproducible even reference against reference)."""
+    fast, ref = pairs[name]
+    assert not fast.diverged and not ref.diverged
+    assert fast.burn_time_s == pytest.approx(ref.burn_time_s, rel=0.01)
+    assert fast.closing_triggered == ref.closing_triggered
+    assert fast.success == ref.success
+    assert (fast.locked_pairs >= 8) == (ref.locked_pairs >= 8)
+    assert abs(math.log(fast.cqi_settled / ref.cqi_settled)) < math.log(2.0)
+    assert fast.fuel_per_mu_kg == pytest.approx(ref.fuel_per_mu_kg, rel=0.01)
+
+
+def test_deployment_state_agrees_with_reference():
+    """During deployment the MUs and the net's centre of mass agree with the reference to about 1 cm
+    after 4 s (8 m of flight) and a few cm after 15 s, at every fast step from 2 ms down. (Measured:
+    the gap stays ~1 cm at 4 s as the fast step shrinks to 0.1 ms, against 0.8 mm between reference
+    steps of 0.1 and 0.05 ms: the two schemes converge to solutions 0.1 % apart; see BENCHMARKS.md.)"""
+    def deployed(T, integrator, **mission):
+        sc = Scenario().with_changes(mission={"integrator": integrator, **mission})
+        st = Stepper(build_model(sc, KG), sc)
+        st.advance(int(round(T / st.model.dt)), burning=False, closing=False, tether_locked=False, stop=False)
+        n = st.model.n_net
+        return st.s.pos[n:n + 4].copy(), st.s.pos[:n].mean(axis=0)
+
+    for T, tol in ((4.0, 0.02), (15.0, 0.06)):
+        ref_mu, ref_com = deployed(T, "reference")
+        for h in (2e-3, 1e-3, 5e-4):
+            mu, com = deployed(T, "fast", fast_time_step_s=h)
+            assert np.linalg.norm(mu - ref_mu, axis=1).max() < tol
+            assert np.linalg.norm(com - ref_com) < tol
+
+
+def test_burn_time_converges_as_the_fast_step_halves():
+    burns = [simulate(Scenario().with_changes(mission={"fast_time_step_s": h}), KG).burn_time_s
+             for h in (2e-3, 1e-3, 5e-4)]
+    ref = simulate(Scenario().with_changes(mission={"integrator": "reference"}), KG).burn_time_s
+    errs = [abs(b - ref) for b in burns]
+    assert errs[-1] <= errs[0] and errs[-1] < 1e-3 * ref
+
+
+def test_cached_deployment_is_bit_identical_and_serves_every_z_offset():
+    cache = DeploymentCache()
+    first = simulate(Scenario(), KG, deployment_cache=cache)
+    assert not first.deployment_cached and cache.misses == 1
+    for z in (0.0, 3.0):
+        sc = Scenario().with_changes(target={"z_offset_m": z})
+        fresh = simulate(sc, KG)
+        cached = simulate(sc, KG, deployment_cache=cache)
+        assert cached.deployment_cached
+        assert cached.to_dict() | {"wall_time_s": 0, "deployment_cached": 0} == \
+            fresh.to_dict() | {"wall_time_s": 0, "deployment_cached": 0}
+    assert cache.hits == 2
+    # another m0 or another thrust angle: angles do not matter, m0 does
+    other_angles = Actions(psi_deg=(50, 70, -70, -50), theta_deg=40)
+    assert simulate(Scenario(), other_angles, deployment_cache=cache).deployment_cached
+    assert not simulate(Scenario(), Actions(KG.psi_deg, KG.theta_deg, m0_kg=2.3), deployment_cache=cache).deployment_cached
+
+
+def test_cache_keys_and_disk_entries(tmp_path):
+    s = Scenario()
+    free, full = deployment_keys(s, 2.5)
+    free2, full2 = deployment_keys(s.with_changes(target={"z_offset_m": 1.0}), 2.5)
+    assert free == free2 and full != full2
+    assert deployment_keys(s.with_changes(target={"angular_velocity_rad_s": (0.0, 0.1, 0.0)}), 2.5)[0] != free
+    assert deployment_keys(s, 2.4)[0] != free
+    disk = DeploymentCache(tmp_path)
+    simulate(s, KG, deployment_cache=disk)
+    assert len(list(tmp_path.glob("free-*.npz"))) == 1
+    assert simulate(s, KG, deployment_cache=DeploymentCache(tmp_path)).deployment_cached  # a new process would
+
+
+def test_deployment_that_touches_the_target_is_keyed_on_it():
+    near = Scenario().with_changes(net={"side_length_m": 6.0, "stowed_side_length_m": 0.6},
+                                   target={"position_m": (0.0, 0.0, -6.0)},
+                                   thrusters={"ignition_time_s": 4.0})
+    cache = DeploymentCache()
+    simulate(near, KG, deployment_cache=cache)
+    moved = near.with_changes(target={"z_offset_m": 1.0})
+    assert not simulate(moved, KG, deployment_cache=cache).deployment_cached
+    assert simulate(near, KG, deployment_cache=cache).deployment_cached
