@@ -96,3 +96,49 @@ def test_coulomb_friction_decelerates_sliding_at_mu_g():
 def test_capture_penetration_is_bounded(capture):
     # deepest penetration of any node or MU over the whole mission, against the 5 cm node radius
     assert 0.0 < capture.max_penetration_m < 0.5 * 0.05
+
+
+def _ball_xpbd(pos, vel, p, t_end, push=(0.0, 0.0, 0.0), h=1e-3, mass=0.01):
+    """The same sphere on the fast integrator's contact projection (XPBD step of length h)."""
+    from ocnet.sim.xpbd import project_contacts
+
+    x = np.array([pos], float)
+    v = np.array([vel], float)
+    m = np.array([mass])
+    w = 1.0 / m
+    r = np.array([0.05])
+    R = np.eye(3)
+    zero = np.zeros(3)
+    ti, ta = np.zeros(3), np.zeros(3)
+    hist, deepest = [], 0.0
+    for _ in range(int(round(t_end / h))):
+        prev = x.copy()
+        v += h * np.asarray(push) / mass
+        x += h * v
+        ti[:] = 0.0
+        ta[:] = 0.0
+        deepest = max(deepest, project_contacts(x, prev, m, w, r, zero, zero, R, zero, p, h, ti, ta))
+        dv = (x - prev) / h - v
+        v = (x - prev) / h
+        hist.append((x[0].copy(), v[0].copy(), ti.copy(), m[0] * dv[0]))
+    return hist, deepest
+
+
+def test_fast_contact_impact_and_reaction():
+    speed = 10.0
+    hist, deepest = _ball_xpbd((0.0, 0.0, -(R_CYL + 0.06)), (0.0, 0.0, speed), _params(friction=0.0), 0.05)
+    assert deepest < 0.5 * 0.05
+    v_out = -hist[-1][1][2]
+    assert 0.0 < v_out < 0.5 * speed  # a damped bounce, not a reflection
+    for _, _, imp, dp in hist:  # the target gets exactly the opposite impulse
+        assert np.allclose(imp, -dp, atol=1e-12)
+
+
+def test_fast_contact_friction_decelerates_sliding_at_mu_g():
+    g, mu, m = 10.0, 0.3, 0.01
+    start = (0.0, 0.0, -(R_CYL + 0.05))
+    hist, _ = _ball_xpbd(start, (0.0, 2.0, 0.0), _params(friction=mu), 0.4, push=(0.0, 0.0, m * g), mass=m)
+    vy = np.array([h[1][1] for h in hist])
+    t = (np.arange(len(vy)) + 1) * 1e-3
+    slope = np.polyfit(t[50:], vy[50:], 1)[0]
+    assert slope == pytest.approx(-mu * g, rel=0.03)

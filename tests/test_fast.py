@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -40,17 +38,40 @@ def pairs():
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_fast_agrees_with_reference(pairs, name):
-    """Burn time, success and which side of N_L = 8 agree exactly; the settled CQI agrees within the
-    band the reference itself spans when only its step changes (see BENCHMARKS.md: the capture phase
-    is chaotic, so a 5 % match is not reproducible even reference against reference)."""
+    """Scenario by scenario, what the approach decides agrees tightly: burn time, fuel, whether the
+    closing distance was reached; captures stay captures with N_L >= 8 and the miss stays a miss.
+    (The settled CQI of one scenario is not compared to a tolerance: the capture phase is chaotic and
+    the reference disagrees with itself by up to 340 % when only its step changes; see BENCHMARKS.md.
+    Its distribution is compared in the next test.)"""
     fast, ref = pairs[name]
     assert not fast.diverged and not ref.diverged
     assert fast.burn_time_s == pytest.approx(ref.burn_time_s, rel=0.01)
-    assert fast.closing_triggered == ref.closing_triggered
-    assert fast.success == ref.success
-    assert (fast.locked_pairs >= 8) == (ref.locked_pairs >= 8)
-    assert abs(math.log(fast.cqi_settled / ref.cqi_settled)) < math.log(2.0)
     assert fast.fuel_per_mu_kg == pytest.approx(ref.fuel_per_mu_kg, rel=0.01)
+    assert fast.closing_triggered == ref.closing_triggered
+    if name == "miss":
+        assert not fast.success and not ref.success
+        assert fast.cqi_settled > 20 and ref.cqi_settled > 20
+    else:
+        assert fast.locked_pairs >= 8 and ref.locked_pairs >= 8
+        assert fast.cqi_settled < 2.5 * 1.5 and ref.cqi_settled < 2.5 * 1.5
+
+
+def test_fast_and_reference_capture_statistics_agree():
+    """Over eight noisy targets, the two integrators give the same capture statistics."""
+    from ocnet.campaign import z_offsets
+
+    zs = z_offsets(8, seed=11)
+    jobs = [(Scenario().with_changes(target={"z_offset_m": float(z)}, mission={"integrator": integ}), KG)
+            for integ in ("fast", "reference") for z in zs]
+    res = simulate_many(jobs, workers=2)
+    fast, ref = res[:8], res[8:]
+    assert abs(sum(o.success for o in fast) - sum(o.success for o in ref)) <= 2
+    cf = np.median([o.cqi_settled for o in fast])
+    cr = np.median([o.cqi_settled for o in ref])
+    assert 1 / 1.5 < cf / cr < 1.5
+    assert abs(np.mean([o.locked_pairs for o in fast]) - np.mean([o.locked_pairs for o in ref])) < 1.5
+    for f, r in zip(fast, ref):
+        assert f.burn_time_s == pytest.approx(r.burn_time_s, rel=0.01)
 
 
 def test_deployment_state_agrees_with_reference():

@@ -48,6 +48,7 @@ from .kernels import (
     P_MU_FRICTION,
     P_N_NET,
     P_PROP_RATE,
+    P_SLIP_SPEED,
     P_TARGET_BOUND,
     P_TARGET_HALF_LENGTH,
     P_TARGET_MASS,
@@ -65,6 +66,12 @@ from .kernels import (
     net_com_distance,
     quat_to_matrix,
 )
+
+
+# LLVM may contract to FMA, reassociate and use approximate reciprocals / sqrt in the two hot loops
+# (≈ 1.6x on them); NaN and infinity keep their meaning, so a blow-up still reaches the divergence
+# check. The reference kernels stay strict IEEE.
+_FAST_MATH = {"contract", "reassoc", "arcp", "afn"}
 
 
 @njit(cache=True)
@@ -111,7 +118,7 @@ def thread_coefficients(inv_mass, ti, tj, kk, cc, h, alpha, gamma, inv_den, firs
         inv_den[e] = 1.0 / ((1.0 + gamma[e]) * (inv_mass[ti[e]] + inv_mass[tj[e]]) + alpha[e])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST_MATH)
 def solve_threads(pos, prev, inv_mass, ti, tj, l0, gamma, inv_den) -> None:
     """One Gauss–Seidel pass over all threads (the loop lives here so the arrays cross one call)."""
     for e in range(ti.shape[0]):
@@ -145,6 +152,88 @@ def solve_threads(pos, prev, inv_mass, ti, tj, l0, gamma, inv_den) -> None:
         pos[b, 2] += cb * ez
 
 
+@njit(cache=True, fastmath=_FAST_MATH)
+def project_contacts(pos, prev, mass, inv_mass, radius, tx, tv, Rn, w_world, p, h, t_imp, t_ang) -> float:
+    """Project every sphere out of the target (compliant, damped) with Coulomb friction.
+
+    ``pos`` are the predicted positions, ``prev`` those at the start of the step, ``Rn`` the target's
+    rotation at its new pose. The opposite impulses are added to ``t_imp`` / ``t_ang`` (about the
+    target's centre, at each body's position). Returns the deepest penetration left after projection.
+    """
+    Rc = p[P_TARGET_RADIUS]
+    H = p[P_TARGET_HALF_LENGTH]
+    om = p[P_CONTACT_OMEGA]
+    gamma_c = 2.0 * p[P_CONTACT_ZETA] / (om * h)
+    mu = p[P_MU_FRICTION]
+    vslip = p[P_SLIP_SPEED]
+    bound = p[P_TARGET_BOUND] + p[P_MAX_RADIUS]
+    bound2 = bound * bound
+    deepest = 0.0
+    for i in range(pos.shape[0]):
+        r = radius[i]
+        if r <= 0.0:
+            continue
+        rx = pos[i, 0] - tx[0]
+        ry = pos[i, 1] - tx[1]
+        rz = pos[i, 2] - tx[2]
+        if rx * rx + ry * ry + rz * rz > bound2:
+            continue
+        lx = Rn[0, 0] * rx + Rn[1, 0] * ry + Rn[2, 0] * rz
+        ly = Rn[0, 1] * rx + Rn[1, 1] * ry + Rn[2, 1] * rz
+        lz = Rn[0, 2] * rx + Rn[1, 2] * ry + Rn[2, 2] * rz
+        dist, nx, ny, nz = cylinder_distance(lx, ly, lz, Rc, H)
+        pen = r - dist
+        if pen <= 0.0:
+            continue
+        wx = Rn[0, 0] * nx + Rn[0, 1] * ny + Rn[0, 2] * nz
+        wy = Rn[1, 0] * nx + Rn[1, 1] * ny + Rn[1, 2] * nz
+        wz = Rn[2, 0] * nx + Rn[2, 1] * ny + Rn[2, 2] * nz
+        # this step's motion of the body relative to the target's material point
+        mpx = h * (tv[0] + w_world[1] * rz - w_world[2] * ry)
+        mpy = h * (tv[1] + w_world[2] * rx - w_world[0] * rz)
+        mpz = h * (tv[2] + w_world[0] * ry - w_world[1] * rx)
+        ux = (pos[i, 0] - prev[i, 0]) - mpx
+        uy = (pos[i, 1] - prev[i, 1]) - mpy
+        uz = (pos[i, 2] - prev[i, 2]) - mpz
+        un = ux * wx + uy * wy + uz * wz
+        w_i = inv_mass[i]
+        alpha = w_i / (om * om * h * h)  # compliance 1/(m ω²) over h²
+        dl = (pen - gamma_c * un) / ((1.0 + gamma_c) * w_i + alpha)
+        if dl <= 0.0:  # separating fast enough: no push (contact never pulls)
+            deepest = max(deepest, pen)
+            continue
+        dn = w_i * dl  # normal correction (m)
+        deepest = max(deepest, pen - dn)
+        cx = dn * wx
+        cy = dn * wy
+        cz = dn * wz
+        tx_ = ux - un * wx
+        ty_ = uy - un * wy
+        tz_ = uz - un * wz
+        slip = math.sqrt(tx_ * tx_ + ty_ * ty_ + tz_ * tz_)
+        if slip > 1e-15 and mu > 0.0:
+            # the reference's law: Coulomb, scaled down linearly below the slip speed
+            limit = mu * dn * min(1.0, slip / (h * vslip))
+            scale = 1.0 if slip <= limit else limit / slip
+            cx -= scale * tx_
+            cy -= scale * ty_
+            cz -= scale * tz_
+        pos[i, 0] += cx
+        pos[i, 1] += cy
+        pos[i, 2] += cz
+        m = mass[i]
+        jx = -m * cx / h
+        jy = -m * cy / h
+        jz = -m * cz / h
+        t_imp[0] += jx
+        t_imp[1] += jy
+        t_imp[2] += jz
+        t_ang[0] += ry * jz - rz * jy
+        t_ang[1] += rz * jx - rx * jz
+        t_ang[2] += rx * jy - ry * jx
+    return deepest
+
+
 @njit(cache=True)
 def advance_fast(
     pos, vel, mass, radius, force,
@@ -168,13 +257,6 @@ def advance_fast(
     w_world = np.empty(3)
     t_imp = np.empty(3)
     t_ang = np.empty(3)
-    Rc = p[P_TARGET_RADIUS]
-    H = p[P_TARGET_HALF_LENGTH]
-    om = p[P_CONTACT_OMEGA]
-    gamma_c = 2.0 * p[P_CONTACT_ZETA] / (om * h)
-    mu = p[P_MU_FRICTION]
-    bound = p[P_TARGET_BOUND] + p[P_MAX_RADIUS]
-    bound2 = bound * bound
     mt = p[P_TARGET_MASS]
     vmax2 = p[P_MAX_SPEED] * p[P_MAX_SPEED]
     wz_off = p[P_WINCH_OFFSET_Z]
@@ -269,70 +351,9 @@ def advance_fast(
         # ---- contact: compliant non-penetration + positional Coulomb friction
         t_imp[:] = 0.0
         t_ang[:] = 0.0
-        for i in range(n_bodies):
-            r = radius[i]
-            if r <= 0.0:
-                continue
-            rx = pos[i, 0] - tx[0]
-            ry = pos[i, 1] - tx[1]
-            rz = pos[i, 2] - tx[2]
-            if rx * rx + ry * ry + rz * rz > bound2:
-                continue
-            lx = Rn[0, 0] * rx + Rn[1, 0] * ry + Rn[2, 0] * rz
-            ly = Rn[0, 1] * rx + Rn[1, 1] * ry + Rn[2, 1] * rz
-            lz = Rn[0, 2] * rx + Rn[1, 2] * ry + Rn[2, 2] * rz
-            dist, nx, ny, nz = cylinder_distance(lx, ly, lz, Rc, H)
-            pen = r - dist
-            if pen <= 0.0:
-                continue
-            wx = Rn[0, 0] * nx + Rn[0, 1] * ny + Rn[0, 2] * nz
-            wy = Rn[1, 0] * nx + Rn[1, 1] * ny + Rn[1, 2] * nz
-            wz = Rn[2, 0] * nx + Rn[2, 1] * ny + Rn[2, 2] * nz
-            # this step's motion of the body relative to the target's material point
-            mpx = h * (tv[0] + w_world[1] * rz - w_world[2] * ry)
-            mpy = h * (tv[1] + w_world[2] * rx - w_world[0] * rz)
-            mpz = h * (tv[2] + w_world[0] * ry - w_world[1] * rx)
-            ux = (pos[i, 0] - prev[i, 0]) - mpx
-            uy = (pos[i, 1] - prev[i, 1]) - mpy
-            uz = (pos[i, 2] - prev[i, 2]) - mpz
-            un = ux * wx + uy * wy + uz * wz
-            w_i = inv_mass[i]
-            alpha = w_i / (om * om * h * h)  # compliance 1/(m ω²) over h²
-            dl = (pen - gamma_c * un) / ((1.0 + gamma_c) * w_i + alpha)
-            if dl <= 0.0:
-                if pen > st[S_MAX_PEN]:
-                    st[S_MAX_PEN] = pen
-                continue
-            dn = w_i * dl  # normal correction (m)
-            if pen - dn > st[S_MAX_PEN]:  # penetration left after the projection
-                st[S_MAX_PEN] = pen - dn
-            cx = dn * wx
-            cy = dn * wy
-            cz = dn * wz
-            # friction: cancel the tangential slip, up to mu times the normal correction
-            tx_ = ux - un * wx
-            ty_ = uy - un * wy
-            tz_ = uz - un * wz
-            slip = math.sqrt(tx_ * tx_ + ty_ * ty_ + tz_ * tz_)
-            if slip > 1e-15 and mu > 0.0:
-                scale = 1.0 if slip <= mu * dn else mu * dn / slip
-                cx -= scale * tx_
-                cy -= scale * ty_
-                cz -= scale * tz_
-            pos[i, 0] += cx
-            pos[i, 1] += cy
-            pos[i, 2] += cz
-            # opposite impulse on the target, applied at the body's position
-            m = mass[i]
-            jx = -m * cx / h
-            jy = -m * cy / h
-            jz = -m * cz / h
-            t_imp[0] += jx
-            t_imp[1] += jy
-            t_imp[2] += jz
-            t_ang[0] += ry * jz - rz * jy
-            t_ang[1] += rz * jx - rx * jz
-            t_ang[2] += rx * jy - ry * jx
+        deepest = project_contacts(pos, prev, mass, inv_mass, radius, tx, tv, Rn, w_world, p, h, t_imp, t_ang)
+        if deepest > st[S_MAX_PEN]:
+            st[S_MAX_PEN] = deepest
 
         # ---- velocities from positions; the target takes the contact impulses
         inv_h = 1.0 / h
