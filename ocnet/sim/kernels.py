@@ -151,6 +151,21 @@ def cylinder_distance(lx: float, ly: float, lz: float, Rc: float, H: float):
     return dist, d_r * ux / dist, d_a * sa / dist, d_r * uz / dist
 
 
+@njit(cache=True, inline="always")
+def sphere_penetration(R, rx, ry, rz, r, Rc, H):
+    """Penetration of a sphere of radius ``r`` at offset ``(rx, ry, rz)`` from the target's centre
+    (world frame) into the capped cylinder of rotation ``R``, and the world-frame outward normal:
+    ``(pen, wx, wy, wz)``; ``pen <= 0`` means no contact."""
+    lx = R[0, 0] * rx + R[1, 0] * ry + R[2, 0] * rz  # body frame (cylinder axis = body y)
+    ly = R[0, 1] * rx + R[1, 1] * ry + R[2, 1] * rz
+    lz = R[0, 2] * rx + R[1, 2] * ry + R[2, 2] * rz
+    dist, nx, ny, nz = cylinder_distance(lx, ly, lz, Rc, H)
+    wx = R[0, 0] * nx + R[0, 1] * ny + R[0, 2] * nz
+    wy = R[1, 0] * nx + R[1, 1] * ny + R[1, 2] * nz
+    wz = R[2, 0] * nx + R[2, 1] * ny + R[2, 2] * nz
+    return r - dist, wx, wy, wz
+
+
 @njit(cache=True)
 def contact_forces(pos, vel, mass, radius, force, tx, tv, R, w_world, p, t_force, t_torque) -> int:
     """Penalty contact of every body with a contact radius against the capped cylinder.
@@ -177,20 +192,11 @@ def contact_forces(pos, vel, mass, radius, force, tx, tv, R, w_world, p, t_force
         rz = pos[i, 2] - tx[2]
         if rx * rx + ry * ry + rz * rz > bound2:
             continue
-        # body-frame coordinates (cylinder axis = body y)
-        lx = R[0, 0] * rx + R[1, 0] * ry + R[2, 0] * rz
-        ly = R[0, 1] * rx + R[1, 1] * ry + R[2, 1] * rz
-        lz = R[0, 2] * rx + R[1, 2] * ry + R[2, 2] * rz
-        dist, nx, ny, nz = cylinder_distance(lx, ly, lz, Rc, H)
-        pen = r - dist
+        pen, wx, wy, wz = sphere_penetration(R, rx, ry, rz, r, Rc, H)
         if pen <= 0.0:
             continue
         if pen > deepest:
             deepest = pen
-        # normal to world frame
-        wx = R[0, 0] * nx + R[0, 1] * ny + R[0, 2] * nz
-        wy = R[1, 0] * nx + R[1, 1] * ny + R[1, 2] * nz
-        wz = R[2, 0] * nx + R[2, 1] * ny + R[2, 2] * nz
         # velocity of the body relative to the target's material point at the body's position
         vpx = tv[0] + w_world[1] * rz - w_world[2] * ry
         vpy = tv[1] + w_world[2] * rx - w_world[0] * rz
@@ -225,6 +231,19 @@ def contact_forces(pos, vel, mass, radius, force, tx, tv, R, w_world, p, t_force
         t_torque[1] -= rz * fx - rx * fz
         t_torque[2] -= rx * fy - ry * fx
     return deepest
+
+
+@njit(cache=True)
+def lock_pair(q, a, b, l, mass, locked, lock_len, lock_k, lock_c, lock_step, p, step_index) -> None:
+    """Lock closing pair ``q`` (bodies ``a``, ``b`` at distance ``l``): from now on a tension-only link
+    of rest length ``l``, with the stiffness of a closing thread as long as the lock distance whatever
+    the gap (a link locked at a few mm would otherwise be too stiff for the step)."""
+    locked[q] = 1
+    lock_len[q] = l
+    lock_k[q] = p[P_LOCK_EA] / p[P_LOCK_DIST]
+    mred = mass[a] * mass[b] / (mass[a] + mass[b])
+    lock_c[q] = 2.0 * p[P_LOCK_ZETA] * math.sqrt(lock_k[q] * mred)
+    lock_step[q] = step_index
 
 
 @njit(cache=True)
@@ -337,14 +356,7 @@ def advance(
                 dz = pos[b, 2] - pos[a, 2]
                 l = math.sqrt(dx * dx + dy * dy + dz * dz)
                 if l < p[P_LOCK_DIST]:
-                    locked[q] = 1
-                    lock_len[q] = l
-                    # stiffness of a closing thread as long as the lock distance, whatever the gap
-                    # (a link locked at a few mm would otherwise be too stiff for the step)
-                    lock_k[q] = p[P_LOCK_EA] / p[P_LOCK_DIST]
-                    mred = mass[a] * mass[b] / (mass[a] + mass[b])
-                    lock_c[q] = 2.0 * p[P_LOCK_ZETA] * math.sqrt(lock_k[q] * mred)
-                    lock_step[q] = st[S_STEP] + step
+                    lock_pair(q, a, b, l, mass, locked, lock_len, lock_k, lock_c, lock_step, p, st[S_STEP] + step)
                     continue
                 f = p[P_CLOSE_FORCE] / l
                 force[a, 0] += f * dx

@@ -39,8 +39,6 @@ from .kernels import (
     P_CONTACT_ZETA,
     P_DT,
     P_LOCK_DIST,
-    P_LOCK_EA,
-    P_LOCK_ZETA,
     P_M0,
     P_M_DRY,
     P_MAX_RADIUS,
@@ -62,7 +60,8 @@ from .kernels import (
     S_MAX_PEN,
     S_PAYOUT,
     S_STEP,
-    cylinder_distance,
+    sphere_penetration,
+    lock_pair,
     net_com_distance,
     quat_to_matrix,
 )
@@ -108,14 +107,13 @@ def _pull(pos, prev, inv_mass, a, b, rest, k, c, h, ox, oy, oz):
 
 
 @njit(cache=True)
-def thread_coefficients(inv_mass, ti, tj, kk, cc, h, alpha, gamma, inv_den, first, last) -> None:
-    """Per-thread XPBD constants for threads ``first..last-1``: compliance α/h², damping γ and the
-    inverse of the constraint's effective-mass denominator (recomputed when a mass changes)."""
+def thread_coefficients(inv_mass, ti, tj, kk, cc, h, gamma, inv_den, first, last) -> None:
+    """Per-thread XPBD constants for threads ``first..last-1``: damping γ = c/(k·h) and the inverse of
+    the constraint's denominator (1 + γ)(w_a + w_b) + α/h², recomputed when a mass changes."""
     for e in range(first, last):
         k = kk[e]
-        alpha[e] = 1.0 / (k * h * h)
         gamma[e] = cc[e] / (k * h)
-        inv_den[e] = 1.0 / ((1.0 + gamma[e]) * (inv_mass[ti[e]] + inv_mass[tj[e]]) + alpha[e])
+        inv_den[e] = 1.0 / ((1.0 + gamma[e]) * (inv_mass[ti[e]] + inv_mass[tj[e]]) + 1.0 / (k * h * h))
 
 
 @njit(cache=True, fastmath=_FAST_MATH)
@@ -178,16 +176,9 @@ def project_contacts(pos, prev, mass, inv_mass, radius, tx, tv, Rn, w_world, p, 
         rz = pos[i, 2] - tx[2]
         if rx * rx + ry * ry + rz * rz > bound2:
             continue
-        lx = Rn[0, 0] * rx + Rn[1, 0] * ry + Rn[2, 0] * rz
-        ly = Rn[0, 1] * rx + Rn[1, 1] * ry + Rn[2, 1] * rz
-        lz = Rn[0, 2] * rx + Rn[1, 2] * ry + Rn[2, 2] * rz
-        dist, nx, ny, nz = cylinder_distance(lx, ly, lz, Rc, H)
-        pen = r - dist
+        pen, wx, wy, wz = sphere_penetration(Rn, rx, ry, rz, r, Rc, H)
         if pen <= 0.0:
             continue
-        wx = Rn[0, 0] * nx + Rn[0, 1] * ny + Rn[0, 2] * nz
-        wy = Rn[1, 0] * nx + Rn[1, 1] * ny + Rn[1, 2] * nz
-        wz = Rn[2, 0] * nx + Rn[2, 1] * ny + Rn[2, 2] * nz
         # this step's motion of the body relative to the target's material point
         mpx = h * (tv[0] + w_world[1] * rz - w_world[2] * ry)
         mpy = h * (tv[1] + w_world[2] * rx - w_world[0] * rz)
@@ -243,7 +234,8 @@ def advance_fast(
     thrust_dir, st, p,
     n_steps, burning, closing, tether_locked, stop_at_closing_distance,
 ):
-    """XPBD counterpart of :func:`ocnet.sim.kernels.advance` (same arguments, flags and returns)."""
+    """XPBD counterpart of :func:`ocnet.sim.kernels.advance` (same arguments, flags and returns;
+    ``force`` is unused: the soft forces go straight into the velocities)."""
     h = p[P_DT]
     n_net = int(p[P_N_NET])
     centre = int(p[P_CENTRE])
@@ -265,17 +257,16 @@ def advance_fast(
     prev_f = prev.reshape(-1)
     n_flat = pos_f.shape[0]
     n_thr = ti.shape[0]
-    alpha_t = np.empty(n_thr)
     gamma_t = np.empty(n_thr)
     inv_den = np.empty(n_thr)
     for i in range(n_bodies):
         inv_mass[i] = 1.0 / mass[i]
-    thread_coefficients(inv_mass, ti, tj, kk, cc, h, alpha_t, gamma_t, inv_den, 0, n_thr)
+    thread_coefficients(inv_mass, ti, tj, kk, cc, h, gamma_t, inv_den, 0, n_thr)
     for step in range(n_steps):
         if burning:  # the MUs' masses fall: refresh them and their corner threads (the last four)
             for i in range(n_net, n_mu_end):
                 inv_mass[i] = 1.0 / mass[i]
-            thread_coefficients(inv_mass, ti, tj, kk, cc, h, alpha_t, gamma_t, inv_den, n_thr - 4, n_thr)
+            thread_coefficients(inv_mass, ti, tj, kk, cc, h, gamma_t, inv_den, n_thr - 4, n_thr)
 
         # ---- explicit soft forces, straight into the velocities: thrust and the closing pull
         if burning:
@@ -383,12 +374,7 @@ def advance_fast(
                 dz = pos[b, 2] - pos[a, 2]
                 l = math.sqrt(dx * dx + dy * dy + dz * dz)
                 if l < p[P_LOCK_DIST]:
-                    locked[q] = 1
-                    lock_len[q] = l
-                    lock_k[q] = p[P_LOCK_EA] / p[P_LOCK_DIST]
-                    mred = mass[a] * mass[b] / (mass[a] + mass[b])
-                    lock_c[q] = 2.0 * p[P_LOCK_ZETA] * math.sqrt(lock_k[q] * mred)
-                    lock_step[q] = st[S_STEP] + step
+                    lock_pair(q, a, b, l, mass, locked, lock_len, lock_k, lock_c, lock_step, p, st[S_STEP] + step)
 
         # ---- propellant
         if burning:
