@@ -99,6 +99,34 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--no-plot", action="store_true", help="skip the figures")
     ev.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     ev.set_defaults(func=cmd_evaluate)
+
+    so = sub.add_parser(
+        "solve",
+        help="fuel-optimal thrust plan for a case study (Bayesian optimisation on the full model)",
+        description=(
+            "Minimise the fuel per MU of case study 1, 2 or 3 subject to settled CQI <= 2.5, N_L >= 8 and "
+            "final MU mass >= 2.0 kg, by constrained Bayesian optimisation on the full model, then re-fly the best "
+            "point and report its verified outcome. Every evaluation is appended to DIR/evaluations.jsonl as it "
+            "finishes; --resume continues a killed run. Cases: 1 thrust angles; 2 + initial MU mass; 3 + thrust."
+        ),
+    )
+    so.add_argument("--case", type=int, required=True, metavar="N", help="case study: 1, 2 or 3")
+    so.add_argument("--method", choices=("bo",), default="bo",
+                    help="bo: Bayesian optimisation on the full model (default)")
+    so.add_argument("--budget", type=int, default=500, metavar="N",
+                    help="evaluations after the initial design (default 500, the paper's)")
+    so.add_argument("--init-points", type=int, default=80, metavar="N",
+                    help="size of the initial design (default 80, the paper's)")
+    so.add_argument("--bounds", choices=("paper", "default"), default="default",
+                    help="bounds preset: paper (the paper's, read literally in ocnet's frame; no captures found "
+                         "in it) or default (ocnet's, containing captures); see ocnet/problems/cases.py")
+    so.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the initial design and candidates (default 0)")
+    so.add_argument("--workers", type=int, metavar="N", help="missions flown at once (default: all cores)")
+    so.add_argument("--out", type=Path, metavar="DIR", help="run directory (default runs/solve-case<N>-<UTC time>)")
+    so.add_argument("--resume", action="store_true", help="continue the run in --out without repeating or losing evaluations")
+    so.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    so.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    so.set_defaults(func=cmd_solve)
     return parser
 
 
@@ -263,6 +291,59 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         print(f"  diverged / errors   {s['diverged']} / {s['errors']}")
         print(f"  campaign wall time  {s['campaign_wall_time_s']:.1f} s ({s['resumed_from']} from an earlier run)")
         print(f"  run directory       {out_dir}")
+    return 0
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    from .errors import OcnetInputError
+    from .problems import default_scenario
+    from .problems.cases import case_study
+
+    case = case_study(args.case, args.bounds, default_scenario())
+    from .solvers.bo import BayesianOptimisation, BOOptions
+
+    opts = BOOptions(budget=args.budget, init_points=args.init_points, seed=args.seed, workers=args.workers)
+    opts.check()
+    out_dir = args.out
+    if out_dir is None:
+        if args.resume:
+            raise OcnetInputError("--resume", "needs --out DIR, the run to continue")
+        from datetime import datetime, timezone
+
+        out_dir = Path("runs") / (f"solve-case{args.case}-" + datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ"))
+    bar = None
+    progress = None
+    if not args.no_progress and not args.json and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=opts.init_points + opts.budget, unit="mission", desc=f"case {args.case}", file=sys.stderr)
+
+        def progress(done: int, total: int, best: float | None) -> None:
+            bar.n = done
+            bar.set_postfix_str("best feasible " + (f"{best:.4f} kg" if best is not None else "-"), refresh=True)
+
+    result = BayesianOptimisation(case, opts).run(out_dir, resume=args.resume, progress=progress)
+    if bar is not None:
+        bar.close()
+    out = result.to_dict()
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"ocnet solve: {case.title}, bounds '{args.bounds}', {result.evaluations} full-model evaluations "
+          f"({result.feasible_evaluations} feasible) in {result.wall_time_s:.0f} s")
+    if result.best_actions is None:
+        print("  no feasible point found: no capture within these bounds and budget")
+    else:
+        a = result.best_actions
+        print(f"  best: psi = ({', '.join(f'{p:.1f}' for p in a.psi_deg)}) deg, theta = {a.theta_deg:.1f} deg, "
+              f"m0 = {a.m0_kg:.3f} kg, F = {a.thrust_n:.2f} N")
+        print(f"  fuel per MU {result.best_fuel_per_mu_kg:.4f} kg (paper: "
+              f"{ {1: 0.079, 2: 0.077, 3: 0.058}[case.number]} kg)")
+        v = result.verified
+        print(f"  verified on the full model: success {v.success}, CQI {v.cqi_settled:.3f}, N_L {v.locked_pairs}, "
+              f"m_f {v.final_mu_mass_kg:.3f} kg")
+    print(f"  surrogate time per point: median {result.surrogate_time_s['median_per_point']:.3f} s")
+    print(f"  run directory {out_dir}")
     return 0
 
 

@@ -3,6 +3,7 @@
 * ``scenarios/default.toml`` — the paper's scenario (SPEC §1) with ocnet's documented defaults.
 * ``scenarios/known_good.toml`` — a capture of the default scenario, used by ``ocnet simulate`` when no
   action flags are given. How it was found is recorded in that file.
+* :mod:`ocnet.problems.cases` — the three optimisation case studies (SPEC §3).
 """
 
 from __future__ import annotations

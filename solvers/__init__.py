@@ -1,6 +1,7 @@
-"""Solvers that plan the thrusters on top of ocnet's models, installed as ``ocnet.solvers``.
+"""Solvers that plan the thrusters on ocnet's models, installed as ``ocnet.solvers``.
 
-Bayesian optimisation on the full model, the reduced-order CasADi model with IPOPT, and PPO
-distillation arrive here with the case studies (see the issues); ``ocnet.problems`` defines what
-they solve.
+* :mod:`ocnet.solvers.bo` — constrained Bayesian optimisation of a case study on the full model.
+
+The reduced-order CasADi model with IPOPT and PPO distillation come next (see the issues);
+``ocnet.problems.cases`` defines what every solver solves.
 """

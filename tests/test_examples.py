@@ -16,3 +16,11 @@ def test_01_simulate_capture(tmp_path):
     assert "success                  yes" in res.stdout
     for name in ("snapshots.png", "cqi.png", "mu_tracks.png"):
         assert (tmp_path / name).stat().st_size > 10_000
+
+
+def test_02_bayesian_optimisation(tmp_path):
+    res = subprocess.run([sys.executable, str(EXAMPLES / "02_bayesian_optimisation.py"), "--fast", "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "verified: success True" in res.stdout
+    assert (tmp_path / "fast" / "convergence.png").stat().st_size > 10_000

@@ -1,0 +1,32 @@
+"""Figures of optimisation runs: the paper's minimum feasible objective against evaluations."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Mapping, Sequence
+
+from .figures import _plt, _save
+
+PAPER_OPTIMUM_KG = {1: 0.079, 2: 0.077, 3: 0.058}
+
+
+def convergence_figure(histories: Mapping[int, Sequence[float | None]], path: str | Path,
+                       init_points: int | None = None, labels: Mapping[int, str] | None = None) -> Path:
+    """Best feasible fuel per MU so far against the number of evaluations, one line per case, with
+    the paper's optimum of each case dashed and the end of the initial design dotted."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for case, hist in histories.items():
+        xs = [i + 1 for i, v in enumerate(hist) if v is not None]
+        ys = [v for v in hist if v is not None]
+        line, = ax.step(xs, ys, where="post", label=(labels or {}).get(case, f"Case {case}"))
+        if case in PAPER_OPTIMUM_KG:
+            ax.axhline(PAPER_OPTIMUM_KG[case], color=line.get_color(), ls="--", lw=0.8,
+                       label=f"paper, Case {case}: {PAPER_OPTIMUM_KG[case]} kg")
+    if init_points:
+        ax.axvline(init_points, color="0.5", ls=":", lw=0.8)
+    ax.set_xlabel("evaluations (full-model missions)")
+    ax.set_ylabel("minimum feasible fuel per MU (kg)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)

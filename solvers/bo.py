@@ -1,0 +1,423 @@
+"""Bayesian optimisation of a case study on the full model (scikit-optimize surrogates).
+
+What it does, step by step:
+
+1. **Initial design**: the warm-start points (if any) and a maximin Latin hypercube from
+   ``skopt.sampler.Lhs``, ``init_points`` in all, flown in parallel.
+2. **Two Gaussian processes** (``skopt.learning.GaussianProcessRegressor``, Matérn 5/2 with one
+   length scale per variable, plus a white-noise term): one on the fuel per MU, which every run
+   defines and which is smooth in the decision; one on a continuous constraint margin
+   (:meth:`CaseStudy.margin`, ≤ 0 exactly when the three constraints hold). Infeasible points never look
+   good: the acquisition is **expected improvement over the best feasible fuel, times the probability
+   of feasibility** (constrained EI, Gardner et al. 2014; MATLAB's ``bayesopt`` treats coupled
+   constraints the same way). Before the first feasible point it maximises the probability of
+   feasibility alone.
+3. **Expected-improvement-plus**: if the chosen point's predicted standard deviation of the fuel is
+   below ``exploration_ratio`` times the fitted noise standard deviation, the search is
+   over-exploiting; the fuel kernel's length scales are then halved (up to
+   ``max_overexploit_tries`` times), which raises the posterior spread between observations, and the
+   point is chosen again. This mirrors MATLAB's rule, which modifies the kernel by a growing factor.
+4. **Batches**: each round proposes one point per worker by the kriging believer (a proposed point
+   is added to the surrogates at its predicted value before the next is chosen), and flies them in
+   parallel.
+5. **Surrogate cost**: hyperparameters are re-optimised only when the data reach a multiple of
+   ``refit_every`` (on the data up to that multiple, so a resumed run refits identically); between
+   refits the GPs are refitted with fixed hyperparameters (one Cholesky), and the acquisition is
+   evaluated on ``candidates`` random points plus local perturbations of the best feasible ones, with
+   the posterior computed from the Cholesky factor directly (skopt's own ``predict(return_std=True)``
+   forms a dense product that cost 0.55 s per call at 500 points here).
+6. **Log and resume**: every finished evaluation is appended to ``evaluations.jsonl`` at once. A run
+   resumed with ``resume=True`` rereads it, flies the initial-design points that are missing and goes
+   on; the random candidates of each round are seeded by (seed, number of evaluations), so nothing is
+   repeated or lost.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+from scipy.linalg import solve_triangular
+from scipy.stats import norm
+
+from ..actions import Actions
+from ..errors import OcnetInputError
+from ..outcome import Outcome
+from ..problems.cases import CaseStudy
+from ..runs import RunDir, append_jsonl, read_jsonl, write_json
+
+LOG_NAME = "evaluations.jsonl"
+FUEL_SCALE_KG = 0.1
+
+
+@dataclass
+class BOOptions:
+    """Settings of :class:`BayesianOptimisation` (defaults: the paper's budget)."""
+
+    budget: int = 500
+    """Evaluations after the initial design (the paper: 500)."""
+    init_points: int = 80
+    """Size of the initial design, warm-start points included (the paper: 80)."""
+    seed: int = 0
+    workers: int | None = None
+    """Missions flown at once (default: all cores)."""
+    exploration_ratio: float = 0.5
+    """EI-plus: over-exploiting when σ_fuel(x) < ratio × σ_noise (MATLAB's default 0.5). The fuel is a
+    deterministic, smooth function of the decision, so its fitted noise sits near the floor and the
+    rule seldom fires at 0.5 (no event in the three paper-budget runs)."""
+    max_overexploit_tries: int = 5
+    xi: float = 0.01
+    """EI's improvement margin, in units of the scaled fuel (0.1 kg)."""
+    candidates: int = 2000
+    """Random candidate points per proposal (plus as many local ones again around the best feasible)."""
+    refit_every: int = 20
+    """Re-optimise the GP hyperparameters each time the data reach a multiple of this."""
+
+    def check(self) -> None:
+        for name, lo, hi in (("budget", 0, 100_000), ("init_points", 2, 100_000), ("candidates", 10, 10**6),
+                             ("refit_every", 1, 10_000), ("max_overexploit_tries", 0, 50)):
+            v = getattr(self, name)
+            if not isinstance(v, int) or not lo <= v <= hi:
+                raise OcnetInputError(f"--{name.replace('_', '-')}", f"{v!r} is out of range; allowed [{lo}, {hi}]")
+        if self.workers is not None and not 1 <= self.workers <= 1024:
+            raise OcnetInputError("--workers", f"{self.workers!r} is out of range; allowed [1, 1024]")
+        if not 0.0 <= self.exploration_ratio <= 1e4:
+            raise OcnetInputError("exploration_ratio", f"{self.exploration_ratio!r} is out of range; allowed [0, 10000]")
+
+
+class _Surrogate:
+    """A GP with a fast posterior: hyperparameters from skopt's GPR, predictions from its Cholesky."""
+
+    def __init__(self, dim: int, seed: int):
+        from skopt.learning import GaussianProcessRegressor
+        from skopt.learning.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
+
+        self._GPR = GaussianProcessRegressor
+        self.prior = (ConstantKernel(1.0, (1e-3, 1e3)) * Matern(np.full(dim, 0.3), (1e-2, 1e2), nu=2.5)
+                      + WhiteKernel(1e-2, (1e-6, 1.0)))
+        self.seed = seed
+        self.kernel = None
+
+    def optimise(self, X: np.ndarray, y: np.ndarray) -> None:
+        import warnings
+
+        from sklearn.exceptions import ConvergenceWarning
+
+        gp = self._GPR(kernel=self.prior, normalize_y=True, n_restarts_optimizer=0, random_state=self.seed)
+        with warnings.catch_warnings():
+            # a length scale at its upper bound just means that variable barely matters
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            gp.fit(X, y)
+        self.kernel = gp.kernel_
+
+    def fit(self, X: np.ndarray, y: np.ndarray, kernel=None) -> "_Surrogate":
+        gp = self._GPR(kernel=kernel or self.kernel, optimizer=None, normalize_y=True)
+        gp.fit(X, y)
+        self.X, self.L, self.alpha = X, gp.L_, gp.alpha_
+        self.y_mean, self.y_std = float(np.ravel(gp._y_train_mean)[0]), float(np.ravel(gp._y_train_std)[0])
+        k = gp.kernel_
+        self.latent, self.noise_std = k.k1, math.sqrt(k.k2.noise_level) * self.y_std
+        self.fitted_kernel = k
+        return self
+
+    def predict(self, C: np.ndarray, return_std: bool = False):
+        Ks = self.latent(C, self.X)
+        mean = Ks @ self.alpha
+        mean = np.ravel(mean) * self.y_std + self.y_mean
+        if not return_std:
+            return mean
+        v = solve_triangular(self.L, Ks.T, lower=True, check_finite=False)
+        var = self.latent.diag(C) - np.einsum("ij,ij->j", v, v)
+        return mean, np.sqrt(np.maximum(var, 1e-12)) * self.y_std
+
+    def with_shorter_length_scales(self, factor: float) -> Any:
+        """The fitted kernel with its Matérn length scales divided by ``factor`` (EI-plus)."""
+        from sklearn.base import clone
+
+        k = clone(self.fitted_kernel)
+        k.set_params(k1__k2__length_scale=self.fitted_kernel.k1.k2.length_scale / factor)
+        return k
+
+
+@dataclass
+class BOResult:
+    """What a run found, verified on the full model."""
+
+    case: int
+    best_x: dict[str, float] | None
+    best_actions: Actions | None
+    best_fuel_per_mu_kg: float | None
+    verified: Outcome | None
+    evaluations: int
+    feasible_evaluations: int
+    history_best_fuel: list[float | None]
+    wall_time_s: float
+    surrogate_time_s: dict[str, float]
+    overexploit_events: int
+    out_dir: Path
+
+    def to_dict(self) -> dict[str, Any]:
+        a = self.best_actions
+        return {
+            "case": self.case,
+            "method": "bo",
+            "actions": None if a is None else {"psi": list(a.psi_deg), "theta": a.theta_deg, "m0": a.m0_kg,
+                                               "thrust": a.thrust_n},
+            "fuel_per_mu_kg": self.best_fuel_per_mu_kg,
+            "verified": None if self.verified is None else self.verified.to_dict(),
+            "evaluations": self.evaluations,
+            "feasible_evaluations": self.feasible_evaluations,
+            "wall_time_s": self.wall_time_s,
+            "surrogate_time_s": self.surrogate_time_s,
+            "overexploit_events": self.overexploit_events,
+            "run_dir": str(self.out_dir),
+        }
+
+
+@dataclass
+class _Data:
+    index: list[int] = field(default_factory=list)
+    u: list[np.ndarray] = field(default_factory=list)
+    fuel: list[float] = field(default_factory=list)
+    margin: list[float] = field(default_factory=list)
+    feasible: list[bool] = field(default_factory=list)
+
+    def add(self, rec: dict[str, Any]) -> None:
+        if "outcome" not in rec:
+            return  # a member that could not be flown teaches the surrogates nothing
+        self.index.append(int(rec["index"]))
+        self.u.append(np.asarray(rec["u"], float))
+        self.fuel.append(float(rec["fuel_per_mu_kg"]))
+        self.margin.append(float(rec["margin"]))
+        self.feasible.append(bool(rec["feasible"]))
+
+    def arrays(self, upto: int | None = None):
+        order = np.argsort(self.index)
+        if upto is not None:
+            order = order[np.asarray(self.index)[order] < upto]
+        U = np.array([self.u[i] for i in order])
+        return (U, np.array([self.fuel[i] for i in order]) / FUEL_SCALE_KG,
+                np.array([self.margin[i] for i in order]), np.array([self.feasible[i] for i in order], bool))
+
+
+class BayesianOptimisation:
+    """Constrained Bayesian optimisation of ``case`` on the full model (see the module docstring).
+
+    Examples
+    --------
+    >>> from ocnet.problems.cases import case_study
+    >>> from ocnet.solvers.bo import BayesianOptimisation, BOOptions
+    >>> bo = BayesianOptimisation(case_study(1), BOOptions(budget=40, init_points=20))
+    >>> result = bo.run("runs/bo-case1")  # doctest: +SKIP
+    >>> result.verified.success  # doctest: +SKIP
+    True
+    """
+
+    def __init__(self, case: CaseStudy, options: BOOptions | None = None,
+                 warm_start: Sequence[Actions | Sequence[float]] = ()):
+        self.case = case
+        self.options = options or BOOptions()
+        self.options.check()
+        self.warm_start = [self._as_x(w) for w in warm_start]
+        if len(self.warm_start) > self.options.init_points:
+            raise OcnetInputError("warm_start", f"{len(self.warm_start)} points exceed init_points")
+
+    def _as_x(self, w) -> np.ndarray:
+        x = self.case.from_actions(w) if isinstance(w, Actions) else np.asarray(w, float)
+        if x.shape != (self.case.dim,) or not np.all(np.isfinite(x)):
+            raise OcnetInputError("warm_start", f"a point needs {self.case.dim} finite values ({', '.join(self.case.names)})")
+        return np.clip(x, self.case.lower, self.case.upper)
+
+    # ---------------------------------------------------------------- design
+    def initial_design(self) -> np.ndarray:
+        """The unit-box points of the initial design (warm start first), deterministic in the seed."""
+        from skopt.sampler import Lhs
+
+        n_lhs = self.options.init_points - len(self.warm_start)
+        pts = [self.case.normalise(x) for x in self.warm_start]
+        if n_lhs > 0:
+            lhs = Lhs(criterion="maximin", iterations=200)
+            pts += [np.asarray(p) for p in lhs.generate([(0.0, 1.0)] * self.case.dim, n_lhs,
+                                                         random_state=self.options.seed)]
+        return np.array(pts)
+
+    def config(self) -> dict[str, Any]:
+        return {"case": self.case.describe(), "options": asdict(self.options),
+                "warm_start": [list(map(float, x)) for x in self.warm_start],
+                "scenario": self.case.scenario.to_dict()}
+
+    # ---------------------------------------------------------------- run
+    def run(self, out_dir: str | Path, *, resume: bool = False,
+            progress: Callable[[int, int, float | None], None] | None = None) -> BOResult:
+        """Optimise, logging to ``out_dir``; returns the best feasible point, re-flown and verified."""
+        from ..sim.batch import iter_simulate
+        from ..sim.mission import ensure_compiled, simulate
+
+        opts, case = self.options, self.case
+        run = RunDir(out_dir)
+        log = run.file(LOG_NAME)
+        records = self._load(run, resume)
+        if not records:
+            run.write_manifest("solve --method bo", self.config(), opts.seed)
+            case.scenario.save(run.file("scenario.toml"))
+        data = _Data()
+        for rec in records.values():
+            data.add(rec)
+        total = opts.init_points + opts.budget
+        ensure_compiled()
+        t_start = time.perf_counter()
+        surrogate_times: list[float] = []
+        overexploits = [0]
+
+        def report():
+            if progress is not None:
+                best = [f for f, ok in zip(data.fuel, data.feasible) if ok]
+                progress(len(records), total, min(best) if best else None)
+
+        def fly(indices: list[int], us: list[np.ndarray], phase: str) -> None:
+            jobs = [(case.scenario, case.to_actions(case.denormalise(u))) for u in us]
+            for k, res in iter_simulate(jobs, workers=opts.workers):
+                rec = self._record(indices[k], us[k], phase, res)
+                append_jsonl(log, rec)
+                records[rec["index"]] = rec
+                data.add(rec)
+                report()
+
+        report()
+        design = self.initial_design()
+        missing = [i for i in range(opts.init_points) if i not in records]
+        if missing:
+            fly(missing, [design[i] for i in missing], "init")
+
+        f_gp, c_gp = _Surrogate(case.dim, opts.seed), _Surrogate(case.dim, opts.seed + 1)
+        refit_at = None
+        workers = opts.workers or _cores()
+        while len(records) < total:
+            n = len(records)
+            t0 = time.perf_counter()
+            n_refit = max(opts.init_points, (n // opts.refit_every) * opts.refit_every)
+            if refit_at != n_refit:
+                U, y, m, _ = data.arrays(upto=n_refit)
+                f_gp.optimise(U, y)
+                c_gp.optimise(U, m)
+                refit_at = n_refit
+            q = min(workers, total - n)
+            proposals = self._propose(data, f_gp, c_gp, q, n, overexploits)
+            surrogate_times.append((time.perf_counter() - t0) / q)
+            fly(list(range(n, n + q)), proposals, "bo")
+
+        return self._finish(run, data, records, t_start, surrogate_times, overexploits[0], simulate)
+
+    # ---------------------------------------------------------------- pieces
+    def _load(self, run: RunDir, resume: bool) -> dict[int, dict[str, Any]]:
+        log = run.file(LOG_NAME)
+        if not resume:
+            if log.exists() and log.stat().st_size > 0:
+                raise OcnetInputError("--out", f"{run.path} already holds a run; pass --resume to continue it "
+                                               "or choose another folder")
+            return {}
+        if not run.file("manifest.json").exists():
+            return {}
+        old = json.loads(run.file("manifest.json").read_text())["config"]
+        new = self.config()
+        for key in ("case", "warm_start", "scenario"):
+            if old.get(key) != new[key]:
+                raise OcnetInputError(f"--resume ({key})", f"differs from the run in {run.path}")
+        for key in ("seed", "init_points", "candidates", "refit_every", "exploration_ratio", "xi"):
+            if old["options"].get(key) != new["options"][key]:
+                raise OcnetInputError(f"--resume ({key})", f"differs from the run in {run.path}")
+        return {int(r["index"]): r for r in read_jsonl(log)}
+
+    def _record(self, index: int, u: np.ndarray, phase: str, res) -> dict[str, Any]:
+        x = self.case.denormalise(u)
+        rec: dict[str, Any] = {"index": index, "phase": phase, "u": [float(v) for v in u],
+                               "x": dict(zip(self.case.names, map(float, x)))}
+        if isinstance(res, Outcome):
+            rec.update(outcome=res.to_dict(), fuel_per_mu_kg=self.case.objective(res),
+                       margin=self.case.margin(res), feasible=self.case.is_feasible(res))
+        else:
+            rec["error"] = res.to_dict()
+        return rec
+
+    def _propose(self, data: _Data, f_gp: _Surrogate, c_gp: _Surrogate, q: int, n: int,
+                 overexploits: list[int]) -> list[np.ndarray]:
+        from skopt.acquisition import gaussian_ei
+
+        opts = self.options
+        U, y, m, feas = data.arrays()
+        rng = np.random.default_rng([opts.seed, n])
+        chosen: list[np.ndarray] = []
+        for _ in range(q):
+            f_gp.fit(U, y)
+            c_gp.fit(U, m)
+            cand = rng.random((opts.candidates, self.case.dim))
+            if feas.any():
+                best = U[feas][np.argsort(y[feas])[:5]]
+                local = best[rng.integers(0, len(best), opts.candidates)] + rng.normal(0, 0.05, (opts.candidates, self.case.dim))
+                cand = np.concatenate([cand, np.clip(local, 0.0, 1.0)])
+            mc, sc = c_gp.predict(cand, return_std=True)
+            pof = norm.cdf(-mc / sc)
+            if not feas.any():
+                k = int(np.argmax(pof))
+            else:
+                y_best = float(y[feas].min())
+                model = f_gp
+                for attempt in range(opts.max_overexploit_tries + 1):
+                    acq = gaussian_ei(cand, model, y_opt=y_best, xi=opts.xi) * pof
+                    k = int(np.argmax(acq))
+                    _, s_k = model.predict(cand[k:k + 1], return_std=True)
+                    if s_k[0] >= opts.exploration_ratio * f_gp.noise_std or attempt == opts.max_overexploit_tries:
+                        break
+                    overexploits[0] += 1  # over-exploiting: widen the kernel's spread and choose again
+                    model = _Surrogate(self.case.dim, opts.seed).fit(U, y, f_gp.with_shorter_length_scales(2.0 ** (attempt + 1)))
+            x = cand[k]
+            chosen.append(x)
+            # kriging believer: pretend x came out at its predicted values before choosing the next
+            U = np.vstack([U, x])
+            y = np.append(y, f_gp.predict(x[None])[0])
+            m = np.append(m, c_gp.predict(x[None])[0])
+            feas = np.append(feas, False)
+        return chosen
+
+    def _finish(self, run: RunDir, data: _Data, records, t_start, surrogate_times, overexploits, simulate) -> BOResult:
+        case = self.case
+        order = sorted(records)
+        history, best = [], None
+        for i in order:
+            r = records[i]
+            if r.get("feasible"):
+                best = r["fuel_per_mu_kg"] if best is None else min(best, r["fuel_per_mu_kg"])
+            history.append(best)
+        feasible = [records[i] for i in order if records[i].get("feasible")]
+        best_rec = min(feasible, key=lambda r: (r["fuel_per_mu_kg"], r["index"])) if feasible else None
+        verified = actions = x = None
+        if best_rec is not None:
+            x = best_rec["x"]
+            actions = case.to_actions([x[nm] for nm in case.names])
+            verified = simulate(case.scenario, actions)
+        st = np.array(surrogate_times) if surrogate_times else np.array([0.0])
+        result = BOResult(
+            case=case.number, best_x=x, best_actions=actions,
+            best_fuel_per_mu_kg=None if best_rec is None else best_rec["fuel_per_mu_kg"],
+            verified=verified, evaluations=len(records), feasible_evaluations=len(feasible),
+            history_best_fuel=history, wall_time_s=time.perf_counter() - t_start,
+            surrogate_time_s={"median_per_point": float(np.median(st)), "max_per_point": float(st.max()),
+                              "median_last_50_rounds": float(np.median(st[-50:])), "rounds": len(surrogate_times)},
+            overexploit_events=overexploits, out_dir=run.path,
+        )
+        write_json(run.file("result.json"), result.to_dict())
+        from ..viz.optimisation import convergence_figure
+
+        convergence_figure({case.number: history}, run.file("convergence.png"), init_points=self.options.init_points)
+        return result
+
+
+def _cores() -> int:
+    import os
+
+    return os.cpu_count() or 1

@@ -1,0 +1,115 @@
+"""Constrained Bayesian optimisation on the full model: a small real run, EI-plus, warm start, resume."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from ocnet.problems import known_good_actions
+from ocnet.problems.cases import case_study
+from ocnet.runs import read_jsonl
+from ocnet.solvers.bo import BayesianOptimisation, BOOptions, _Surrogate
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bo")
+    bo = BayesianOptimisation(case_study(1), BOOptions(budget=8, init_points=12, workers=2, seed=3),
+                              warm_start=[known_good_actions()])
+    return bo.run(out), out
+
+
+def test_small_run_finds_and_verifies_a_capture(small_run):
+    res, out = small_run
+    recs = read_jsonl(out / "evaluations.jsonl")
+    assert sorted(r["index"] for r in recs) == list(range(20)) and res.evaluations == 20
+    assert res.best_actions is not None and res.verified.success
+    # the verified re-flight reproduces the logged evaluation exactly
+    assert res.verified.fuel_per_mu_kg == res.best_fuel_per_mu_kg
+    best_logged = min((r for r in recs if r["feasible"]), key=lambda r: r["fuel_per_mu_kg"])
+    assert best_logged["fuel_per_mu_kg"] == res.best_fuel_per_mu_kg
+    # warm start is the first point, and it is the known capture
+    first = min(recs, key=lambda r: r["index"])
+    assert np.allclose([first["x"][n] for n in ("psi1_deg", "psi2_deg", "theta_deg")], [60, 80, 45])
+    assert first["feasible"]
+    # every proposal is inside the bounds; the best-so-far history never rises
+    c = case_study(1)
+    assert all(c.contains([r["x"][n] for n in c.names]) for r in recs)
+    h = [v for v in res.history_best_fuel if v is not None]
+    assert all(b <= a for a, b in zip(h, h[1:]))
+    assert (out / "convergence.png").stat().st_size > 0
+    result = json.loads((out / "result.json").read_text())
+    assert {"case", "method", "actions", "fuel_per_mu_kg", "verified", "evaluations", "wall_time_s"} <= set(result)
+
+
+def test_ei_plus_widening_raises_the_posterior_spread_between_points():
+    rng = np.random.default_rng(0)
+    X = rng.random((30, 2))
+    y = np.sin(6 * X[:, 0]) + X[:, 1]
+    gp = _Surrogate(2, 0)
+    gp.optimise(X, y)
+    gp.fit(X, y)
+    mid = np.array([[0.51, 0.49]])
+    _, s0 = gp.predict(mid, return_std=True)
+    wide = _Surrogate(2, 0).fit(X, y, gp.with_shorter_length_scales(4.0))
+    _, s1 = wide.predict(mid, return_std=True)
+    assert s1[0] > s0[0]
+    # the fast posterior matches scikit-learn's own
+    from skopt.learning import GaussianProcessRegressor
+
+    ref = GaussianProcessRegressor(kernel=gp.kernel, optimizer=None, normalize_y=True).fit(X, y)
+    assert np.allclose(gp.predict(mid)[0], ref.predict(mid)[0])
+
+
+def test_over_exploitation_is_detected(tmp_path):
+    # the fuel's fitted noise is tiny (it is deterministic); a large ratio makes the rule fire
+    bo = BayesianOptimisation(case_study(1), BOOptions(budget=4, init_points=10, workers=2, seed=1,
+                                                       exploration_ratio=1000.0))
+    res = bo.run(tmp_path)
+    assert res.overexploit_events > 0
+
+
+def _solve(*args):
+    return [sys.executable, "-m", "ocnet.cli", "solve", "--case", "1", "--init-points", "8", "--budget", "8",
+            "--workers", "1", "--seed", "2", "--json", *args]
+
+
+def test_killed_run_resumes_without_repeating_or_losing(tmp_path):
+    full = tmp_path / "full"
+    res = subprocess.run(_solve("--out", str(full)), capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    part = tmp_path / "part"
+    proc = subprocess.Popen(_solve("--out", str(part)), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    log = part / "evaluations.jsonl"
+    deadline = time.time() + 300
+    while time.time() < deadline and not (log.exists() and len(read_jsonl(log)) >= 11):
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = read_jsonl(log)
+    assert 11 <= len(before) < 16, "the kill should land in the BO phase"
+    res = subprocess.run(_solve("--out", str(part), "--resume"), capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    after = read_jsonl(log)
+    assert after[: len(before)] == before
+    assert sorted(r["index"] for r in after) == list(range(16))
+    # one worker, seeded candidates, refits at fixed data sizes: the resumed run is the same run
+    xs = lambda recs: [r["u"] for r in sorted(recs, key=lambda r: r["index"])]  # noqa: E731
+    assert xs(after) == xs(read_jsonl(full / "evaluations.jsonl"))
+    assert json.loads(res.stdout)["fuel_per_mu_kg"] == json.loads((full / "result.json").read_text())["fuel_per_mu_kg"]
+
+
+def test_resume_refuses_other_settings(tmp_path):
+    out = tmp_path / "r"
+    subprocess.run(_solve("--out", str(out), "--budget", "0"), capture_output=True, text=True, timeout=600)
+    res = subprocess.run([*_solve("--out", str(out), "--resume"), "--seed", "9"], capture_output=True, text=True)
+    assert res.returncode == 2 and "--resume (seed)" in res.stderr
+    res = subprocess.run(_solve("--out", str(out)), capture_output=True, text=True)
+    assert res.returncode == 2 and "--resume" in res.stderr
