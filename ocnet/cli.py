@@ -90,14 +90,9 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the Z-offset draws (default 0)")
     ev.add_argument("--z-range", type=_float, nargs=2, default=(-5.0, 5.0), metavar=("MIN", "MAX"),
                     help="range of the uniform Z offset in m (default -5 5)")
-    ev.add_argument("--out", type=Path, metavar="DIR",
-                    help="run directory (default runs/evaluate-<UTC time>)")
-    ev.add_argument("--resume", action="store_true", help="continue the campaign in --out, skipping finished missions")
-    ev.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: all cores)")
+    _add_run_flags(ev, "runs/evaluate-<UTC time>", "the campaign")
     ev.add_argument("--scheduler", metavar="ADDR", help="run on this Dask distributed scheduler, e.g. tcp://host:8786")
-    ev.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     ev.add_argument("--no-plot", action="store_true", help="skip the figures")
-    ev.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     ev.set_defaults(func=cmd_evaluate)
 
     so = sub.add_parser(
@@ -121,13 +116,19 @@ def build_parser() -> argparse.ArgumentParser:
                     help="bounds preset: paper (the paper's, read literally in ocnet's frame; no captures found "
                          "in it) or default (ocnet's, containing captures); see ocnet/problems/cases.py")
     so.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the initial design and candidates (default 0)")
-    so.add_argument("--workers", type=int, metavar="N", help="missions flown at once (default: all cores)")
-    so.add_argument("--out", type=Path, metavar="DIR", help="run directory (default runs/solve-case<N>-<UTC time>)")
-    so.add_argument("--resume", action="store_true", help="continue the run in --out without repeating or losing evaluations")
-    so.add_argument("--json", action="store_true", help="print the result as one JSON object")
-    so.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    _add_run_flags(so, "runs/solve-case<N>-<UTC time>", "the optimisation")
     so.set_defaults(func=cmd_solve)
     return parser
+
+
+def _add_run_flags(p: argparse.ArgumentParser, default_out: str, what: str) -> None:
+    """Flags of a long, resumable run: where it writes, resuming it, parallelism and output."""
+    p.add_argument("--out", type=Path, metavar="DIR", help=f"run directory (default {default_out})")
+    p.add_argument("--resume", action="store_true",
+                   help=f"continue {what} in --out: finished missions are neither repeated nor lost")
+    p.add_argument("--workers", type=int, metavar="N", help="missions flown at once (default: all cores)")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
 
 
 def _add_action_flags(p: argparse.ArgumentParser) -> None:

@@ -85,6 +85,11 @@ def test_killed_run_resumes_without_repeating_or_losing(tmp_path):
     full = tmp_path / "full"
     res = subprocess.run(_solve("--out", str(full)), capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert {"case", "method", "actions", "fuel_per_mu_kg", "verified", "evaluations", "wall_time_s"} <= set(out)
+    assert out["case"] == 1 and out["method"] == "bo" and out["evaluations"] == 16
+    assert set(out["actions"]) == {"psi", "theta", "m0", "thrust"} and len(out["actions"]["psi"]) == 4
+    assert out["verified"]["fuel_per_mu_kg"] == out["fuel_per_mu_kg"] and out["verified"]["success"]
     part = tmp_path / "part"
     proc = subprocess.Popen(_solve("--out", str(part)), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     log = part / "evaluations.jsonl"

@@ -25,6 +25,11 @@ def convergence_figure(histories: Mapping[int, Sequence[float | None]], path: st
                        label=f"paper, Case {case}: {PAPER_OPTIMUM_KG[case]} kg")
     if init_points:
         ax.axvline(init_points, color="0.5", ls=":", lw=0.8)
+    finals = [v for hist in histories.values() for v in hist if v is not None]
+    if finals:
+        # zoom on the optima: early captures at the 30 s miss cap (~0.36 kg) would flatten the rest
+        top = max([PAPER_OPTIMUM_KG.get(c, 0.0) for c in histories] + [min(finals)]) * 1.6
+        ax.set_ylim(0.8 * min(finals), top)
     ax.set_xlabel("evaluations (full-model missions)")
     ax.set_ylabel("minimum feasible fuel per MU (kg)")
     ax.legend(fontsize=8)
