@@ -116,6 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="bounds preset: paper (the paper's, read literally in ocnet's frame; no captures found "
                          "in it) or default (ocnet's, containing captures); see ocnet/problems/cases.py")
     so.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the initial design and candidates (default 0)")
+    _add_scenario_flags(so)
     _add_run_flags(so, "runs/solve-case<N>-<UTC time>", "the optimisation")
     so.set_defaults(func=cmd_solve)
     return parser
@@ -299,8 +300,15 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from .errors import OcnetInputError
     from .problems import default_scenario
     from .problems.cases import case_study
+    from .scenario import Scenario
 
-    case = case_study(args.case, args.bounds, default_scenario())
+    scenario = Scenario.load(args.scenario) if args.scenario else default_scenario()
+    changes = {}
+    if args.z_offset is not None:
+        changes["target"] = {"z_offset_m": args.z_offset}
+    if args.integrator is not None:
+        changes["mission"] = {"integrator": args.integrator}
+    case = case_study(args.case, args.bounds, scenario.with_changes(**changes) if changes else scenario)
     from .solvers.bo import BayesianOptimisation, BOOptions
 
     opts = BOOptions(budget=args.budget, init_points=args.init_points, seed=args.seed, workers=args.workers)

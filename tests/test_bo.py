@@ -118,3 +118,13 @@ def test_resume_refuses_other_settings(tmp_path):
     assert res.returncode == 2 and "--resume (seed)" in res.stderr
     res = subprocess.run(_solve("--out", str(out)), capture_output=True, text=True)
     assert res.returncode == 2 and "--resume" in res.stderr
+
+
+def test_solve_refuses_bad_input_naming_the_field(tmp_path):
+    for args, field in ((["--case", "4"], "--case"), (["--case", "1", "--z-offset", "nan"], "target.z_offset_m"),
+                        (["--case", "1", "--budget", "-1"], "--budget"), (["--case", "1", "--bounds", "wide"], "--bounds")):
+        res = subprocess.run([sys.executable, "-m", "ocnet.cli", "solve", *args, "--out", str(tmp_path / "x")],
+                             capture_output=True, text=True, timeout=120)
+        assert res.returncode == 2 and field in res.stderr, (args, res.stderr)
+        assert len(res.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "x").exists()
