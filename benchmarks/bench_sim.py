@@ -27,19 +27,12 @@ import time
 from ocnet import Actions, Scenario
 from ocnet.model.system import build_model
 from ocnet.problems import known_good_actions
+from ocnet.problems.agreement import agreement_cases
 from ocnet.sim import kernels as K
 from ocnet.sim.batch import simulate_many
 from ocnet.sim.cache import DeploymentCache
 from ocnet.sim.mission import Stepper, ensure_compiled, simulate
 
-MISS = Actions(psi_deg=(180.0, 180.0, 180.0, 180.0), theta_deg=120.0)
-CASES = {
-    "nominal": ({}, None),
-    "z_offset_-4": ({"z_offset_m": -4.0}, None),
-    "z_offset_+4": ({"z_offset_m": 4.0}, None),
-    "spinning_0.05rad_s": ({"angular_velocity_rad_s": (0.05, 0.0, 0.0)}, None),
-    "miss": ({}, MISS),
-}
 
 
 def on(integrator: str, **mission) -> Scenario:
@@ -100,12 +93,12 @@ def _row(o) -> dict:
             "burn_time_s": o.burn_time_s, "wall_time_s": o.wall_time_s}
 
 
-def agreement(actions: Actions, workers: int) -> dict:
+def agreement(workers: int) -> dict:
     variants = [("fast", {}), ("reference", {}), ("reference", {"reference_time_step_s": 7e-5})]
     jobs, keys = [], []
-    for name, (target, act) in CASES.items():
-        for integ, extra in variants:
-            jobs.append((Scenario().with_changes(target=target, mission={"integrator": integ, **extra}), act or actions))
+    for integ, extra in variants:
+        for name, job in agreement_cases(integ, **extra).items():
+            jobs.append(job)
             keys.append((name, integ + ("_7e-5" if extra else "")))
     res = simulate_many(jobs, workers=workers, reuse_deployment=False)
     table: dict[str, dict] = {}
@@ -153,7 +146,7 @@ def main() -> None:
         "paper_vortex_s_per_mission": 105.0,
     }
     if not args.quick:
-        out["agreement"] = agreement(actions, args.workers)
+        out["agreement"] = agreement(args.workers)
         out["convergence"] = convergence(actions, args.workers)
     out["benchmark_wall_s"] = time.perf_counter() - t0
     print(json.dumps(out, indent=2))

@@ -8,10 +8,8 @@ import pytest
 from ocnet import Actions, Scenario, simulate
 from ocnet.model.system import build_model
 from ocnet.problems import default_scenario, known_good_actions
+from ocnet.problems.agreement import MISS_ACTIONS  # thrust away from the target: -X and back
 from ocnet.sim.mission import Stepper
-
-# Thrust pointing away from the target (which sits at +X, -Z): -X and back towards the chaser.
-MISS_ACTIONS = Actions(psi_deg=(180.0, 180.0, 180.0, 180.0), theta_deg=120.0)
 
 
 def _on(integrator: str) -> Scenario:

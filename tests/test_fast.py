@@ -5,38 +5,27 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import MISS_ACTIONS
 from ocnet import Actions, Scenario, simulate
 from ocnet.model.system import build_model
 from ocnet.problems import known_good_actions
+from ocnet.problems.agreement import TARGETS, agreement_cases
 from ocnet.sim.batch import simulate_many
 from ocnet.sim.cache import DeploymentCache, deployment_keys
 from ocnet.sim.mission import Stepper
 
 KG = known_good_actions()
-CASES = {
-    "nominal": ({}, KG),
-    "z-4": ({"z_offset_m": -4.0}, KG),
-    "z+4": ({"z_offset_m": 4.0}, KG),
-    "spinning": ({"angular_velocity_rad_s": (0.05, 0.0, 0.0)}, KG),
-    "miss": ({}, MISS_ACTIONS),
-}
-
-
-def _scenario(target: dict, integrator: str) -> Scenario:
-    return Scenario().with_changes(target=target, mission={"integrator": integrator})
 
 
 @pytest.fixture(scope="module")
 def pairs():
-    """Each case flown on both integrators (10 missions on 2 workers)."""
-    names = list(CASES)
-    jobs = [(_scenario(CASES[n][0], integ), CASES[n][1]) for n in names for integ in ("fast", "reference")]
-    res = simulate_many(jobs, workers=2, reuse_deployment=False)
-    return {n: (res[2 * k], res[2 * k + 1]) for k, n in enumerate(names)}
+    """Each agreement scenario flown on both integrators (10 missions on 2 workers)."""
+    fast, ref = agreement_cases("fast"), agreement_cases("reference")
+    names = list(TARGETS)
+    res = simulate_many([fast[n] for n in names] + [ref[n] for n in names], workers=2, reuse_deployment=False)
+    return {n: (res[k], res[len(names) + k]) for k, n in enumerate(names)}
 
 
-@pytest.mark.parametrize("name", list(CASES))
+@pytest.mark.parametrize("name", list(TARGETS))
 def test_fast_agrees_with_reference(pairs, name):
     """Scenario by scenario, what the approach decides agrees tightly: burn time, fuel, whether the
     closing distance was reached; captures stay captures with N_L >= 8 and the miss stays a miss.
