@@ -45,26 +45,18 @@ class MissionError:
         return {"error": self.error, "message": self.message}
 
 
-_WORKER_CACHE: DeploymentCache | None = None
-
-
-def _init_worker(cache_dir: str | None) -> None:
-    global _WORKER_CACHE
-    _WORKER_CACHE = DeploymentCache(cache_dir)
+_WORKER_CACHES: dict[str | None, DeploymentCache] = {}
 
 
 def fly_one(scenario: Scenario, actions: Actions, reuse_deployment: bool = True,
             cache_dir: str | None = None) -> Outcome | MissionError:
-    """Fly one member, turning any exception into a :class:`MissionError` (runs in a worker)."""
-    global _WORKER_CACHE
+    """Fly one member, turning any exception into a :class:`MissionError` (runs in a worker).
+
+    Each process keeps one deployment cache per ``cache_dir`` for all the members it flies."""
     try:
         from .mission import simulate
 
-        cache = None
-        if reuse_deployment:
-            if _WORKER_CACHE is None:
-                _WORKER_CACHE = DeploymentCache(cache_dir)
-            cache = _WORKER_CACHE
+        cache = _WORKER_CACHES.setdefault(cache_dir, DeploymentCache(cache_dir)) if reuse_deployment else None
         return simulate(scenario, actions, deployment_cache=cache)
     except Exception as exc:  # noqa: BLE001 - every failure must land in its slot
         return MissionError(type(exc).__name__, str(exc), traceback.format_exc())
@@ -107,8 +99,7 @@ def iter_simulate(
             yield i, fly_one(sc, ac, reuse_deployment, cache_dir)
         return
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx,
-                             initializer=_init_worker, initargs=(cache_dir,)) as pool:
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
         pending = {pool.submit(fly_one, sc, ac, reuse_deployment, cache_dir): i for i, (sc, ac) in enumerate(jobs)}
         while pending:
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
