@@ -97,25 +97,33 @@ def build_parser() -> argparse.ArgumentParser:
 
     so = sub.add_parser(
         "solve",
-        help="fuel-optimal thrust plan for a case study (Bayesian optimisation on the full model)",
+        help="fuel-optimal thrust plan for a case study (IPOPT on the reduced model, then BO on the full model)",
         description=(
             "Minimise the fuel per MU of case study 1, 2 or 3 subject to settled CQI <= 2.5, N_L >= 8 and "
-            "final MU mass >= 2.0 kg, by constrained Bayesian optimisation on the full model, then re-fly the best "
-            "point and report its verified outcome. Every evaluation is appended to DIR/evaluations.jsonl as it "
-            "finishes; --resume continues a killed run. Cases: 1 thrust angles; 2 + initial MU mass; 3 + thrust."
+            "final MU mass >= 2.0 kg. Methods: pipeline (default) solves the case with IPOPT on the CasADi "
+            "reduced-order model in about a second, flies that answer on the full model, then runs constrained "
+            "Bayesian optimisation on the full model warm-started with seed points around it, and re-flies the "
+            "best point; ipopt stops after IPOPT and the full-model flight of its answer; bo is Bayesian "
+            "optimisation alone (cold start, the paper's method). Every full-model evaluation is appended to "
+            "DIR/.../evaluations.jsonl as it finishes; --resume continues a killed run. "
+            "Cases: 1 thrust angles; 2 + initial MU mass; 3 + thrust."
         ),
     )
     so.add_argument("--case", type=int, required=True, metavar="N", help="case study: 1, 2 or 3")
-    so.add_argument("--method", choices=("bo",), default="bo",
-                    help="bo: Bayesian optimisation on the full model (default)")
-    so.add_argument("--budget", type=int, default=500, metavar="N",
-                    help="evaluations after the initial design (default 500, the paper's)")
-    so.add_argument("--init-points", type=int, default=80, metavar="N",
-                    help="size of the initial design (default 80, the paper's)")
+    so.add_argument("--method", choices=("pipeline", "ipopt", "bo"), default="pipeline",
+                    help="pipeline: IPOPT -> warm-started BO -> verification (default); ipopt: the reduced-order "
+                         "IPOPT answer and its full-model outcome; bo: Bayesian optimisation alone")
+    so.add_argument("--budget", type=int, metavar="N",
+                    help="BO evaluations after the initial design (default 100 for pipeline, 500 for bo, the paper's)")
+    so.add_argument("--init-points", type=int, metavar="N",
+                    help="size of the BO initial design, seed points included (default 20 for pipeline, 80 for bo)")
+    so.add_argument("--seed-points", type=int, default=10, metavar="N",
+                    help="pipeline: initial-design points around IPOPT's answer, the answer included (default 10)")
     so.add_argument("--bounds", choices=("paper", "default"), default="default",
                     help="bounds preset: paper (the paper's, read literally in ocnet's frame; no captures found "
                          "in it) or default (ocnet's, containing captures); see ocnet/problems/cases.py")
-    so.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the initial design and candidates (default 0)")
+    so.add_argument("--seed", type=int, default=0, metavar="S",
+                    help="seed of the initial design, the seed cloud and the candidates (default 0)")
     _add_scenario_flags(so)
     _add_run_flags(so, "runs/solve-case<N>-<UTC time>", "the optimisation")
     so.set_defaults(func=cmd_solve)
@@ -299,7 +307,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 def cmd_solve(args: argparse.Namespace) -> int:
     from .errors import OcnetInputError
     from .problems import default_scenario
-    from .problems.cases import case_study
+    from .problems.cases import PAPER_OPTIMUM_KG, case_study
     from .scenario import Scenario
 
     scenario = Scenario.load(args.scenario) if args.scenario else default_scenario()
@@ -310,9 +318,16 @@ def cmd_solve(args: argparse.Namespace) -> int:
         changes["mission"] = {"integrator": args.integrator}
     case = case_study(args.case, args.bounds, scenario.with_changes(**changes) if changes else scenario)
     from .solvers.bo import BayesianOptimisation, BOOptions
+    from .solvers.pipeline import PipelineOptions
 
-    opts = BOOptions(budget=args.budget, init_points=args.init_points, seed=args.seed, workers=args.workers)
+    plain = args.method == "bo"
+    opts = BOOptions(budget=args.budget if args.budget is not None else (500 if plain else 100),
+                     init_points=args.init_points if args.init_points is not None else (80 if plain else 20),
+                     seed=args.seed, workers=args.workers)
     opts.check()
+    popts = PipelineOptions(bo=opts, seed_points=args.seed_points)
+    if args.method == "pipeline":
+        popts.check()
     out_dir = args.out
     if out_dir is None:
         if args.resume:
@@ -320,6 +335,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
         from datetime import datetime, timezone
 
         out_dir = Path("runs") / (f"solve-case{args.case}-" + datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ"))
+    say = (lambda *a: None) if args.json else print
+    if args.method == "ipopt":
+        return _solve_ipopt(case, popts, out_dir, args, say)
+
     bar = None
     progress = None
     if not args.no_progress and not args.json and sys.stderr.isatty():
@@ -331,29 +350,102 @@ def cmd_solve(args: argparse.Namespace) -> int:
             bar.n = done
             bar.set_postfix_str("best feasible " + (f"{best:.4f} kg" if best is not None else "-"), refresh=True)
 
-    result = BayesianOptimisation(case, opts).run(out_dir, resume=args.resume, progress=progress)
+    if plain:
+        result = BayesianOptimisation(case, opts).run(out_dir, resume=args.resume, progress=progress)
+        out, bo = result.to_dict(), result
+    else:
+        from .solvers.pipeline import Pipeline
+
+        def on_ipopt(ip) -> None:
+            say(f"ocnet solve: {case.title}, pipeline (IPOPT on the reduced model -> BO on the full model)")
+            _print_ipopt(ip, say)
+
+        pres = Pipeline(case, popts).run(out_dir, resume=args.resume, progress=progress, on_ipopt=on_ipopt)
+        out, bo = pres.to_dict(), pres.bo
     if bar is not None:
         bar.close()
-    out = result.to_dict()
     if args.json:
         print(json.dumps(out))
         return 0
-    print(f"ocnet solve: {case.title}, bounds '{args.bounds}', {result.evaluations} full-model evaluations "
-          f"({result.feasible_evaluations} feasible) in {result.wall_time_s:.0f} s")
-    if result.best_actions is None:
-        print("  no feasible point found: no capture within these bounds and budget")
+    if not plain:
+        full = out["ipopt"]["full_model"]
+        if full is not None:
+            say(f"  IPOPT's answer on the full model: success {full['success']}, CQI {full['cqi_settled']:.3f}, "
+                f"N_L {full['locked_pairs']}, fuel {full['fuel_per_mu_kg']:.5f} kg")
+            _print_gap(out["ipopt"]["gap"], say)
+        say(f"  warm-started BO: {'yes' if out['warm_started'] else 'no (IPOPT failed: cold start)'}")
+    say(f"ocnet solve: {case.title}, bounds '{args.bounds}', {bo.evaluations} full-model evaluations "
+        f"({bo.feasible_evaluations} feasible, first at evaluation {bo.first_feasible_evaluation}) "
+        f"in {out['wall_time_s']:.0f} s")
+    if bo.best_actions is None:
+        say("  no feasible point found: no capture within these bounds and budget")
     else:
-        a = result.best_actions
-        print(f"  best: psi = ({', '.join(f'{p:.1f}' for p in a.psi_deg)}) deg, theta = {a.theta_deg:.1f} deg, "
-              f"m0 = {a.m0_kg:.3f} kg, F = {a.thrust_n:.2f} N")
-        print(f"  fuel per MU {result.best_fuel_per_mu_kg:.4f} kg (paper: "
-              f"{ {1: 0.079, 2: 0.077, 3: 0.058}[case.number]} kg)")
-        v = result.verified
-        print(f"  verified on the full model: success {v.success}, CQI {v.cqi_settled:.3f}, N_L {v.locked_pairs}, "
-              f"m_f {v.final_mu_mass_kg:.3f} kg")
-    print(f"  surrogate time per point: median {result.surrogate_time_s['median_per_point']:.3f} s")
-    print(f"  run directory {out_dir}")
+        say("  final optimum: " + _actions_text(bo.best_actions))
+        say(f"  fuel per MU {bo.best_fuel_per_mu_kg:.5f} kg (paper: {PAPER_OPTIMUM_KG[case.number]} kg)")
+        v = bo.verified
+        say(f"  verified on the full model: success {v.success}, CQI {v.cqi_settled:.3f}, N_L {v.locked_pairs}, "
+            f"m_f {v.final_mu_mass_kg:.4f} kg")
+    say(f"  surrogate time per point: median {bo.surrogate_time_s['median_per_point']:.3f} s")
+    say(f"  run directory {out_dir}")
     return 0
+
+
+def _actions_text(a) -> str:
+    return (f"psi = ({', '.join(f'{p:.1f}' for p in a.psi_deg)}) deg, theta = {a.theta_deg:.1f} deg, "
+            f"m0 = {a.m0_kg:.3f} kg, F = {a.thrust_n:.2f} N")
+
+
+def _print_ipopt(ip, say) -> None:
+    if not ip.success:
+        say(f"  IPOPT failed on the reduced model: {ip.status} (after {ip.iterations} iterations)")
+        return
+    say(f"  IPOPT: {ip.status} in {ip.iterations} iterations, {ip.solve_time_s:.2f} s (model built in "
+        f"{ip.build_time_s:.2f} s)")
+    say("  IPOPT's answer: " + _actions_text(ip.actions))
+    say(f"  predicted: fuel {ip.fuel_per_mu_kg:.5f} kg per MU, burn {ip.burn_time_s:.3f} s")
+
+
+def _print_gap(gap, say) -> None:
+    if gap is None:
+        return
+    say(f"  reduced vs full: burn time {gap['burn_time_s']['difference']:+.4f} s, fuel "
+        f"{100 * gap['fuel_per_mu_kg']['relative']:+.3f} %, centre-of-mass miss at closing "
+        f"{gap.get('com_miss_at_closing_m', float('nan')):.3f} m, MU positions "
+        f"{gap.get('mu_position_error_at_closing_m', {}).get('mean', float('nan')):.2f} m (mean)")
+
+
+def _solve_ipopt(case, popts, out_dir: Path, args, say) -> int:
+    from .runs import RunDir, write_json
+    from .solvers.pipeline import Pipeline, fly_ipopt, reduced_full_gap
+
+    run = RunDir(out_dir)
+    if run.file("result.json").exists() and not args.resume:
+        from .errors import OcnetInputError
+
+        raise OcnetInputError("--out", f"{run.path} already holds a run; choose another folder")
+    run.write_manifest("solve --method ipopt", Pipeline(case, popts).config(), None)
+    case.scenario.save(run.file("scenario.toml"))
+    say(f"ocnet solve: {case.title}, IPOPT on the reduced-order model")
+    ip = Pipeline(case, popts).solve_reduced()
+    write_json(run.file("ipopt.json"), ip.to_dict())
+    _print_ipopt(ip, say)
+    d = ip.to_dict()
+    out = {"case": case.number, "method": "ipopt", "actions": d["actions"], "fuel_per_mu_kg": None,
+           "verified": None, "ipopt": d, "run_dir": str(run.path)}
+    if ip.success:
+        outcome = fly_ipopt(case, ip)
+        d["full_model"] = outcome.to_dict()
+        d["gap"] = reduced_full_gap(ip, d["full_model"], case.scenario.target.centre_m)
+        out.update(fuel_per_mu_kg=outcome.fuel_per_mu_kg, verified=d["full_model"])
+        say(f"  on the full model: success {outcome.success}, CQI {outcome.cqi_settled:.3f}, N_L "
+            f"{outcome.locked_pairs}, fuel {outcome.fuel_per_mu_kg:.5f} kg"
+            + ("" if outcome.success else f" ({outcome.failure})"))
+        _print_gap(d["gap"], say)
+    write_json(run.file("result.json"), out)
+    say(f"  run directory {run.path}")
+    if args.json:
+        print(json.dumps(out))
+    return 0 if ip.success else 1
 
 
 def _write_run(out_dir: Path, args, scenario, actions, outcome, result) -> None:

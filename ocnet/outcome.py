@@ -91,6 +91,11 @@ class Outcome:
     """True when the state at ignition came from a :class:`~ocnet.sim.cache.DeploymentCache`."""
     integrator: str = "fast"
     time_step_s: float = 0.0
+    com_offset_at_closing_m: list[float] | None = None
+    """The net's centre of mass minus the target's centre at the closing instant, m (reduced-order
+    models are compared on it)."""
+    mu_offset_at_closing_m: list[list[float]] | None = None
+    """Each MU's position minus the target's centre at the closing instant, m (4 × 3)."""
     trajectory: Trajectory | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict[str, Any]:

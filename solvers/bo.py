@@ -160,6 +160,8 @@ class BOResult:
     surrogate_time_s: dict[str, float]
     overexploit_events: int
     out_dir: Path
+    first_feasible_evaluation: int | None = None
+    """How many evaluations (in design order, 1-based) it took to reach the first verified capture."""
 
     def to_dict(self) -> dict[str, Any]:
         a = self.best_actions
@@ -175,6 +177,7 @@ class BOResult:
             "wall_time_s": self.wall_time_s,
             "surrogate_time_s": self.surrogate_time_s,
             "overexploit_events": self.overexploit_events,
+            "first_feasible_evaluation": self.first_feasible_evaluation,
             "run_dir": str(self.out_dir),
         }
 
@@ -394,6 +397,7 @@ class BayesianOptimisation:
                 best = r["fuel_per_mu_kg"] if best is None else min(best, r["fuel_per_mu_kg"])
             history.append(best)
         feasible = [records[i] for i in order if records[i].get("feasible")]
+        first = next((k + 1 for k, i in enumerate(order) if records[i].get("feasible")), None)
         best_rec = min(feasible, key=lambda r: (r["fuel_per_mu_kg"], r["index"])) if feasible else None
         verified = actions = x = None
         if best_rec is not None:
@@ -408,7 +412,7 @@ class BayesianOptimisation:
             history_best_fuel=history, wall_time_s=time.perf_counter() - t_start,
             surrogate_time_s={"median_per_point": float(np.median(st)), "max_per_point": float(st.max()),
                               "median_last_50_rounds": float(np.median(st[-50:])), "rounds": len(surrogate_times)},
-            overexploit_events=overexploits, out_dir=run.path,
+            overexploit_events=overexploits, out_dir=run.path, first_feasible_evaluation=first,
         )
         write_json(run.file("result.json"), result.to_dict())
         from ..viz.optimisation import convergence_figure

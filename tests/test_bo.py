@@ -77,7 +77,7 @@ def test_over_exploitation_is_detected(tmp_path):
 
 
 def _solve(*args):
-    return [sys.executable, "-m", "ocnet.cli", "solve", "--case", "1", "--init-points", "8", "--budget", "8",
+    return [sys.executable, "-m", "ocnet.cli", "solve", "--case", "1", "--method", "bo", "--init-points", "8", "--budget", "8",
             "--workers", "1", "--seed", "2", "--json", *args]
 
 

@@ -24,3 +24,19 @@ def test_02_bayesian_optimisation(tmp_path):
     assert res.returncode == 0, res.stdout + res.stderr
     assert "verified: success True" in res.stdout
     assert (tmp_path / "fast" / "convergence.png").stat().st_size > 10_000
+
+
+def test_03_reduced_order_ipopt(tmp_path):
+    res = subprocess.run([sys.executable, str(EXAMPLES / "03_reduced_order_ipopt.py"), "--fast", "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert res.stdout.count("IPOPT: Solve_Succeeded") == 2
+    assert (tmp_path / "approach_case3.png").stat().st_size > 10_000
+
+
+def test_04_case3_pipeline(tmp_path):
+    res = subprocess.run([sys.executable, str(EXAMPLES / "04_case3_pipeline.py"), "--fast", "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "verified: success True" in res.stdout and "F = 5.0" in res.stdout
+    assert (tmp_path / "fast" / "bo" / "convergence.png").stat().st_size > 10_000

@@ -224,12 +224,16 @@ def _fly(runner: Stepper, scenario: Scenario, actions: Actions, record: bool,
             cache.store(scenario, actions.m0_kg, runner.s)
     closing_triggered = False
     closing_time = None
+    com_offset = mu_offset = None
     if status != K.DIVERGED:
         events.append(Event(runner.time_s, "ignition"))
         status = run_phase(cap_steps, burning=True, closing=False, tether_locked=False, stop=True)
     if status != K.DIVERGED:
         closing_triggered = status == K.CLOSING_DISTANCE_REACHED
         closing_time = runner.time_s
+        tp = runner.s.target_pos
+        com_offset = (runner.net_com() - tp).tolist()
+        mu_offset = (runner.s.pos[runner.model.mu_index] - tp).tolist()
         events.append(Event(closing_time, "closing_distance" if closing_triggered else "closing_cap"))
         events.append(Event(closing_time, "thrust_off"))
         if recorder is not None and runner.step % chunk != 0:
@@ -294,5 +298,7 @@ def _fly(runner: Stepper, scenario: Scenario, actions: Actions, record: bool,
         deployment_cached=deployed,
         integrator=runner.model.integrator,
         time_step_s=runner.model.dt,
+        com_offset_at_closing_m=com_offset,
+        mu_offset_at_closing_m=mu_offset,
         trajectory=recorder.finish(scenario, events) if recorder is not None else None,
     )

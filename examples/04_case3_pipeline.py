@@ -1,0 +1,61 @@
+"""Tutorial 4 — the main job: Case 3 by the pipeline (IPOPT -> warm-started BO -> verification).
+
+IPOPT's answer on the reduced model is a good guess, not a guarantee: the reduced model has no
+contact and no closing phase. So the pipeline flies it on the full model, seeds the Bayesian
+optimiser's initial design with it and a cloud of points around it (m0 kept above the dry-mass
+constraint), fills the rest of the design with a Latin hypercube over the whole box, and lets BO
+search on the full model. The final answer is the best verified capture.
+
+    python examples/04_case3_pipeline.py          # the CLI's defaults: 20 initial points + 100 (~1 min)
+    python examples/04_case3_pipeline.py --fast   # what CI runs: 8 + 4
+
+The same from the command line: `ocnet solve --case 3`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+from pathlib import Path
+
+from ocnet.problems.cases import case_study
+from ocnet.solvers.bo import BOOptions
+from ocnet.solvers.pipeline import Pipeline, PipelineOptions
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--fast", action="store_true", help="a tiny BO budget (CI)")
+    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "output" / "04")
+    args = parser.parse_args(argv)
+
+    # 1. Options: the BO budget and the seed cloud around IPOPT's answer.
+    bo = BOOptions(init_points=8, budget=4, seed=0) if args.fast else BOOptions(init_points=20, budget=100, seed=0)
+    options = PipelineOptions(bo=bo, seed_points=4 if args.fast else 10, seed_spread=0.05)
+    pipeline = Pipeline(case_study(3), options)
+
+    # 2. Run. IPOPT's answer is saved first (ipopt.json), then every full-model evaluation as it lands.
+    out = args.out / ("fast" if args.fast else "full")
+    shutil.rmtree(out, ignore_errors=True)
+    result = pipeline.run(out, on_ipopt=lambda ip: print(f"IPOPT: {ip.status} in {ip.solve_time_s:.2f} s, "
+                                                         f"predicted fuel {ip.fuel_per_mu_kg:.5f} kg"))
+
+    # 3. Both stages side by side.
+    d = result.to_dict()
+    ip, full, gap = d["ipopt"], d["ipopt"]["full_model"], d["ipopt"]["gap"]
+    print(f"IPOPT's answer on the full model: success {full['success']}, CQI {full['cqi_settled']:.2f}, "
+          f"N_L {full['locked_pairs']} (fuel gap {100 * gap['fuel_per_mu_kg']['relative']:+.3f} %)")
+    a, v = result.bo.best_actions, result.bo.verified
+    print(f"final: psi = {tuple(round(p, 1) for p in a.psi_deg)} deg, theta = {a.theta_deg:.1f} deg, "
+          f"m0 = {a.m0_kg:.3f} kg, F = {a.thrust_n:.2f} N")
+    print(f"fuel per MU {result.bo.best_fuel_per_mu_kg:.5f} kg (IPOPT predicted {ip['fuel_per_mu_kg']:.5f} kg; "
+          f"paper 0.058 kg); first verified capture at evaluation {result.bo.first_feasible_evaluation}")
+    print(f"structure: m0 - 2.0 kg - fuel = {a.m0_kg - 2.0 - result.bo.best_fuel_per_mu_kg:+.4f} kg, F = {a.thrust_n:.2f} N")
+    print(f"verified: success {v.success}, CQI {v.cqi_settled:.2f}, N_L {v.locked_pairs}")
+    print("figure:", result.bo.out_dir / "convergence.png")
+    if not v.success:
+        raise SystemExit("the best point did not verify")
+
+
+if __name__ == "__main__":
+    main()

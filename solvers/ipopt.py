@@ -1,0 +1,357 @@
+"""The case studies posed on the reduced-order model and solved by IPOPT (SPEC §5).
+
+A case study (:mod:`ocnet.problems.cases`) becomes a free-final-time optimal-control problem on
+:class:`~ocnet.solvers.reduced.ReducedModel`: the thrust angles, m₀ and F are constant through the
+burn (as on the full model), the burn time ``T`` is free and ends when the closing distance is reached.
+
+Objective and constraints
+-------------------------
+* **objective**: fuel per MU ``λ(F)·T`` (λ proportional to F), the case's own objective;
+* **dry mass** (exact, with one full-model time step of propellant in hand because the full model
+  burns in whole steps): ``m₀ − λ(F)·(T + Δt) ≥ m_dry``;
+* **closing distance reached**: ``|r_com(T) − r_target| = d_close`` and ``≥ d_close`` at every
+  interval boundary before (the burn ends at the *first* arrival, as on the full model);
+
+and the stand-ins for the settled CQI and N_L, which the reduced model cannot compute (it has no
+contact and no closing phase). They describe the capture geometry that the full model's captures
+share at the closing instant (measured on 300 closing states of the paper-budget BO runs):
+
+* **net centred** on the target: the lateral (X–Y) offset of the centre of mass from the target's
+  centre at most ``lateral_offset_m`` (1.5 m; captures had a median 0.9 m) and the net on the
+  approach side (``z_com ≥ z_target``); the CQI weighs this distance most (0.8·q/L_c);
+* **MUs carried past it**: every MU at least ``mu_depth_m`` (0 m) beyond the target's centre plane
+  (``z_MU ≤ z_target − depth``), so the drawstring closes behind the widest section (captures: the
+  highest MU at median 0.2 m below the centre plane);
+* **mouth open around it**: every MU outside the target's silhouette seen along the approach, on its
+  own side, with margins to spare: along the axis ``mouth_margin_axial_m`` (3.5 m) beyond the half
+  length, across it ``mouth_margin_across_m`` (2 m) beyond the radius. These are what make N_L ≥ 8
+  possible: the 12 closing points must surround the body to lock around it. In the measured closing
+  states the capture rate rose with the mouth's opening (42 % when the MU nearest the axis was within
+  7 m of the centre along it, 73 % at 9–10 m, 90 % at 10–11 m); the margins sit where captures
+  became the rule, not the exception.
+
+Transcription
+-------------
+Single shooting. The thrust angles, m₀ and F are constants of the whole burn, so the NLP's only
+decisions are the case's 5–7 variables (scaled to the unit box) and the burn time; the state is
+eliminated by a fixed-step RK4 over normalised time τ = t/T (``steps`` steps, a CasADi ``mapaccum``,
+differentiated by CasADi's AD) and IPOPT runs with an L-BFGS Hessian. (A Radau collocation of the same
+problem, 6 246 variables, was tried first: its KKT systems were so badly conditioned that IPOPT needed
+~100 s.) The initial state is the full model's state at ignition, reduced (affine in m₀ when m₀
+varies). The initial guess of T is the reduced model flown forward from the start decision. The
+starts are tried in order until one succeeds (the later ones are fallbacks). IPOPT's return status is
+checked: a failure is returned as a failure, never as an answer.
+
+Examples
+--------
+>>> from ocnet.problems.cases import case_study
+>>> from ocnet.solvers.ipopt import ReducedProblem
+>>> problem = ReducedProblem(case_study(3))  # doctest: +SKIP
+>>> result = problem.solve()  # doctest: +SKIP
+>>> result.success, result.actions.thrust_n  # doctest: +SKIP
+(True, 5.0)
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..actions import Actions
+from ..errors import OcnetInputError
+from ..problems.cases import CaseStudy
+from .reduced import ReducedModel, ReducedOptions
+
+FUEL_SCALE_KG = 0.05
+DEFAULT_STARTS = ((60.0, 80.0, -80.0, -60.0, 45.0), (40.0, 70.0, -70.0, -40.0, 35.0))
+"""Start decisions (ψ₁..ψ₄, θ in degrees; m₀ and F at mid-range): ocnet's known-good capture, and a
+flatter fallback tried only if IPOPT fails from the first."""
+
+
+@dataclass
+class IpoptOptions:
+    """Settings of :class:`ReducedProblem` (the transcription, the stand-ins and IPOPT itself)."""
+
+    steps: int = 200
+    """RK4 steps over the burn (normalised time; the step is T/steps)."""
+    arrival_checks: int = 20
+    """Points before the end at which the centre of mass must still be outside the closing distance."""
+    hessian: str = "limited-memory"
+    """IPOPT's ``hessian_approximation``: ``limited-memory`` (L-BFGS) or ``exact``."""
+    lateral_offset_m: float = 1.5
+    """Net centred: largest X–Y offset of the net's centre of mass from the target's at closing, m."""
+    mu_depth_m: float = 0.0
+    """MUs past the target: each MU at least this far beyond the target's centre plane at closing, m."""
+    mouth_margin_axial_m: float = 3.5
+    """Mouth open: clearance of each MU beyond the target's end (along its axis) at closing, m."""
+    mouth_margin_across_m: float = 2.0
+    """Mouth open: clearance of each MU beyond the target's side (across its axis) at closing, m."""
+    max_iter: int = 500
+    tol: float = 1e-6
+    print_level: int = 0
+    """IPOPT's print level (0 silent … 12)."""
+    starts: tuple[tuple[float, ...], ...] = DEFAULT_STARTS
+    reduced: ReducedOptions = field(default_factory=ReducedOptions)
+
+    def check(self) -> None:
+        if self.hessian not in ("limited-memory", "exact"):
+            raise OcnetInputError("hessian", f"{self.hessian!r} is not allowed; allowed limited-memory, exact")
+        for name, lo, hi in (("steps", 10, 100_000), ("arrival_checks", 1, 1000), ("max_iter", 1, 100_000),
+                             ("print_level", 0, 12)):
+            v = getattr(self, name)
+            if not isinstance(v, int) or not lo <= v <= hi:
+                raise OcnetInputError(name, f"{v!r} is out of range; allowed [{lo}, {hi}]")
+        for name, lo, hi in (("lateral_offset_m", 0.0, 10.0), ("mu_depth_m", -10.0, 10.0),
+                             ("mouth_margin_axial_m", -10.0, 20.0), ("mouth_margin_across_m", -10.0, 20.0), ("tol", 1e-12, 1.0)):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
+                raise OcnetInputError(name, f"{v!r} is out of range; allowed [{lo:g}, {hi:g}]")
+        if not self.starts or any(len(s) != 5 for s in self.starts):
+            raise OcnetInputError("starts", "needs at least one start of 5 values (psi1..psi4, theta in degrees)")
+        self.reduced.check()
+
+
+@dataclass
+class IpoptResult:
+    """What IPOPT returned on the reduced model; ``actions`` is ``None`` unless it succeeded."""
+
+    case: int
+    status: str
+    success: bool
+    iterations: int
+    build_time_s: float
+    solve_time_s: float
+    x: dict[str, float] | None
+    actions: Actions | None
+    fuel_per_mu_kg: float | None
+    burn_time_s: float | None
+    com_at_closing_m: list[float] | None
+    mu_at_closing_m: list[list[float]] | None
+    constraint_violation: float | None
+    starts: list[dict[str, Any]]
+
+    def to_dict(self) -> dict[str, Any]:
+        a = self.actions
+        return {
+            "status": self.status, "success": self.success, "iterations": self.iterations,
+            "build_time_s": self.build_time_s, "solve_time_s": self.solve_time_s,
+            "x": self.x,
+            "actions": None if a is None else {"psi": list(a.psi_deg), "theta": a.theta_deg, "m0": a.m0_kg,
+                                               "thrust": a.thrust_n},
+            "fuel_per_mu_kg": self.fuel_per_mu_kg, "burn_time_s": self.burn_time_s,
+            "com_at_closing_m": self.com_at_closing_m, "mu_at_closing_m": self.mu_at_closing_m,
+            "constraint_violation": self.constraint_violation, "starts": self.starts,
+        }
+
+
+class ReducedProblem:
+    """A case study as an NLP on the reduced-order model, built once and solved by IPOPT.
+
+    Build it (CasADi graph + IPOPT instance, timed as ``build_time_s``), then :meth:`solve` it for the
+    scenario's target or any other target position (a parameter: no rebuild).
+    """
+
+    def __init__(self, case: CaseStudy, options: IpoptOptions | None = None, cache=None):
+        import casadi as ca
+
+        t0 = time.perf_counter()
+        self.case = case
+        self.options = options or IpoptOptions()
+        self.options.check()
+        o = self.options
+        m0_range = (case.lower[case.names.index("m0_kg")], case.upper[case.names.index("m0_kg")]) \
+            if "m0_kg" in case.names else (case.fixed_m0_kg, case.fixed_m0_kg)
+        self.reduced = rm = ReducedModel(case.scenario, m0_range, o.reduced, cache)
+        f = rm.rhs()
+        nx, B, C = rm.n_states, rm.n_bodies, rm.C
+
+        # ---- one RK4 step of normalised time: x' = T f(x, t, u), t = T τ
+        x = ca.MX.sym("x", nx)
+        tau = ca.MX.sym("tau")
+        uc = ca.MX.sym("uc", 7)
+        Tm = ca.MX.sym("T")
+        h = 1.0 / o.steps
+        k1 = Tm * f(x, Tm * tau, uc)
+        k2 = Tm * f(x + 0.5 * h * k1, Tm * (tau + 0.5 * h), uc)
+        k3 = Tm * f(x + 0.5 * h * k2, Tm * (tau + 0.5 * h), uc)
+        k4 = Tm * f(x + h * k3, Tm * (tau + h), uc)
+        step = ca.Function("rk4", [x, tau, uc, Tm], [x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)])
+        flight = step.mapaccum("burn", o.steps)
+
+        # ---- decision: the case's variables in the unit box, and the burn time / T_SCALE
+        dim = case.dim
+        un = ca.MX.sym("u", dim)
+        T_s = ca.MX.sym("T_s")
+        self.T_SCALE = 5.0
+        T = self.T_SCALE * T_s
+        phys = {nm: case.lower[i] + un[i] * (case.upper[i] - case.lower[i]) for i, nm in enumerate(case.names)}
+        deg = math.pi / 180.0
+        psi = [phys[f"psi{q + 1}_deg"] * deg for q in range(4)]
+        theta = phys["theta_deg"] * deg
+        m0 = phys.get("m0_kg", case.fixed_m0_kg)
+        thrust = phys.get("thrust_n", case.fixed_thrust_n)
+        ctrl = ca.vertcat(*psi, theta, m0, thrust)
+        target = ca.MX.sym("target", 3)
+
+        x0a = rm.state_vector(m0_range[0])
+        x0b = rm.state_vector(m0_range[1])
+        s = 0.0 if m0_range[1] == m0_range[0] else (m0 - m0_range[0]) / (m0_range[1] - m0_range[0])
+        X0 = ca.DM(x0a) + s * ca.DM(x0b - x0a)
+        taus = ca.DM(np.arange(o.steps) * h).T
+        X = flight(X0, taus, ctrl, T)  # (nx, steps): the state after each step
+
+        rate = rm.rate_per_n * thrust
+        m_mu0 = m0 + rm.mu_extra_mass_kg
+        weights = ca.DM(rm.coarse_mass_kg)
+
+        def com(xk, t):
+            pos = ca.reshape(xk[: 3 * B], 3, B)
+            m_mu = m_mu0 - rate * t
+            return (ca.mtimes(pos[:, :C], weights) + m_mu * ca.sum2(pos[:, C:])) / (float(rm.coarse_mass_kg.sum()) + 4 * m_mu)
+
+        dc = rm.closing_distance_m
+        g, lbg, ubg, names = [], [], [], []
+
+        def add(expr, lo, hi, name):
+            g.append(expr)
+            lbg.append(lo)
+            ubg.append(hi)
+            names.append(name)
+
+        # first arrival: outside the closing distance at the check points before the end
+        every = max(1, o.steps // o.arrival_checks)
+        for k in range(every - 1, o.steps - 1, every):
+            r = com(X[:, k], T * (k + 1) * h) - target
+            add(ca.sumsqr(r) / dc**2, 1.0, ca.inf, f"outside_closing_distance@{k + 1}")
+        XT = X[:, o.steps - 1]
+        rT = com(XT, T) - target
+        add(ca.sumsqr(rT) / dc**2, 1.0, 1.0, "closing_distance")
+        # the full model burns in whole time steps and stops on the step that reaches the closing
+        # distance, so it may burn up to one step longer than T: keep that step's propellant in hand
+        dt_full = case.scenario.time_step_s
+        add((m0 - rate * (T + dt_full) - case.dry_mass_kg) / 0.01, 0.0, ca.inf, "dry_mass")
+        add(rT[2], 0.0, ca.inf, "approach_side")
+        add((rT[0] ** 2 + rT[1] ** 2) / max(o.lateral_offset_m, 1e-3) ** 2, -ca.inf, 1.0, "lateral_offset")
+        posT = ca.reshape(XT[: 3 * B], 3, B)
+        tgt = case.scenario.target
+        e_ax, e_perp, end_on = _silhouette_axes(tgt.axis)
+        half_ax = (0.5 * tgt.diameter_m if end_on else 0.5 * tgt.length_m) + o.mouth_margin_axial_m
+        half_perp = 0.5 * tgt.diameter_m + o.mouth_margin_across_m
+        ig = rm.ignition[0]
+        com0 = (rm.coarse_mass_kg[:, None] * ig.pos[:C]).sum(0) / rm.coarse_mass_kg.sum()
+        for q in range(4):
+            rel = posT[:, C + q] - target
+            side_ax = math.copysign(1.0, float(np.dot(ig.pos[C + q] - com0, e_ax)))
+            side_perp = math.copysign(1.0, float(np.dot(ig.pos[C + q] - com0, e_perp)))
+            add(-rel[2], o.mu_depth_m, ca.inf, f"mu{q + 1}_depth")
+            add(side_ax * ca.dot(rel, ca.DM(e_ax)), half_ax, ca.inf, f"mu{q + 1}_axial")
+            add(side_perp * ca.dot(rel, ca.DM(e_perp)), half_perp, ca.inf, f"mu{q + 1}_across")
+        self.constraint_names = names
+
+        fuel = rate * T
+        w = ca.vertcat(un, T_s)
+        nlp = {"x": w, "p": target, "f": fuel / FUEL_SCALE_KG, "g": ca.vertcat(*g)}
+        self._solver = ca.nlpsol("reduced_ocp", "ipopt", nlp, {
+            "ipopt.print_level": o.print_level, "print_time": False, "ipopt.sb": "yes",
+            "ipopt.max_iter": o.max_iter, "ipopt.tol": o.tol,
+            "ipopt.hessian_approximation": o.hessian, "show_eval_warnings": False,
+            "calc_lam_p": False,
+        })
+        self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
+        self._outputs = ca.Function("outputs", [w, target], [fuel, T, rT + target, posT[:, C:]])
+        self.dim = dim
+        self.n_w = dim + 1
+        self.build_time_s = time.perf_counter() - t0
+
+    # ---------------------------------------------------------------- solve
+    def start_decisions(self) -> list[np.ndarray]:
+        """The unit-box start points: each of ``options.starts`` with m₀ and F at mid-range."""
+        case = self.case
+        out = []
+        for s in self.options.starts:
+            full = {"psi1_deg": s[0], "psi2_deg": s[1], "psi3_deg": s[2], "psi4_deg": s[3], "theta_deg": s[4]}
+            x = [full.get(nm, 0.5 * (lo + hi)) for nm, lo, hi in zip(case.names, case.lower, case.upper)]
+            out.append(np.clip(case.normalise(x), 0.0, 1.0))
+        return out
+
+    def initial_guess(self, u: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """(u, T / T_SCALE) with T the burn time of the reduced model flown forward from ``u``."""
+        case = self.case
+        flight = self.reduced.simulate(case.to_actions(case.denormalise(u)), target)
+        return np.concatenate([u, [max(flight.burn_time_s, 0.5) / self.T_SCALE]])
+
+    def solve(self, target_m: Sequence[float] | None = None) -> IpoptResult:
+        """Solve from the starts in turn until one succeeds; return it, or the first failure."""
+        case = self.case
+        target = np.asarray(case.scenario.target.centre_m if target_m is None else target_m, float)
+        lbx = np.zeros(self.n_w)
+        ubx = np.ones(self.n_w)
+        lbx[self.dim] = 0.2 / self.T_SCALE
+        ubx[self.dim] = case.scenario.thrusters.closing_cap_s / self.T_SCALE
+        t0 = time.perf_counter()
+        tries, best, failure = [], None, None
+        for u0 in self.start_decisions():
+            w0 = self.initial_guess(u0, target)
+            sol = self._solver(x0=w0, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg, p=target)
+            stats = self._solver.stats()
+            wv = np.asarray(sol["x"]).ravel()
+            gv = np.asarray(sol["g"]).ravel()
+            viol = float(np.max(np.concatenate([self._lbg - gv, gv - self._ubg, [0.0]])))
+            fuel = float(sol["f"]) * FUEL_SCALE_KG
+            ok = bool(stats["success"])
+            tries.append({"start": case.to_actions(case.denormalise(u0)).to_dict(), "status": stats["return_status"],
+                          "success": ok, "iterations": int(stats["iter_count"]), "fuel_per_mu_kg": fuel,
+                          "constraint_violation": viol})
+            if ok:
+                best = (fuel, wv, stats)
+                break
+            if failure is None:
+                failure = (dict(stats), viol)
+        solve_time = time.perf_counter() - t0
+        iters = sum(t["iterations"] for t in tries)
+        if best is None:
+            stats, viol = failure
+            return IpoptResult(case.number, stats["return_status"], False, iters, self.build_time_s, solve_time,
+                               None, None, None, None, None, None, viol, tries)
+        fuel, wv, stats = best
+        u = np.clip(wv[: self.dim], 0.0, 1.0)
+        x = case.denormalise(u)
+        _, T, com_T, mus = self._outputs(wv, target)
+        return IpoptResult(
+            case.number, stats["return_status"], True, iters, self.build_time_s, solve_time,
+            dict(zip(case.names, map(float, x))), case.to_actions(x), fuel, float(T),
+            np.asarray(com_T).ravel().tolist(), np.asarray(mus).T.tolist(),
+            tries[-1]["constraint_violation"], tries,
+        )
+
+
+def _collocation_matrices(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Derivative matrix C[r, j] (Lagrange basis r at point j) and end-point weights D[r]."""
+    d = len(tau) - 1
+    Cm = np.zeros((d + 1, d + 1))
+    Dm = np.zeros(d + 1)
+    for r in range(d + 1):
+        basis = np.poly1d([1.0])
+        for s in range(d + 1):
+            if s != r:
+                basis *= np.poly1d([1.0, -tau[s]]) / (tau[r] - tau[s])
+        Dm[r] = basis(1.0)
+        deriv = np.polyder(basis)
+        for j in range(d + 1):
+            Cm[r, j] = deriv(tau[j])
+    return Cm, Dm
+
+
+def _silhouette_axes(axis: Sequence[float]) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Unit vectors in the X–Y plane along the target's axis and across it (its silhouette seen along
+    −Z), and whether the axis points along the approach (a round silhouette: any pair will do)."""
+    a = np.array([axis[0], axis[1], 0.0], float)
+    end_on = bool(np.linalg.norm(a) < 0.5 * np.linalg.norm(axis))
+    if np.linalg.norm(a) < 1e-9:
+        a = np.array([0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    return a, np.cross(a, [0.0, 0.0, 1.0]), end_on

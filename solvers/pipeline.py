@@ -1,0 +1,215 @@
+"""The default way to solve a case study (``ocnet solve --case N``): IPOPT on the reduced-order model,
+then Bayesian optimisation on the full model warm-started from IPOPT's answer, then verification.
+
+1. **IPOPT** (:class:`~ocnet.solvers.ipopt.ReducedProblem`) solves the case on the reduced model in
+   about a second. A failure is reported and the Bayesian optimisation starts cold.
+2. **Warm start by seed points**: the initial design is IPOPT's answer, ``seed_points − 1`` points
+   drawn around it (Gaussian, ``seed_spread`` in the unit box, seeded) and a maximin Latin hypercube
+   over the whole box for the rest. Seeds rather than a trust region: the reduced model is only a
+   model, so the search keeps the whole box; the GP then starts with a dense picture of the region
+   IPOPT found, and the acquisition's local candidates refine around its best feasible points.
+   IPOPT's answer is the first evaluation, so its full-model outcome is part of the log.
+3. **Gap**: the reduced model's prediction against that full-model flight — burn time, fuel, the
+   centre of mass at the closing instant and the MUs' positions there.
+4. **Verification**: the best feasible point is re-flown on the full model (as in plain BO).
+
+Files: ``DIR/manifest.json``, ``DIR/ipopt.json`` (IPOPT's answer, written as soon as it exists),
+``DIR/bo/`` (the Bayesian optimisation's own run: every evaluation appended as it finishes) and
+``DIR/result.json``. ``resume=True`` reuses ``ipopt.json`` and resumes the BO run.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from ..errors import OcnetInputError
+from ..problems.cases import CaseStudy
+from ..runs import RunDir, write_json
+from .bo import BayesianOptimisation, BOOptions, BOResult
+from .ipopt import IpoptOptions, IpoptResult, ReducedProblem
+
+
+@dataclass
+class PipelineOptions:
+    """Settings of :class:`Pipeline`. The BO budget defaults are smaller than plain BO's (the paper's
+    80 + 500): the warm start puts the first evaluations where the captures are."""
+
+    bo: BOOptions = field(default_factory=lambda: BOOptions(budget=100, init_points=20))
+    seed_points: int = 10
+    """Initial-design points around IPOPT's answer, the answer itself included."""
+    seed_spread: float = 0.05
+    """Standard deviation of the seed cloud in the unit box (0.05: ±5 % of each range)."""
+    ipopt: IpoptOptions = field(default_factory=IpoptOptions)
+
+    def check(self) -> None:
+        self.bo.check()
+        self.ipopt.check()
+        if not isinstance(self.seed_points, int) or not 1 <= self.seed_points <= self.bo.init_points:
+            raise OcnetInputError("--seed-points", f"{self.seed_points!r} is out of range; allowed "
+                                                   f"[1, init points = {self.bo.init_points}]")
+        if not 0.0 < self.seed_spread <= 0.5:
+            raise OcnetInputError("seed_spread", f"{self.seed_spread!r} is out of range; allowed (0, 0.5]")
+
+
+def seed_cloud(case: CaseStudy, x: np.ndarray, n: int, spread: float, seed: int,
+               fuel_per_mu_kg: float | None = None) -> list[np.ndarray]:
+    """``x`` and ``n − 1`` points drawn around it in the unit box (physical values, clipped to the bounds).
+
+    Where the case varies m₀ and ``fuel_per_mu_kg`` (the fuel at ``x``) is given, a seed's m₀ is kept
+    above the dry-mass constraint for its own thrust (fuel scaled with F, 2 % to spare): an optimum sits
+    on that constraint, and half of a symmetric cloud around it would be infeasible for that reason alone.
+    """
+    u = case.normalise(x)
+    rng = np.random.default_rng([seed, 7919])
+    pts = [np.asarray(x, float)]
+    names = case.names
+    for _ in range(n - 1):
+        p = case.denormalise(np.clip(u + rng.normal(0.0, spread, case.dim), 0.0, 1.0))
+        if fuel_per_mu_kg is not None and "m0_kg" in names:
+            i = names.index("m0_kg")
+            f_ratio = p[names.index("thrust_n")] / x[names.index("thrust_n")] if "thrust_n" in names else 1.0
+            p[i] = min(case.upper[i], max(p[i], case.dry_mass_kg + 1.02 * fuel_per_mu_kg * f_ratio))
+        pts.append(p)
+    return pts
+
+
+def reduced_full_gap(ipopt: IpoptResult, full: dict[str, Any], target_m) -> dict[str, Any]:
+    """The reduced model's prediction against the full model's flight of the same decision."""
+    target = np.asarray(target_m, float)
+    gap: dict[str, Any] = {
+        "burn_time_s": {"reduced": ipopt.burn_time_s, "full": full["burn_time_s"],
+                        "difference": full["burn_time_s"] - ipopt.burn_time_s},
+        "fuel_per_mu_kg": {"reduced": ipopt.fuel_per_mu_kg, "full": full["fuel_per_mu_kg"],
+                           "relative": (full["fuel_per_mu_kg"] - ipopt.fuel_per_mu_kg) / ipopt.fuel_per_mu_kg},
+    }
+    if full.get("com_offset_at_closing_m") is not None:
+        com_r = np.asarray(ipopt.com_at_closing_m) - target
+        com_f = np.asarray(full["com_offset_at_closing_m"])
+        mu_r = np.asarray(ipopt.mu_at_closing_m) - target
+        mu_f = np.asarray(full["mu_offset_at_closing_m"])
+        gap["com_miss_at_closing_m"] = float(np.linalg.norm(com_f - com_r))
+        gap["com_offset_at_closing_m"] = {"reduced": com_r.tolist(), "full": com_f.tolist()}
+        gap["mu_position_error_at_closing_m"] = {"mean": float(np.linalg.norm(mu_f - mu_r, axis=1).mean()),
+                                                 "max": float(np.linalg.norm(mu_f - mu_r, axis=1).max())}
+    gap["closing_triggered_in_full_model"] = bool(full["closing_triggered"])
+    return gap
+
+
+@dataclass
+class PipelineResult:
+    case: int
+    ipopt: IpoptResult
+    ipopt_full: dict[str, Any] | None
+    """IPOPT's answer flown on the full model (the outcome's dict), if IPOPT succeeded."""
+    gap: dict[str, Any] | None
+    bo: BOResult
+    warm_started: bool
+    wall_time_s: float
+    out_dir: Path
+
+    def to_dict(self) -> dict[str, Any]:
+        out = self.bo.to_dict()
+        out["method"] = "pipeline"
+        ip = self.ipopt.to_dict()
+        ip["full_model"] = self.ipopt_full
+        ip["gap"] = self.gap
+        out["ipopt"] = ip
+        out["warm_started"] = self.warm_started
+        out["bo_wall_time_s"] = out.pop("wall_time_s")
+        out["wall_time_s"] = self.wall_time_s
+        out["run_dir"] = str(self.out_dir)
+        out["bo_run_dir"] = str(self.bo.out_dir)
+        return out
+
+
+class Pipeline:
+    """IPOPT → warm-started BO → verification for one case study (see the module docstring).
+
+    Examples
+    --------
+    >>> from ocnet.problems.cases import case_study
+    >>> from ocnet.solvers.pipeline import Pipeline
+    >>> result = Pipeline(case_study(3)).run("runs/case3")  # doctest: +SKIP
+    >>> result.bo.verified.success  # doctest: +SKIP
+    True
+    """
+
+    def __init__(self, case: CaseStudy, options: PipelineOptions | None = None):
+        self.case = case
+        self.options = options or PipelineOptions()
+        self.options.check()
+
+    def config(self) -> dict[str, Any]:
+        o = self.options
+        return {"case": self.case.describe(), "seed_points": o.seed_points, "seed_spread": o.seed_spread,
+                "bo": asdict(o.bo), "ipopt": _jsonable(asdict(o.ipopt)), "scenario": self.case.scenario.to_dict()}
+
+    def solve_reduced(self) -> IpoptResult:
+        return ReducedProblem(self.case, self.options.ipopt).solve()
+
+    def run(self, out_dir: str | Path, *, resume: bool = False,
+            progress: Callable[[int, int, float | None], None] | None = None,
+            on_ipopt: Callable[[IpoptResult], None] | None = None) -> PipelineResult:
+        case, o = self.case, self.options
+        t0 = time.perf_counter()
+        run = RunDir(out_dir)
+        ip_path = run.file("ipopt.json")
+        if resume and ip_path.exists():
+            ipopt = _ipopt_from_dict(case, json.loads(ip_path.read_text()))
+        else:
+            if not resume and (run.file("bo") / "evaluations.jsonl").exists():
+                raise OcnetInputError("--out", f"{run.path} already holds a run; pass --resume to continue it "
+                                               "or choose another folder")
+            run.write_manifest("solve --method pipeline", self.config(), o.bo.seed)
+            case.scenario.save(run.file("scenario.toml"))
+            ipopt = self.solve_reduced()
+            write_json(ip_path, ipopt.to_dict())
+        if on_ipopt is not None:
+            on_ipopt(ipopt)
+        warm = []
+        if ipopt.success:
+            x = np.array([ipopt.x[n] for n in case.names])
+            warm = seed_cloud(case, x, o.seed_points, o.seed_spread, o.bo.seed, ipopt.fuel_per_mu_kg)
+        bo = BayesianOptimisation(case, o.bo, warm_start=warm)
+        result = bo.run(run.file("bo"), resume=resume, progress=progress)
+        full = gap = None
+        if ipopt.success:
+            from ..runs import read_jsonl
+
+            first = next((r for r in read_jsonl(run.file("bo") / "evaluations.jsonl") if r["index"] == 0), None)
+            if first is not None and "outcome" in first:
+                full = first["outcome"]
+                gap = reduced_full_gap(ipopt, full, case.scenario.target.centre_m)
+        out = PipelineResult(case.number, ipopt, full, gap, result, bool(warm), time.perf_counter() - t0, run.path)
+        write_json(run.file("result.json"), out.to_dict())
+        return out
+
+
+def fly_ipopt(case: CaseStudy, ipopt: IpoptResult):
+    """IPOPT's answer flown on the full model (``ocnet solve --method ipopt``)."""
+    from ..sim.mission import simulate
+
+    return simulate(case.scenario, ipopt.actions)
+
+
+def _ipopt_from_dict(case: CaseStudy, d: dict[str, Any]) -> IpoptResult:
+    x = d.get("x")
+    actions = case.to_actions([x[n] for n in case.names]) if x else None
+    return IpoptResult(case.number, d["status"], bool(d["success"]), int(d["iterations"]), float(d["build_time_s"]),
+                       float(d["solve_time_s"]), x, actions, d.get("fuel_per_mu_kg"), d.get("burn_time_s"),
+                       d.get("com_at_closing_m"), d.get("mu_at_closing_m"), d.get("constraint_violation"),
+                       d.get("starts", []))
+
+
+def _jsonable(v):
+    if isinstance(v, tuple):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, dict):
+        return {k: _jsonable(x) for k, x in v.items()}
+    return v

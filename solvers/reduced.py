@@ -1,0 +1,361 @@
+"""The reduced-order model of the approach phase (SPEC §5), in CasADi.
+
+It covers the burn: from ignition, when the full model's net is open, until the net's centre of mass
+comes within the closing distance of the target's. What it keeps, and why:
+
+* **Coarse net.** The full net's nodes are lumped into ``M × M`` coarse nodes (``M`` odd, default 3):
+  each full node goes to its nearest coarse grid line in each direction, and a coarse node gets the
+  summed mass, the mass-weighted position and the momentum of its cell. Mass, centre of mass and
+  linear momentum of the full state at ignition are therefore kept *exactly*.
+* **Four MUs** with their mass falling at the propellant rate, pushed by the thrust along
+  ``(sin θ cos ψᵢ, sin θ sin ψᵢ, −cos θ)``; each is tied to its corner coarse node.
+* **Smooth tension-only threads** between coarse neighbours and from each MU to its corner cell: a
+  softplus ``T = k·ε·log(1 + exp((l − l₀)/ε))`` plus damping gated by the same smooth switch, with
+  ``l₀`` the distance the two lumps have in the flat, fully open net (the most they can separate). The
+  stiffness is softened (default 50 N/m: the full thrust stretches a coarse thread by ~18 cm, 2 % of
+  its length) and critically damped: the coarse net's own oscillations are not physical, the slow
+  motion is what matters (the MU positions at closing move by < 0.4 m between 50 and 1000 N/m), and a
+  soft thread keeps the ODE non-stiff, so a fixed-step RK4 over the whole burn is stable.
+* **No tether force** (the winch spools freely during the burn in the full model too) and **no
+  contact** (the burn ends before the net wraps the target; stand-in constraints keep the geometry
+  sensible, see :mod:`ocnet.solvers.ipopt`).
+
+Because the only external forces are the four thrusts, the centre of mass is driven by the thrust sum
+exactly as in the full model; the coarse net only decides where the MUs — hence the mouth — are.
+
+The state at ignition depends on m₀ (the MUs' mass shapes the deployment) but not on the thrust. For
+a case that varies m₀ the reduced initial state is interpolated linearly between the full model's
+ignition states at the ends of the m₀ range (two cached deployments; the error at the midpoint is
+measured by a test).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..actions import Actions
+from ..errors import OcnetInputError
+from ..scenario import Scenario
+
+
+@dataclass
+class ReducedOptions:
+    """Settings of the reduced-order model (acados style: documented properties with defaults)."""
+
+    coarse_nodes_per_side: int = 3
+    """M: coarse nodes per side of the net (odd, 3 … 11)."""
+    thread_stiffness_n_m: float = 50.0
+    """k of a coarse thread, N/m (softened; see the module docstring)."""
+    thread_damping_ratio: float = 1.0
+    """ζ of a coarse thread with its two end lumps (1: critically damped)."""
+    smoothing_m: float = 0.05
+    """ε of the softplus tension law, m."""
+
+    def check(self) -> None:
+        M = self.coarse_nodes_per_side
+        if not isinstance(M, int) or M < 3 or M > 11 or M % 2 == 0:
+            raise OcnetInputError("coarse_nodes_per_side", f"{M!r} is not allowed; allowed odd integers 3 … 11")
+        for name, lo, hi in (("thread_stiffness_n_m", 1.0, 1e6), ("thread_damping_ratio", 0.0, 10.0),
+                             ("smoothing_m", 1e-4, 1.0)):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
+                raise OcnetInputError(name, f"{v!r} is out of range; allowed [{lo:g}, {hi:g}]")
+
+
+@dataclass
+class IgnitionState:
+    """The full model's state at ignition, reduced: positions (B, 3) m and velocities (B, 3) m/s of the
+    coarse nodes (first M²) and the MUs (last 4)."""
+
+    m0_kg: float
+    pos: np.ndarray
+    vel: np.ndarray
+
+
+def full_ignition_state(scenario: Scenario, m0_kg: float, cache=None):
+    """(model, state) of the full model at ignition for MUs of mass ``m0_kg`` (from the deployment cache)."""
+    from ..model.system import build_model
+    from ..sim.cache import DeploymentCache
+    from ..sim.mission import Stepper, ensure_compiled
+
+    ensure_compiled()
+    cache = cache if cache is not None else _shared_cache()
+    actions = Actions(psi_deg=(45.0, 135.0, -135.0, -45.0), theta_deg=45.0, m0_kg=m0_kg)
+    model = build_model(scenario, actions)
+    state = cache.lookup(scenario, m0_kg)
+    if state is None:
+        runner = Stepper(model, scenario)
+        n = int(round(scenario.thrusters.ignition_time_s / model.dt))
+        runner.advance(n, burning=False, closing=False, tether_locked=False, stop=False)
+        state = runner.s
+        if isinstance(cache, DeploymentCache):
+            cache.store(scenario, m0_kg, state)
+    return model, state
+
+
+_CACHE = None
+
+
+def _shared_cache():
+    global _CACHE
+    if _CACHE is None:
+        from ..sim.cache import DeploymentCache, default_cache_dir
+
+        _CACHE = DeploymentCache(default_cache_dir())
+    return _CACHE
+
+
+class ReducedModel:
+    """The coarse net + 4 MUs of a scenario, with a CasADi right-hand side.
+
+    Parameters
+    ----------
+    scenario
+        The physical scenario (its target is a parameter of the dynamics' constraints, not of the
+        dynamics: moving the target needs no rebuild).
+    m0_range_kg
+        (lo, hi) of m₀ that the model must serve: the ignition state is interpolated between the full
+        model's states at the two ends (lo == hi: one deployment).
+    options
+        :class:`ReducedOptions`.
+
+    Examples
+    --------
+    >>> from ocnet import Scenario
+    >>> from ocnet.solvers.reduced import ReducedModel
+    >>> rm = ReducedModel(Scenario(), (2.5, 2.5))  # doctest: +SKIP
+    >>> rm.simulate(known_good_actions()).burn_time_s  # doctest: +SKIP
+    5.1
+    """
+
+    def __init__(self, scenario: Scenario, m0_range_kg: tuple[float, float] = (2.5, 2.5),
+                 options: ReducedOptions | None = None, cache=None):
+        self.scenario = scenario
+        self.options = options or ReducedOptions()
+        self.options.check()
+        lo, hi = float(m0_range_kg[0]), float(m0_range_kg[1])
+        if not (math.isfinite(lo) and math.isfinite(hi) and scenario.mu.dry_mass_kg < hi and lo <= hi):
+            raise OcnetInputError("m0_range_kg", f"({lo}, {hi}) must satisfy dry mass < hi and lo <= hi")
+        self.m0_range_kg = (lo, hi)
+        lo = max(lo, scenario.mu.dry_mass_kg + 0.005)  # a deployment needs m0 > dry mass; extrapolate below
+        model, state = full_ignition_state(scenario, lo, cache)
+        self._lumping(model)
+        self.ignition = [self.reduce(model, state, lo)]
+        if hi > lo + 1e-9:
+            model_hi, state_hi = full_ignition_state(scenario, hi, cache)
+            self.ignition.append(self.reduce(model_hi, state_hi, hi))
+        self.mu_extra_mass_kg = float(state.mass[model.mu_index[0]] - lo)  # half the corner thread
+        th = scenario.thrusters
+        self.rate_per_n = th.reference_propellant_rate_kg_s / th.reference_thrust_n
+        self.closing_distance_m = th.closing_distance_m
+        self.cap_s = th.closing_cap_s
+        self._rhs = None
+
+    # ---------------------------------------------------------------- coarse-graining
+    def _lumping(self, model) -> None:
+        """Which coarse node each full net node belongs to, the coarse masses and the thread list."""
+        M = self.options.coarse_nodes_per_side
+        n = model.topology.n
+        lines = np.linspace(0, n - 1, M)
+        nearest = np.abs(np.arange(n)[:, None] - lines[None, :]).argmin(axis=1)  # full index -> coarse index
+        j, i = np.divmod(np.arange(n * n), n)
+        self.cell = nearest[j] * M + nearest[i]
+        self.M, self.C = M, M * M
+        mass = model.initial.mass[: model.n_net]
+        self.coarse_mass_kg = np.bincount(self.cell, weights=mass, minlength=self.C)
+        # flat open net: rest separations of the lumps
+        from ..model.net import grid_positions
+
+        flat = np.zeros((n * n, 3))
+        flat[:, :2] = grid_positions(n, self.scenario.net.mesh_length_m)
+        flat_c = self._lump(mass, flat)
+        corner_cells = np.array([(M - 1) * M + (M - 1), (M - 1) * M, 0, M - 1])  # MU order (+,+), (-,+), (-,-), (+,-)
+        outward = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], float) / math.sqrt(2.0)
+        corners = model.topology.corners
+        flat_mu = flat[corners].copy()
+        flat_mu[:, :2] += outward * self.scenario.mu.corner_thread_length_m
+        pairs = []
+        for r in range(M):
+            for c in range(M):
+                k = r * M + c
+                if c + 1 < M:
+                    pairs.append((k, k + 1))
+                if r + 1 < M:
+                    pairs.append((k, k + M))
+        pairs += [(int(corner_cells[q]), self.C + q) for q in range(4)]
+        self.pairs = np.array(pairs, dtype=int)
+        allflat = np.vstack([flat_c, flat_mu])
+        self.rest_m = np.linalg.norm(allflat[self.pairs[:, 0]] - allflat[self.pairs[:, 1]], axis=1)
+        self._full_mass = mass
+        self._mu_index = model.mu_index
+
+    def _lump(self, mass: np.ndarray, x: np.ndarray) -> np.ndarray:
+        out = np.zeros((self.C, 3))
+        for d in range(3):
+            out[:, d] = np.bincount(self.cell, weights=mass * x[:, d], minlength=self.C)
+        return out / self.coarse_mass_kg[:, None]
+
+    def reduce(self, model, state, m0_kg: float) -> IgnitionState:
+        """The coarse-grained copy of a full state (mass, centre of mass and momentum kept exactly)."""
+        n = model.n_net
+        mass = state.mass[:n]
+        pos = np.vstack([self._lump(mass, state.pos[:n]), state.pos[model.mu_index]])
+        vel = np.vstack([self._lump(mass, state.vel[:n]), state.vel[model.mu_index]])
+        return IgnitionState(m0_kg, pos, vel)
+
+    def initial_state(self, m0_kg: float) -> tuple[np.ndarray, np.ndarray]:
+        """Reduced (pos, vel) at ignition for m₀ (linear interpolation between the two deployments)."""
+        a = self.ignition[0]
+        if len(self.ignition) == 1:
+            return a.pos.copy(), a.vel.copy()
+        b = self.ignition[1]
+        s = (m0_kg - a.m0_kg) / (b.m0_kg - a.m0_kg)
+        return a.pos + s * (b.pos - a.pos), a.vel + s * (b.vel - a.vel)
+
+    @property
+    def n_bodies(self) -> int:
+        return self.C + 4
+
+    @property
+    def n_states(self) -> int:
+        return 6 * self.n_bodies
+
+    # ---------------------------------------------------------------- dynamics
+    def rest_lengths(self) -> np.ndarray:
+        """Rest lengths, raised to the ignition separation where that is larger (no thread starts stretched)."""
+        l0 = self.rest_m.copy()
+        for ig in self.ignition:
+            d = np.linalg.norm(ig.pos[self.pairs[:, 0]] - ig.pos[self.pairs[:, 1]], axis=1)
+            l0 = np.maximum(l0, d)
+        return l0
+
+    def rhs(self):
+        """CasADi function ``f(x, t, u) -> dx/dt`` with ``x = [pos (B×3), vel (B×3)]`` flattened, ``t`` the
+        time since ignition (s) and ``u = [ψ₁..ψ₄ (rad), θ (rad), m₀ (kg), F (N)]``."""
+        if self._rhs is not None:
+            return self._rhs
+        import casadi as ca
+
+        B, C = self.n_bodies, self.C
+        o = self.options
+        x = ca.SX.sym("x", 6 * B)
+        t = ca.SX.sym("t")
+        u = ca.SX.sym("u", 7)
+        pos = ca.reshape(x[: 3 * B], 3, B)
+        vel = ca.reshape(x[3 * B:], 3, B)
+        psi, theta, m0, thrust = u[0:4], u[4], u[5], u[6]
+        m_mu = m0 + self.mu_extra_mass_kg - self.rate_per_n * thrust * t
+        masses = [float(m) for m in self.coarse_mass_kg] + [m_mu] * 4
+        force = [ca.SX.zeros(3, 1) for _ in range(B)]
+        for q in range(4):
+            d = ca.vertcat(ca.sin(theta) * ca.cos(psi[q]), ca.sin(theta) * ca.sin(psi[q]), -ca.cos(theta))
+            force[C + q] = force[C + q] + thrust * d
+        eps = o.smoothing_m
+        l0s = self.rest_lengths()
+        for (i, j), l0 in zip(self.pairs, l0s):
+            dx = pos[:, j] - pos[:, i]
+            dv = vel[:, j] - vel[:, i]
+            length = ca.sqrt(ca.sumsqr(dx) + 1e-6)
+            e = dx / length
+            stretch = length - float(l0)
+            taut = 0.5 * (1.0 + ca.tanh(stretch / (2.0 * eps)))  # the softplus's derivative, smooth 0 -> 1
+            softplus = ca.fmax(stretch, 0.0) + eps * ca.log1p(ca.exp(-ca.fabs(stretch) / eps))
+            mi = self.coarse_mass_kg[i]
+            mj = self.coarse_mass_kg[j] if j < C else 2.0  # an MU's mass: a fixed nominal for the damping
+            c = 2.0 * o.thread_damping_ratio * math.sqrt(o.thread_stiffness_n_m * mi * mj / (mi + mj))
+            tension = o.thread_stiffness_n_m * softplus + c * taut * ca.dot(dv, e)
+            force[i] = force[i] + tension * e
+            force[j] = force[j] - tension * e
+        acc = ca.horzcat(*[force[b] / masses[b] for b in range(B)])
+        xdot = ca.vertcat(ca.reshape(vel, 3 * B, 1), ca.reshape(acc, 3 * B, 1))
+        self._rhs = ca.Function("reduced_rhs", [x, t, u], [xdot], ["x", "t", "u"], ["xdot"])
+        return self._rhs
+
+    def control_vector(self, actions: Actions) -> np.ndarray:
+        return np.array([math.radians(p) for p in actions.psi_deg] + [math.radians(actions.theta_deg),
+                                                                        actions.m0_kg, actions.thrust_n])
+
+    def state_vector(self, m0_kg: float) -> np.ndarray:
+        pos, vel = self.initial_state(m0_kg)
+        return np.concatenate([pos.ravel(), vel.ravel()])
+
+    def com(self, x: np.ndarray, t: float, m0_kg: float, thrust_n: float) -> np.ndarray:
+        """Centre of mass (net and MUs) of a reduced state ``x`` at time ``t`` after ignition."""
+        B = self.n_bodies
+        pos = np.asarray(x[: 3 * B]).reshape(B, 3)
+        m_mu = m0_kg + self.mu_extra_mass_kg - self.rate_per_n * thrust_n * t
+        w = np.concatenate([self.coarse_mass_kg, np.full(4, m_mu)])
+        return (w[:, None] * pos).sum(axis=0) / w.sum()
+
+    def simulate(self, actions: Actions, target_m: np.ndarray | None = None, dt_s: float = 0.01) -> "ReducedFlight":
+        """Fly the burn forward (RK4, ``dt_s``) until the closing distance or the cap (an initial guess,
+        and the reduced model's own prediction of a decision)."""
+        import casadi as ca
+
+        f = self.rhs()
+        x = ca.SX.sym("x", self.n_states)
+        t = ca.SX.sym("t")
+        u = ca.SX.sym("u", 7)
+        h = dt_s
+        k1 = f(x, t, u)
+        k2 = f(x + 0.5 * h * k1, t + 0.5 * h, u)
+        k3 = f(x + 0.5 * h * k2, t + 0.5 * h, u)
+        k4 = f(x + h * k3, t + h, u)
+        step = ca.Function("rk4", [x, t, u], [x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)])
+        n = int(math.ceil(self.cap_s / h))
+        run = step.mapaccum(n)
+        uvec = self.control_vector(actions)
+        times = np.arange(n) * h
+        traj = np.asarray(run(self.state_vector(actions.m0_kg), times[None, :], uvec))
+        traj = np.hstack([self.state_vector(actions.m0_kg)[:, None], traj])  # (nx, n+1)
+        times = np.arange(n + 1) * h
+        target = np.asarray(self.scenario.target.centre_m if target_m is None else target_m, float)
+        coms = np.array([self.com(traj[:, k], times[k], actions.m0_kg, actions.thrust_n) for k in range(n + 1)])
+        dist = np.linalg.norm(coms - target, axis=1)
+        hit = np.flatnonzero(dist <= self.closing_distance_m)
+        if len(hit) and hit[0] > 0:
+            k = int(hit[0])
+            w = (dist[k - 1] - self.closing_distance_m) / (dist[k - 1] - dist[k])  # linear in between
+            t_close = times[k - 1] + w * h
+            x_close = traj[:, k - 1] + w * (traj[:, k] - traj[:, k - 1])
+            reached = True
+        else:
+            k = n
+            t_close, x_close, reached = times[-1], traj[:, -1], False
+        return ReducedFlight(self, actions, times[: k + 1], traj[:, : k + 1], float(t_close), x_close, reached, target)
+
+
+@dataclass
+class ReducedFlight:
+    """A burn flown in the reduced model: the trajectory and the state at the closing instant."""
+
+    model: ReducedModel
+    actions: Actions
+    time_s: np.ndarray
+    states: np.ndarray
+    burn_time_s: float
+    closing_state: np.ndarray
+    closing_reached: bool
+    target_m: np.ndarray
+
+    @property
+    def fuel_per_mu_kg(self) -> float:
+        return self.model.rate_per_n * self.actions.thrust_n * self.burn_time_s
+
+    @property
+    def com_at_closing_m(self) -> np.ndarray:
+        return self.model.com(self.closing_state, self.burn_time_s, self.actions.m0_kg, self.actions.thrust_n)
+
+    @property
+    def mu_at_closing_m(self) -> np.ndarray:
+        B = self.model.n_bodies
+        return np.asarray(self.closing_state[: 3 * B]).reshape(B, 3)[-4:]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"burn_time_s": self.burn_time_s, "fuel_per_mu_kg": self.fuel_per_mu_kg,
+                "closing_reached": self.closing_reached, "com_at_closing_m": self.com_at_closing_m.tolist(),
+                "mu_at_closing_m": self.mu_at_closing_m.tolist()}

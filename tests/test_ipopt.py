@@ -1,0 +1,86 @@
+"""The case studies on the reduced-order model, solved by IPOPT: answers, structure, gap, failures."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ocnet import simulate
+from ocnet.errors import OcnetInputError
+from ocnet.problems.cases import case_study
+from ocnet.solvers.ipopt import IpoptOptions, ReducedProblem
+
+
+@pytest.fixture(scope="module")
+def solved():
+    out = {}
+    for n in (1, 2, 3):
+        problem = ReducedProblem(case_study(n))
+        out[n] = (problem, problem.solve())
+    return out
+
+
+@pytest.mark.parametrize("n", [1, 2, 3])
+def test_each_case_is_solved_and_the_answer_is_consistent(solved, n):
+    problem, res = solved[n]
+    case = problem.case
+    assert res.success and res.status == "Solve_Succeeded"
+    assert res.actions is not None and case.contains(case.from_actions(res.actions))
+    assert res.constraint_violation < 1e-6
+    # the reduced model flown forward (RK4 at 10 ms, an independent integration) reaches the closing
+    # distance when IPOPT says
+    flight = problem.reduced.simulate(res.actions)
+    assert flight.closing_reached
+    assert flight.burn_time_s == pytest.approx(res.burn_time_s, abs=0.01)
+    # the fuel is λ(F)·T and the dry-mass constraint holds
+    assert res.fuel_per_mu_kg == pytest.approx(problem.reduced.rate_per_n * res.actions.thrust_n * res.burn_time_s)
+    assert res.actions.m0_kg - res.fuel_per_mu_kg >= case.dry_mass_kg
+    # the stand-ins hold at the answer: net centred, MUs past the target and around it
+    target = np.asarray(case.scenario.target.centre_m)
+    com = np.asarray(res.com_at_closing_m) - target
+    assert np.hypot(com[0], com[1]) <= problem.options.lateral_offset_m + 1e-6 and com[2] >= 0
+    mus = np.asarray(res.mu_at_closing_m) - target
+    assert np.all(mus[:, 2] <= -problem.options.mu_depth_m + 1e-6)
+    assert np.all(np.abs(mus[:, 1]) >= 0.5 * case.scenario.target.length_m + problem.options.mouth_margin_axial_m - 1e-6)
+
+
+def test_case3_has_the_papers_structure(solved):
+    """Dry-mass constraint active (m0 = 2.0 kg + fuel) and F at its lower bound, as the paper found."""
+    _, res = solved[3]
+    a = res.actions
+    assert a.thrust_n == pytest.approx(5.0, abs=0.01)
+    assert a.m0_kg - 2.0 - res.fuel_per_mu_kg == pytest.approx(0.0, abs=1e-4)
+    _, res2 = solved[2]
+    assert res2.actions.m0_kg - 2.0 - res2.fuel_per_mu_kg == pytest.approx(0.0, abs=1e-4)
+    # more freedom, less fuel
+    assert solved[3][1].fuel_per_mu_kg < solved[2][1].fuel_per_mu_kg < solved[1][1].fuel_per_mu_kg
+
+
+def test_the_reduced_answer_flies_on_the_full_model_with_the_predicted_fuel(solved):
+    problem, res = solved[1]
+    full = simulate(problem.case.scenario, res.actions)
+    assert full.closing_triggered
+    assert full.fuel_per_mu_kg == pytest.approx(res.fuel_per_mu_kg, rel=1e-3)
+    com_miss = np.linalg.norm(np.asarray(full.com_offset_at_closing_m)
+                              - (np.asarray(res.com_at_closing_m) - problem.case.scenario.target.centre_m))
+    assert com_miss < 0.05
+    assert full.final_mu_mass_kg >= 2.0 or problem.case.number == 1
+
+
+def test_the_target_is_a_parameter_a_closer_target_needs_a_shorter_burn(solved):
+    problem, nominal = solved[1]
+    closer = problem.solve(target_m=np.asarray(problem.case.scenario.target.centre_m) + [0.0, 0.0, 3.0])
+    assert closer.success and closer.burn_time_s < nominal.burn_time_s - 0.1
+
+
+def test_an_ipopt_failure_is_reported_not_returned_as_an_answer():
+    res = ReducedProblem(case_study(1), IpoptOptions(max_iter=2)).solve()
+    assert not res.success and res.actions is None and res.fuel_per_mu_kg is None
+    assert res.status == "Maximum_Iterations_Exceeded"
+    assert all(not t["success"] for t in res.starts) and len(res.starts) == 2
+
+
+@pytest.mark.parametrize("bad", [{"steps": 1}, {"hessian": "bfgs"}, {"lateral_offset_m": -1.0}, {"starts": ()}])
+def test_bad_ipopt_options_are_refused_by_name(bad):
+    with pytest.raises(OcnetInputError, match=next(iter(bad))):
+        IpoptOptions(**bad).check()

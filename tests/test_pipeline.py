@@ -1,0 +1,96 @@
+"""The default pipeline: IPOPT on the reduced model -> warm-started BO on the full model -> verification."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ocnet.problems.cases import case_study
+from ocnet.runs import read_jsonl
+from ocnet.solvers.pipeline import seed_cloud
+
+SMALL = ["--init-points", "8", "--seed-points", "4", "--budget", "4", "--workers", "2", "--seed", "1", "--json"]
+
+
+def _solve(*args, timeout=600):
+    return subprocess.run([sys.executable, "-m", "ocnet.cli", "solve", *args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def pipeline_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("pipeline") / "run"
+    res = _solve("--case", "1", "--out", str(out), *SMALL)
+    assert res.returncode == 0, res.stderr
+    return json.loads(res.stdout), out
+
+
+def test_pipeline_reports_both_stages_and_ends_on_a_verified_capture(pipeline_run):
+    out, run = pipeline_run
+    assert out["method"] == "pipeline" and out["warm_started"] and out["evaluations"] == 12
+    assert {"actions", "fuel_per_mu_kg", "verified", "ipopt"} <= set(out)
+    ip = out["ipopt"]
+    assert ip["status"] == "Solve_Succeeded" and ip["success"]
+    assert {"build_time_s", "solve_time_s", "actions", "fuel_per_mu_kg", "gap", "full_model"} <= set(ip)
+    # the final answer is verified on the full model and is the best feasible evaluation of the log
+    assert out["verified"]["success"] and out["verified"]["fuel_per_mu_kg"] == out["fuel_per_mu_kg"]
+    recs = read_jsonl(run / "bo" / "evaluations.jsonl")
+    assert out["fuel_per_mu_kg"] == min(r["fuel_per_mu_kg"] for r in recs if r["feasible"])
+    # IPOPT's answer is the first full-model evaluation, and its outcome is what the gap compares with
+    first = next(r for r in recs if r["index"] == 0)
+    assert first["x"] == ip["x"] and first["outcome"] == ip["full_model"]
+    gap = ip["gap"]
+    assert gap["fuel_per_mu_kg"]["full"] == first["outcome"]["fuel_per_mu_kg"]
+    assert abs(gap["fuel_per_mu_kg"]["relative"]) < 1e-3 and abs(gap["burn_time_s"]["difference"]) < 0.01
+    assert gap["com_miss_at_closing_m"] < 0.05
+    # the seed points surround IPOPT's answer; the rest of the design covers the box
+    u = np.array([r["u"] for r in sorted(recs, key=lambda r: r["index"])])
+    assert np.abs(u[1:4] - u[0]).max() < 0.3 and (json.loads((run / "ipopt.json").read_text())["x"] == ip["x"])
+
+
+def test_pipeline_resume_reuses_ipopt_and_repeats_nothing(pipeline_run):
+    out, run = pipeline_run
+    before = (run / "ipopt.json").read_text(), read_jsonl(run / "bo" / "evaluations.jsonl")
+    res = _solve("--case", "1", "--out", str(run), "--resume", *SMALL)
+    assert res.returncode == 0, res.stderr
+    again = json.loads(res.stdout)
+    assert (run / "ipopt.json").read_text() == before[0]
+    assert read_jsonl(run / "bo" / "evaluations.jsonl") == before[1]
+    assert again["fuel_per_mu_kg"] == out["fuel_per_mu_kg"] and again["actions"] == out["actions"]
+    res = _solve("--case", "1", "--out", str(run), *SMALL)  # no --resume: refused, nothing touched
+    assert res.returncode == 2 and "--resume" in res.stderr
+
+
+def test_method_ipopt_returns_ipopts_answer_and_its_full_model_outcome(tmp_path):
+    res = _solve("--case", "3", "--method", "ipopt", "--out", str(tmp_path / "ip"), "--json")
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["method"] == "ipopt" and out["actions"] == out["ipopt"]["actions"]
+    assert out["verified"] == out["ipopt"]["full_model"]
+    assert out["fuel_per_mu_kg"] == out["verified"]["fuel_per_mu_kg"]
+    assert out["actions"]["thrust"] == pytest.approx(5.0, abs=0.01)
+    assert (tmp_path / "ip" / "result.json").exists() and (tmp_path / "ip" / "manifest.json").exists()
+
+
+def test_seed_cloud_keeps_m0_above_the_dry_mass_constraint():
+    case = case_study(3)
+    x = np.array([28.7, 16.6, -16.7, -28.7, 22.0, 2.038, 5.0])
+    pts = seed_cloud(case, x, 30, 0.05, seed=0, fuel_per_mu_kg=0.0384)
+    assert np.array_equal(pts[0], x) and len(pts) == 30
+    i, j = case.names.index("m0_kg"), case.names.index("thrust_n")
+    for p in pts[1:]:
+        assert case.contains(p)
+        assert p[i] >= 2.0 + 1.02 * 0.0384 * p[j] / 5.0 - 1e-12
+    assert np.array_equal(np.array(pts), np.array(seed_cloud(case, x, 30, 0.05, 0, 0.0384)))  # seeded
+
+
+def test_pipeline_refuses_bad_input_naming_the_field(tmp_path):
+    for args, field in ((["--seed-points", "0"], "--seed-points"), (["--seed-points", "30"], "--seed-points"),
+                        (["--init-points", "1"], "--init_points")):
+        res = _solve("--case", "1", *args, "--out", str(tmp_path / "x"), timeout=120)
+        assert res.returncode == 2 and field.replace("_", "-") in res.stderr, (args, res.stderr)
+    assert not (tmp_path / "x").exists()

@@ -1,0 +1,115 @@
+"""The reduced-order CasADi model: what its coarse-graining keeps, its physics, and its gap to the full model."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ocnet import Actions, simulate
+from ocnet.errors import OcnetInputError
+from ocnet.problems import default_scenario, known_good_actions
+from ocnet.solvers.reduced import ReducedModel, ReducedOptions, full_ignition_state
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return default_scenario()
+
+
+@pytest.fixture(scope="module")
+def model(scenario):
+    return ReducedModel(scenario, (2.5, 2.5))
+
+
+def _momentum(rm: ReducedModel, x: np.ndarray, m_mu: float) -> np.ndarray:
+    B = rm.n_bodies
+    vel = x[3 * B:].reshape(B, 3)
+    w = np.concatenate([rm.coarse_mass_kg, np.full(4, m_mu)])
+    return (w[:, None] * vel).sum(axis=0)
+
+
+def test_coarse_graining_keeps_mass_centre_of_mass_and_momentum_exactly(scenario, model):
+    full, state = full_ignition_state(scenario, 2.5)
+    n = full.n_net + 4
+    m = state.mass[:n]
+    com_full = (m[:, None] * state.pos[:n]).sum(0) / m.sum()
+    p_full = (m[:, None] * state.vel[:n]).sum(0)
+    x = model.state_vector(2.5)
+    assert model.coarse_mass_kg.sum() == pytest.approx(m[: full.n_net].sum(), rel=1e-13)
+    np.testing.assert_allclose(model.com(x, 0.0, 2.5, 8.9), com_full, atol=1e-10)
+    np.testing.assert_allclose(_momentum(model, x, state.mass[full.mu_index[0]]), p_full, atol=1e-10)
+
+
+def test_without_thrust_momentum_is_conserved_and_the_centre_of_mass_coasts(model):
+    f = model.rhs()
+    x = model.state_vector(2.5)
+    u = model.control_vector(Actions(psi_deg=(0, 0, 0, 0), theta_deg=0, thrust_n=1e-300))
+    m_mu = 2.5 + model.mu_extra_mass_kg
+    p0, c0 = _momentum(model, x, m_mu), model.com(x, 0.0, 2.5, 0.0)
+    h, n = 0.005, 400
+    for k in range(n):  # RK4 with the internal forces only
+        t = k * h
+        k1 = np.asarray(f(x, t, u)).ravel()
+        k2 = np.asarray(f(x + 0.5 * h * k1, t, u)).ravel()
+        k3 = np.asarray(f(x + 0.5 * h * k2, t, u)).ravel()
+        k4 = np.asarray(f(x + h * k3, t, u)).ravel()
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    np.testing.assert_allclose(_momentum(model, x, m_mu), p0, atol=1e-9 * max(1.0, np.abs(p0).max()))
+    total = model.coarse_mass_kg.sum() + 4 * m_mu
+    np.testing.assert_allclose(model.com(x, n * h, 2.5, 0.0), c0 + p0 / total * n * h, atol=1e-8)
+
+
+def test_slack_threads_carry_no_force_and_thrust_points_where_the_actions_say(model):
+    """All lumps pulled halfway to the centre: every thread slack, so only the MUs accelerate, by F d / m."""
+    pos, vel = model.initial_state(2.5)
+    centre = pos.mean(axis=0)
+    x = np.concatenate([(centre + 0.5 * (pos - centre)).ravel(), np.zeros(vel.size)])
+    a = Actions(psi_deg=(10, 100, 190, 280), theta_deg=30)
+    acc = np.asarray(model.rhs()(x, 0.0, model.control_vector(a))).ravel()[x.size // 2:].reshape(-1, 3)
+    assert np.abs(acc[: model.C]).max() < 1e-6
+    m_mu = 2.5 + model.mu_extra_mass_kg
+    np.testing.assert_allclose(acc[model.C:], 8.9 * a.thrust_directions() / m_mu, rtol=1e-9)
+
+
+def test_a_taut_thread_pulls_with_its_stiffness():
+    """Two coarse neighbours stretched 0.5 m beyond rest: tension ≈ k · 0.5 m (softplus, ε ≪ 0.5 m)."""
+    rm = ReducedModel(default_scenario(), (2.5, 2.5), ReducedOptions(thread_damping_ratio=0.0))
+    i, j = rm.pairs[0]
+    l0 = rm.rest_lengths()[0]
+    pos = np.zeros((rm.n_bodies, 3))  # all lumps at one point: every thread slack ...
+    pos[j] = [l0 + 0.5, 0.0, 0.0]  # ... but those from j; lump i feels only the thread (i, j)
+    x = np.concatenate([pos.ravel(), np.zeros(pos.size)])
+    u = rm.control_vector(Actions(psi_deg=(0, 0, 0, 0), theta_deg=0, thrust_n=1e-300))
+    acc = np.asarray(rm.rhs()(x, 0.0, u)).ravel()[pos.size:].reshape(-1, 3)
+    tension = acc[i, 0] * rm.coarse_mass_kg[i]
+    assert tension == pytest.approx(rm.options.thread_stiffness_n_m * 0.5, rel=1e-5)  # softplus tail: 5e-6
+
+
+def test_reduced_flight_matches_the_full_model_on_the_approach(scenario, model):
+    """The centre of mass is driven by the thrust sum alone in both models: burn time and the centre of mass
+    at closing agree closely; the MUs (the coarse net's job) within a couple of metres."""
+    a = known_good_actions()
+    full = simulate(scenario, a)
+    red = model.simulate(a)
+    assert red.closing_reached
+    assert red.burn_time_s == pytest.approx(full.burn_time_s, abs=2e-3)
+    com_full = np.asarray(full.com_offset_at_closing_m)
+    np.testing.assert_allclose(red.com_at_closing_m - scenario.target.centre_m, com_full, atol=0.02)
+    mu_err = np.linalg.norm(red.mu_at_closing_m - scenario.target.centre_m - np.asarray(full.mu_offset_at_closing_m), axis=1)
+    assert mu_err.max() < 4.0
+
+
+def test_m0_interpolation_between_two_deployments_is_close_to_a_real_one(scenario):
+    rm = ReducedModel(scenario, (2.0, 2.5))
+    full, state = full_ignition_state(scenario, 2.25)
+    truth = rm.reduce(full, state, 2.25)
+    pos, vel = rm.initial_state(2.25)
+    assert np.abs(pos - truth.pos).max() < 0.15  # m (the two end states differ by 3 m)
+    assert np.abs(vel - truth.vel).max() < 0.1  # m/s
+
+
+@pytest.mark.parametrize("bad", [{"coarse_nodes_per_side": 4}, {"thread_stiffness_n_m": float("nan")},
+                                 {"smoothing_m": 0.0}])
+def test_bad_options_are_refused_by_name(bad):
+    with pytest.raises(OcnetInputError, match=next(iter(bad))):
+        ReducedOptions(**bad).check()
