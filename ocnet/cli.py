@@ -76,14 +76,20 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser(
         "evaluate",
-        help="robustness test: one fixed action against many targets with Z noise",
+        help="robustness test: a policy (or one fixed action) against many targets with Z noise",
         description=(
-            "The paper's robustness test: fly one fixed action against --samples targets whose Z position gets "
-            "U(-5, +5) m noise drawn from --seed, on all local cores (or a Dask cluster). Each finished mission is "
-            "appended to DIR/evaluations.jsonl at once; a killed campaign continues with --resume. Writes "
-            "summary.json, captures_vs_z.png (captures over Z offset) and distributions.png (box plots)."
+            "The paper's robustness test on --samples targets whose Z position gets U(-5, +5) m noise drawn "
+            "from --seed. Without action flags it compares, on the same held-out targets, a PPO policy (--policy, "
+            "default the one shipped with ocnet), the fixed Case 1 optimum and the per-scenario IPOPT expert: "
+            "success rate, fuel and the policy's inference time. With action flags (--psi/--theta/--m0/--thrust) "
+            "it flies that one fixed action instead. Each finished mission is appended to DIR/evaluations.jsonl "
+            "at once; a killed campaign continues with --resume. Writes result.json or summary.json and the "
+            "distribution figures."
         ),
     )
+    ev.add_argument("--policy", type=Path, metavar="PATH",
+                    help="a trained policy (policy.zip from ocnet train); default: the shipped "
+                         "ocnet/problems/policies/ppo_case1.zip")
     _add_action_flags(ev)
     _add_scenario_flags(ev, z_offset=False)
     ev.add_argument("--samples", type=int, default=50, metavar="N", help="number of noisy scenarios (default 50)")
@@ -94,6 +100,34 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--scheduler", metavar="ADDR", help="run on this Dask distributed scheduler, e.g. tcp://host:8786")
     ev.add_argument("--no-plot", action="store_true", help="skip the figures")
     ev.set_defaults(func=cmd_evaluate)
+
+    tr = sub.add_parser(
+        "train",
+        help="distil a PPO policy from the IPOPT expert and fine-tune it on the full model",
+        description=(
+            "Train the paper's policy (PPO, MLP 2 x 64) for Case 1 (the four psi angles and theta) against targets "
+            "with Z noise U(-5, +5) m: the reduced-order IPOPT expert solves --expert-samples targets (each flown "
+            "on the full model), PPO's actor mean is pretrained on its captures and its critic on its rewards, "
+            "then PPO fine-tunes on the full model with one environment per core until --budget full-model "
+            "episodes (expert flights included) are spent. --from-scratch trains the same PPO with no expert, "
+            "the baseline. Every episode is appended to DIR/episodes.jsonl; the model is checkpointed after each "
+            "PPO update and --resume continues a killed run. Writes DIR/policy.zip, result.json and rewards.png."
+        ),
+    )
+    tr.add_argument("--budget", type=int, default=3000, metavar="EPISODES",
+                    help="full-model episodes in all, expert flights included (default 3000; the paper: 11712)")
+    tr.add_argument("--from-scratch", action="store_true", help="no expert: plain PPO, the baseline")
+    tr.add_argument("--expert-samples", type=int, default=128, metavar="N",
+                    help="targets the IPOPT expert solves (default 128)")
+    tr.add_argument("--lr-schedule", choices=("constant", "paper"), default="constant",
+                    help="constant (--learning-rate) or paper (1e-4, then 1e-3, then 5e-4, over the paper's "
+                         "1600/8000/2112 episode fractions)")
+    tr.add_argument("--learning-rate", type=_float, default=1e-4, metavar="LR", help="PPO's learning rate (default 1e-4)")
+    tr.add_argument("--n-steps", type=int, default=32, metavar="N",
+                    help="episodes per environment per PPO update (default 32; with 2 cores: 64 per update)")
+    tr.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the training targets and PPO (default 0)")
+    _add_run_flags(tr, "runs/train-<UTC time>", "the training")
+    tr.set_defaults(func=cmd_train)
 
     so = sub.add_parser(
         "solve",
@@ -255,8 +289,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    scenario, actions = _resolve_inputs(args)
     from .errors import OcnetInputError, check_range
+
+    fixed = any(getattr(args, f) is not None for f in ("psi", "theta", "m0", "thrust"))
+    if args.policy is not None and fixed:
+        raise OcnetInputError("--policy", "evaluates a policy; leave out the action flags (they fly one fixed action)")
+    if not fixed:
+        return _evaluate_policy(args)
+    scenario, actions = _resolve_inputs(args)
 
     if not 1 <= args.samples <= 100_000:
         raise OcnetInputError("--samples", f"{args.samples} is out of range; allowed [1, 100000]")
@@ -301,6 +341,105 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         print(f"  diverged / errors   {s['diverged']} / {s['errors']}")
         print(f"  campaign wall time  {s['campaign_wall_time_s']:.1f} s ({s['resumed_from']} from an earlier run)")
         print(f"  run directory       {out_dir}")
+    return 0
+
+
+def _default_out(prefix: str, args) -> Path:
+    from .errors import OcnetInputError
+
+    if args.out is not None:
+        return args.out
+    if args.resume:
+        raise OcnetInputError("--resume", "needs --out DIR, the run to continue")
+    from datetime import datetime, timezone
+
+    return Path("runs") / (prefix + datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ"))
+
+
+def _bar(args, total: int, desc: str, unit: str):
+    """A tqdm bar on stderr (None when quiet, --json or not a terminal) and its progress callback."""
+    if args.no_progress or args.json or not sys.stderr.isatty():
+        return None, None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit=unit, desc=desc, file=sys.stderr)
+
+    def progress(done: int, total: int) -> None:
+        bar.total = total
+        bar.n = done
+        bar.refresh()
+
+    return bar, progress
+
+
+def _evaluate_policy(args: argparse.Namespace) -> int:
+    from .errors import OcnetInputError
+    from .problems import SHIPPED_POLICY_PATH
+
+    if not 1 <= args.samples <= 100_000:
+        raise OcnetInputError("--samples", f"{args.samples} is out of range; allowed [1, 100000]")
+    if tuple(args.z_range) != (-5.0, 5.0) or args.scenario or args.integrator or args.scheduler:
+        raise OcnetInputError("--policy", "the policy study runs on the default scenario with Z noise U(-5, 5) m; "
+                                          "--z-range/--scenario/--integrator/--scheduler apply to fixed actions")
+    path = args.policy or SHIPPED_POLICY_PATH
+    if not Path(path).is_file():
+        raise OcnetInputError("--policy", f"{path} is not a file (a policy.zip written by ocnet train)")
+    out_dir = _default_out("evaluate-policy-", args)
+    from .solvers.rl.evaluate import compare
+
+    bar, progress = _bar(args, 3 * args.samples, "evaluating", "mission")
+    res = compare(path, out_dir, samples=args.samples, seed=args.seed, workers=args.workers, resume=args.resume,
+                  progress=progress)
+    if bar is not None:
+        bar.close()
+    if not args.no_plot:
+        from .viz.learning import distribution_figures
+
+        distribution_figures(res, out_dir)
+    res["run_dir"] = str(out_dir)
+    if args.json:
+        print(json.dumps(res))
+        return 0
+    print(f"ocnet evaluate: {args.samples} held-out targets, Z position U(-55, -45) m, seed {args.seed}; policy {path}")
+    print(f"  {'':22} {'captures':>10} {'success':>8} {'mean fuel':>11} {'mean reward':>12}")
+    for key, label in (("policy", "PPO policy"), ("fixed_optimum", "fixed Case 1 optimum"), ("expert", "IPOPT expert")):
+        r = res[key]
+        fuel = f"{r['mean_fuel_per_mu_kg']:.4f} kg" if r["mean_fuel_per_mu_kg"] is not None else "-"
+        print(f"  {label:22} {r['captures']:>5} / {r['samples']:<3} {100 * r['success_rate']:>6.0f} % {fuel:>11} "
+              f"{r['mean_reward']:>12.2f}")
+    print(f"  policy inference     {res['policy']['inference_ms']:.3f} ms per decision (paper: 41 ms)")
+    print(f"  run directory        {out_dir}")
+    return 0
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from .solvers.rl.distil import TrainOptions, train
+
+    opts = TrainOptions(budget=args.budget, from_scratch=args.from_scratch, expert_samples=args.expert_samples,
+                        seed=args.seed, n_envs=args.workers, lr_schedule=args.lr_schedule,
+                        learning_rate=args.learning_rate, n_steps=args.n_steps)
+    opts.check()
+    out_dir = _default_out("train-", args)
+    bar, progress = _bar(args, args.budget, "training", "episode")
+    res = train(out_dir, opts, resume=args.resume, progress=progress)
+    if bar is not None:
+        bar.close()
+    from .runs import read_jsonl
+    from .viz.learning import reward_curves
+
+    reward_curves({res["mode"]: read_jsonl(Path(out_dir) / "episodes.jsonl")}, Path(out_dir) / "rewards.png")
+    res["run_dir"] = str(out_dir)
+    if args.json:
+        print(json.dumps(res))
+        return 0
+    print(f"ocnet train: {res['mode']} PPO, {res['episodes']} full-model episodes ({res['expert_flights']} expert "
+          f"flights) in {res['wall_time_s'] / 60:.1f} min (paper: 11712 episodes, 511 h)")
+    if res["pretrain"]:
+        print(f"  behaviour cloning: {res['pretrain']['cloned_samples']} expert captures, actor MSE "
+              f"{res['pretrain']['actor_mse']:.4f}")
+    print(f"  last 256 episodes: {100 * res['success_rate_last_256']:.0f} % captures, mean reward "
+          f"{res['mean_reward_last_256']:.2f}")
+    print(f"  policy {res['policy']}; evaluate it with: ocnet evaluate --policy {res['policy']}")
     return 0
 
 

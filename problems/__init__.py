@@ -3,6 +3,10 @@
 * ``scenarios/default.toml`` — the paper's scenario (SPEC §1) with ocnet's documented defaults.
 * ``scenarios/known_good.toml`` — a capture of the default scenario, used by ``ocnet simulate`` when no
   action flags are given. How it was found is recorded in that file.
+* ``scenarios/case1_optimum.toml`` — ocnet's Case 1 optimum (fixed angles), the baseline of the
+  robustness study; how it was found is recorded in that file.
+* ``policies/ppo_case1.zip`` — the shipped PPO policy (``ocnet evaluate``'s default), with
+  ``policies/ppo_case1.json`` recording how it was made.
 * :mod:`ocnet.problems.cases` — the three optimisation case studies (SPEC §3).
 """
 
@@ -18,6 +22,9 @@ from ..scenario import Scenario
 SCENARIO_DIR = Path(str(files(__name__).joinpath("scenarios")))
 DEFAULT_SCENARIO_PATH = SCENARIO_DIR / "default.toml"
 KNOWN_GOOD_PATH = SCENARIO_DIR / "known_good.toml"
+CASE1_OPTIMUM_PATH = SCENARIO_DIR / "case1_optimum.toml"
+POLICY_DIR = Path(str(files(__name__).joinpath("policies")))
+SHIPPED_POLICY_PATH = POLICY_DIR / "ppo_case1.zip"
 
 
 def default_scenario() -> Scenario:
@@ -29,3 +36,9 @@ def known_good_actions() -> Actions:
     """The known-good capture of the default scenario (``scenarios/known_good.toml``)."""
     data = tomllib.loads(KNOWN_GOOD_PATH.read_text(encoding="utf-8"))
     return Actions.from_dict(data["actions"], source=str(KNOWN_GOOD_PATH))
+
+
+def case1_optimum_actions() -> Actions:
+    """ocnet's fixed Case 1 optimum (``scenarios/case1_optimum.toml``)."""
+    data = tomllib.loads(CASE1_OPTIMUM_PATH.read_text(encoding="utf-8"))
+    return Actions.from_dict(data["actions"], source=str(CASE1_OPTIMUM_PATH))

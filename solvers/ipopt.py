@@ -30,6 +30,12 @@ share at the closing instant (measured on 300 closing states of the paper-budget
   7 m of the centre along it, 73 % at 9–10 m, 90 % at 10–11 m); the margins sit where captures
   became the rule, not the exception.
 
+Two more knobs, for the learning task's expert (:mod:`ocnet.solvers.rl.expert`): an optional cap on the
+net's speed at closing (``max_closing_speed_m_s``, or per solve; an NLP parameter) and
+``objective="closing_speed"``, the slowest arrival the stand-ins allow. Fast arrivals capture less
+often on the full model; the case studies keep the fuel objective and no cap (their captures are
+verified by the BO stage).
+
 Transcription
 -------------
 Single shooting. The thrust angles, m₀ and F are constants of the whole burn, so the NLP's only
@@ -90,6 +96,10 @@ class IpoptOptions:
     """Mouth open: clearance of each MU beyond the target's end (along its axis) at closing, m."""
     mouth_margin_across_m: float = 2.0
     """Mouth open: clearance of each MU beyond the target's side (across its axis) at closing, m."""
+    max_closing_speed_m_s: float | None = None
+    """Optional: the net's centre-of-mass speed at closing at most this, m/s (``None``: no limit)."""
+    objective: str = "fuel"
+    """``fuel`` (the case's objective) or ``closing_speed`` (the slowest arrival the stand-ins allow)."""
     max_iter: int = 500
     tol: float = 1e-6
     print_level: int = 0
@@ -98,6 +108,8 @@ class IpoptOptions:
     reduced: ReducedOptions = field(default_factory=ReducedOptions)
 
     def check(self) -> None:
+        if self.objective not in ("fuel", "closing_speed"):
+            raise OcnetInputError("objective", f"{self.objective!r} is not allowed; allowed fuel, closing_speed")
         if self.hessian not in ("limited-memory", "exact"):
             raise OcnetInputError("hessian", f"{self.hessian!r} is not allowed; allowed limited-memory, exact")
         for name, lo, hi in (("steps", 10, 100_000), ("arrival_checks", 1, 1000), ("max_iter", 1, 100_000),
@@ -133,6 +145,8 @@ class IpoptResult:
     mu_at_closing_m: list[list[float]] | None
     constraint_violation: float | None
     starts: list[dict[str, Any]]
+    closing_speed_m_s: float | None = None
+    """Predicted speed of the net's centre of mass at closing, m/s."""
 
     def to_dict(self) -> dict[str, Any]:
         a = self.actions
@@ -145,6 +159,7 @@ class IpoptResult:
             "fuel_per_mu_kg": self.fuel_per_mu_kg, "burn_time_s": self.burn_time_s,
             "com_at_closing_m": self.com_at_closing_m, "mu_at_closing_m": self.mu_at_closing_m,
             "constraint_violation": self.constraint_violation, "starts": self.starts,
+            "closing_speed_m_s": self.closing_speed_m_s,
         }
 
 
@@ -196,6 +211,7 @@ class ReducedProblem:
         thrust = phys.get("thrust_n", case.fixed_thrust_n)
         ctrl = ca.vertcat(*psi, theta, m0, thrust)
         target = ca.MX.sym("target", 3)
+        vcap = ca.MX.sym("vcap")  # cap on the closing speed, m/s (a parameter: no rebuild per cap)
 
         x0a = rm.state_vector(m0_range[0])
         x0b = rm.state_vector(m0_range[1])
@@ -237,6 +253,11 @@ class ReducedProblem:
         add(rT[2], 0.0, ca.inf, "approach_side")
         add((rT[0] ** 2 + rT[1] ** 2) / max(o.lateral_offset_m, 1e-3) ** 2, -ca.inf, 1.0, "lateral_offset")
         posT = ca.reshape(XT[: 3 * B], 3, B)
+        velT = ca.reshape(XT[3 * B:], 3, B)
+        m_muT = m_mu0 - rate * T
+        vcom = (ca.mtimes(velT[:, :C], weights) + m_muT * ca.sum2(velT[:, C:])) / (float(rm.coarse_mass_kg.sum()) + 4 * m_muT)
+        speed2 = ca.sumsqr(vcom)
+        add((speed2 - vcap**2) / 100.0, -ca.inf, 0.0, "closing_speed")
         tgt = case.scenario.target
         e_ax, e_perp, end_on = _silhouette_axes(tgt.axis)
         half_ax = (0.5 * tgt.diameter_m if end_on else 0.5 * tgt.length_m) + o.mouth_margin_axial_m
@@ -254,7 +275,8 @@ class ReducedProblem:
 
         fuel = rate * T
         w = ca.vertcat(un, T_s)
-        nlp = {"x": w, "p": target, "f": fuel / FUEL_SCALE_KG, "g": ca.vertcat(*g)}
+        objective = fuel / FUEL_SCALE_KG if o.objective == "fuel" else speed2 / 100.0
+        nlp = {"x": w, "p": ca.vertcat(target, vcap), "f": objective, "g": ca.vertcat(*g)}
         self._solver = ca.nlpsol("reduced_ocp", "ipopt", nlp, {
             "ipopt.print_level": o.print_level, "print_time": False, "ipopt.sb": "yes",
             "ipopt.max_iter": o.max_iter, "ipopt.tol": o.tol,
@@ -262,7 +284,7 @@ class ReducedProblem:
             "calc_lam_p": False,
         })
         self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
-        self._outputs = ca.Function("outputs", [w, target], [fuel, T, rT + target, posT[:, C:]])
+        self._outputs = ca.Function("outputs", [w, target], [fuel, T, rT + target, posT[:, C:], ca.sqrt(speed2)])
         self.dim = dim
         self.n_w = dim + 1
         self.build_time_s = time.perf_counter() - t0
@@ -284,10 +306,15 @@ class ReducedProblem:
         flight = self.reduced.simulate(case.to_actions(case.denormalise(u)), target)
         return np.concatenate([u, [max(flight.burn_time_s, 0.5) / self.T_SCALE]])
 
-    def solve(self, target_m: Sequence[float] | None = None) -> IpoptResult:
-        """Solve from the starts in turn until one succeeds; return it, or the first failure."""
+    def solve(self, target_m: Sequence[float] | None = None, max_closing_speed_m_s: float | None = None) -> IpoptResult:
+        """Solve from the starts in turn until one succeeds; return it, or the first failure.
+
+        ``target_m`` and ``max_closing_speed_m_s`` override the scenario's target centre and the
+        options' speed cap (both NLP parameters: no rebuild)."""
         case = self.case
         target = np.asarray(case.scenario.target.centre_m if target_m is None else target_m, float)
+        cap = max_closing_speed_m_s if max_closing_speed_m_s is not None else self.options.max_closing_speed_m_s
+        p = np.append(target, 1e3 if cap is None else float(cap))
         lbx = np.zeros(self.n_w)
         ubx = np.ones(self.n_w)
         lbx[self.dim] = 0.2 / self.T_SCALE
@@ -296,12 +323,12 @@ class ReducedProblem:
         tries, best, failure = [], None, None
         for u0 in self.start_decisions():
             w0 = self.initial_guess(u0, target)
-            sol = self._solver(x0=w0, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg, p=target)
+            sol = self._solver(x0=w0, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg, p=p)
             stats = self._solver.stats()
             wv = np.asarray(sol["x"]).ravel()
             gv = np.asarray(sol["g"]).ravel()
             viol = float(np.max(np.concatenate([self._lbg - gv, gv - self._ubg, [0.0]])))
-            fuel = float(sol["f"]) * FUEL_SCALE_KG
+            fuel = float(self._outputs(wv, target)[0])
             ok = bool(stats["success"])
             tries.append({"start": case.to_actions(case.denormalise(u0)).to_dict(), "status": stats["return_status"],
                           "success": ok, "iterations": int(stats["iter_count"]), "fuel_per_mu_kg": fuel,
@@ -320,12 +347,12 @@ class ReducedProblem:
         fuel, wv, stats = best
         u = np.clip(wv[: self.dim], 0.0, 1.0)
         x = case.denormalise(u)
-        _, T, com_T, mus = self._outputs(wv, target)
+        _, T, com_T, mus, speed = self._outputs(wv, target)
         return IpoptResult(
             case.number, stats["return_status"], True, iters, self.build_time_s, solve_time,
             dict(zip(case.names, map(float, x))), case.to_actions(x), fuel, float(T),
             np.asarray(com_T).ravel().tolist(), np.asarray(mus).T.tolist(),
-            tries[-1]["constraint_violation"], tries,
+            tries[-1]["constraint_violation"], tries, float(speed),
         )
 
 

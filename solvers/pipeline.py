@@ -204,7 +204,7 @@ def _ipopt_from_dict(case: CaseStudy, d: dict[str, Any]) -> IpoptResult:
     return IpoptResult(case.number, d["status"], bool(d["success"]), int(d["iterations"]), float(d["build_time_s"]),
                        float(d["solve_time_s"]), x, actions, d.get("fuel_per_mu_kg"), d.get("burn_time_s"),
                        d.get("com_at_closing_m"), d.get("mu_at_closing_m"), d.get("constraint_violation"),
-                       d.get("starts", []))
+                       d.get("starts", []), d.get("closing_speed_m_s"))
 
 
 def _jsonable(v):

@@ -14,7 +14,7 @@ import numpy as np
 from ocnet.campaign import z_offsets
 from ocnet.runs import read_jsonl
 
-OCNET = [sys.executable, "-m", "ocnet.cli", "evaluate"]
+OCNET = [sys.executable, "-m", "ocnet.cli", "evaluate", "--psi", "60", "80", "-80", "-60", "--theta", "45"]
 
 
 def _run(*args, check=True):

@@ -40,3 +40,12 @@ def test_04_case3_pipeline(tmp_path):
     assert res.returncode == 0, res.stdout + res.stderr
     assert "verified: success True" in res.stdout and "F = 5.0" in res.stdout
     assert (tmp_path / "fast" / "bo" / "convergence.png").stat().st_size > 10_000
+
+
+def test_05_distill_ppo(tmp_path):
+    res = subprocess.run([sys.executable, str(EXAMPLES / "05_distill_ppo.py"), "--fast", "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "cloned" in res.stdout and "policy inference" in res.stdout
+    assert (tmp_path / "fast" / "train" / "policy.zip").exists()
+    assert (tmp_path / "fast" / "evaluate" / "result.json").exists()

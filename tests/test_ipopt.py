@@ -84,3 +84,15 @@ def test_an_ipopt_failure_is_reported_not_returned_as_an_answer():
 def test_bad_ipopt_options_are_refused_by_name(bad):
     with pytest.raises(OcnetInputError, match=next(iter(bad))):
         IpoptOptions(**bad).check()
+
+
+def test_closing_speed_objective_and_cap(solved):
+    """The slowest arrival is slower than the fuel-optimal one; capping the speed there + 0.25 m/s costs fuel
+    and holds the cap."""
+    problem, fuel_opt = solved[1]
+    slowest = ReducedProblem(case_study(1), IpoptOptions(objective="closing_speed")).solve()
+    assert slowest.success and slowest.closing_speed_m_s < fuel_opt.closing_speed_m_s - 0.3
+    cap = slowest.closing_speed_m_s + 0.25
+    capped = problem.solve(max_closing_speed_m_s=cap)
+    assert capped.success and capped.closing_speed_m_s <= cap + 1e-6
+    assert capped.fuel_per_mu_kg > fuel_opt.fuel_per_mu_kg

@@ -1,0 +1,274 @@
+"""PPO distilled from the IPOPT expert, then fine-tuned on the full model (SPEC §4); and the
+from-scratch baseline at the same simulator budget.
+
+1. **Expert** (:mod:`~ocnet.solvers.rl.expert`): ``expert_samples`` targets drawn from the training seed,
+   each solved by IPOPT on the reduced model and flown on the full model (their flights count against
+   the simulator budget).
+2. **Pretraining** of a Stable-Baselines3 ``PPO`` ``MlpPolicy`` (actor and critic 2 × 64, tanh, as the
+   paper): the actor's mean by regression on the expert's actions where the expert captured
+   (behaviour cloning; its failures are not demonstrations), the critic by regression on the expert's
+   full-model rewards (all of them), Adam, full batch. The exploration noise is then set on purpose:
+   ``log_std = init_log_std`` (default −3.0, σ = 0.05 of the half box: 2.5° on a 100° ψ range, 1.1° on
+   θ), small enough not to undo the cloning (captures are sensitive: a closing-speed cap of 10.5 vs
+   11 m/s changes the capture rate from 90 to 67 %), large enough for PPO to find better actions nearby.
+3. **Fine-tuning** with PPO on the full model, on ``n_envs`` environments in subprocesses (all cores),
+   until the simulator budget is spent. ``lr_schedule="paper"`` reproduces the paper's hand-tuned
+   schedule (1e-4 for the first 1 600/11 712 of the episodes, 1e-3 for the next 8 000, 5e-4 for the
+   rest), scaled to the budget.
+4. **From scratch** (``from_scratch=True``): the same PPO and budget, no expert, the default
+   initialisation (log_std 0).
+
+Every episode is appended to ``episodes.jsonl`` as its rollout finishes; the model is checkpointed
+after every PPO update (``checkpoint.zip`` + ``checkpoint.json``). ``resume=True`` restarts from the
+last checkpoint: the episodes flown after it (at most one rollout) are dropped from the log and flown
+again, so the log always matches the policy.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from ...errors import OcnetInputError
+from ...runs import RunDir, append_jsonl, read_jsonl, write_json
+from .expert import ExpertOptions, expert_dataset, sample_params
+
+PAPER_EPISODES = 11_712
+PAPER_HOURS = 511.0
+TRAIN_SEED_STREAM = 1
+"""Training targets come from ``default_rng([seed, 1])``; held-out evaluation uses stream 2."""
+
+
+@dataclass
+class TrainOptions:
+    """Settings of :func:`train` (documented defaults; ``check`` names any bad one)."""
+
+    budget: int = 3000
+    """Full-model episodes in all: the expert's flights plus PPO's."""
+    expert_samples: int = 128
+    """Targets the expert solves (ignored from scratch)."""
+    from_scratch: bool = False
+    seed: int = 0
+    n_envs: int | None = None
+    """Environments stepped in parallel subprocesses (default: all cores)."""
+    n_steps: int = 32
+    """Episodes per environment per PPO update (one step each)."""
+    batch_size: int = 64
+    n_epochs: int = 10
+    learning_rate: float = 1e-4
+    """PPO's learning rate with ``lr_schedule="constant"`` (small: fine-tuning, not learning afresh)."""
+    lr_schedule: str = "constant"
+    """``constant`` (``learning_rate``) or ``paper`` (the paper's three-stage schedule, scaled)."""
+    init_log_std: float = -3.0
+    """log σ of the exploration noise after cloning (σ = 0.05 of the half box; from scratch: 0)."""
+    bc_epochs: int = 2000
+    bc_learning_rate: float = 3e-3
+    ent_coef: float = 0.0
+    clip_range: float = 0.2
+
+    def check(self) -> None:
+        for name, lo, hi in (("budget", 1, 10**7), ("expert_samples", 2, 10**6), ("n_steps", 1, 10**5),
+                             ("batch_size", 2, 10**6), ("n_epochs", 1, 1000), ("bc_epochs", 0, 10**6)):
+            v = getattr(self, name)
+            if not isinstance(v, int) or not lo <= v <= hi:
+                raise OcnetInputError(f"--{name.replace('_', '-')}", f"{v!r} is out of range; allowed [{lo}, {hi}]")
+        if self.n_envs is not None and not 1 <= self.n_envs <= 256:
+            raise OcnetInputError("--n-envs", f"{self.n_envs!r} is out of range; allowed [1, 256]")
+        if self.lr_schedule not in ("constant", "paper"):
+            raise OcnetInputError("--lr-schedule", f"{self.lr_schedule!r} is not allowed; allowed constant, paper")
+        for name, lo, hi in (("learning_rate", 1e-7, 1.0), ("bc_learning_rate", 1e-7, 1.0),
+                             ("init_log_std", -10.0, 2.0), ("ent_coef", 0.0, 1.0), ("clip_range", 0.01, 1.0)):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and lo <= v <= hi):
+                raise OcnetInputError(f"--{name.replace('_', '-')}", f"{v!r} is out of range; allowed [{lo:g}, {hi:g}]")
+        if not self.from_scratch and self.expert_samples >= self.budget:
+            raise OcnetInputError("--budget", f"{self.budget} episodes do not leave room for PPO after "
+                                              f"{self.expert_samples} expert samples; raise --budget")
+
+
+def paper_schedule(base: float | None = None) -> Callable[[float], float]:
+    """The paper's learning rates by fraction of training elapsed (SB3 passes progress *remaining*)."""
+    a, b = 1600 / PAPER_EPISODES, (1600 + 8000) / PAPER_EPISODES
+
+    def lr(progress_remaining: float) -> float:
+        done = 1.0 - progress_remaining
+        return 1e-4 if done < a else (1e-3 if done < b else 5e-4)
+
+    return lr
+
+
+def _make_env(seed: int, rank: int, cache_dir: str | None):
+    def thunk():
+        from .env import TetherNetEnv
+
+        env = TetherNetEnv(1, cache_dir=cache_dir)
+        env.reset(seed=seed * 1000 + rank)
+        return env
+
+    return thunk
+
+
+def _vec_env(n_envs: int, seed: int, cache_dir: str | None):
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    fns = [_make_env(seed, k, cache_dir) for k in range(n_envs)]
+    if n_envs == 1:
+        return DummyVecEnv(fns)
+    return SubprocVecEnv(fns, start_method="fork")
+
+
+def new_model(env, options: TrainOptions, log_std_init: float = 0.0):
+    from stable_baselines3 import PPO
+
+    lr = paper_schedule() if options.lr_schedule == "paper" else options.learning_rate
+    batch = min(options.batch_size, options.n_steps * env.num_envs)  # no truncated mini-batch
+    return PPO("MlpPolicy", env, learning_rate=lr, n_steps=options.n_steps, batch_size=batch,
+               n_epochs=options.n_epochs, gamma=0.0, gae_lambda=1.0, ent_coef=options.ent_coef,
+               clip_range=options.clip_range, seed=options.seed, device="cpu", verbose=0,
+               policy_kwargs={"net_arch": {"pi": [64, 64], "vf": [64, 64]}, "log_std_init": log_std_init})
+
+
+def pretrain(model, records: list[dict[str, Any]], options: TrainOptions) -> dict[str, float]:
+    """Behaviour cloning of the actor's mean on the expert's captures and of the critic on all its
+    rewards; then the exploration noise set to ``init_log_std``. Returns the final losses."""
+    import torch
+
+    torch.manual_seed(options.seed)
+    policy = model.policy
+    good = [r for r in records if r["success"] and r["action"] is not None]
+    scored = [r for r in records if r["reward"] is not None]
+    if not good:
+        raise OcnetInputError("expert", "no expert sample captured on the full model; nothing to clone")
+    obs_a = torch.tensor(np.array([r["observation"] for r in good]), dtype=torch.float32)
+    act = torch.tensor(np.clip(np.array([r["action"] for r in good]), -1.0, 1.0), dtype=torch.float32)
+    obs_v = torch.tensor(np.array([r["observation"] for r in scored]), dtype=torch.float32)
+    ret = torch.tensor(np.array([r["reward"] for r in scored]), dtype=torch.float32)
+    opt = torch.optim.Adam(policy.parameters(), lr=options.bc_learning_rate)
+    loss_a = loss_v = torch.tensor(0.0)
+    for _ in range(options.bc_epochs):
+        mean = policy.get_distribution(obs_a).distribution.mean
+        loss_a = ((mean - act) ** 2).mean()
+        loss_v = ((policy.predict_values(obs_v).flatten() - ret) ** 2).mean()
+        opt.zero_grad()
+        (loss_a + 0.01 * loss_v).backward()
+        opt.step()
+    with torch.no_grad():
+        policy.log_std.fill_(options.init_log_std)
+    return {"actor_mse": float(loss_a.detach()), "critic_mse": float(loss_v.detach()), "cloned_samples": len(good),
+            "critic_samples": len(scored)}
+
+
+class EpisodeLog(BaseCallback):
+    """Append every finished episode to ``episodes.jsonl``; checkpoint after each PPO update."""
+
+    def __init__(self, run: RunDir, offset: int, total: int, progress: Callable[[int, int], None] | None):
+        super().__init__()
+        self.run, self.offset, self.total, self.progress_fn = run, offset, total, progress
+        self.count = 0
+
+    def _on_step(self) -> bool:
+        for info, r in zip(self.locals["infos"], self.locals["rewards"]):
+            self.count += 1
+            append_jsonl(self.run.file("episodes.jsonl"), {
+                "episode": self.offset + self.count, "phase": "ppo", "reward": float(r),
+                "success": bool(info["success"]), "params": info["params"],
+                "fuel_per_mu_kg": info["outcome"]["fuel_per_mu_kg"], "actions": info["actions"]})
+        if self.progress_fn is not None:
+            self.progress_fn(self.offset + self.count, self.total)
+        return True
+
+    def _on_rollout_start(self) -> None:
+        # the previous update is done: checkpoint the policy together with the episodes that trained it
+        if self.count > 0:
+            _checkpoint(self.model, self.run, self.offset + self.count)
+
+
+def _checkpoint(model, run: RunDir, episodes: int) -> None:
+    tmp = run.file(".checkpoint.tmp.zip")
+    model.save(tmp)
+    os.replace(tmp, run.file("checkpoint.zip"))
+    write_json(run.file("checkpoint.json"), {"episodes": episodes, "num_timesteps": int(model.num_timesteps)})
+
+
+def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: bool = False,
+          cache_dir: str | None = None, progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+    """Train (distilled, or from scratch) into ``out_dir``; returns the summary written to ``result.json``."""
+    from stable_baselines3 import PPO
+
+    options = options or TrainOptions()
+    options.check()
+    run = RunDir(out_dir)
+    config = {"options": asdict(options), "expert": asdict(ExpertOptions())}
+    episodes_log = run.file("episodes.jsonl")
+    if resume and run.file("manifest.json").exists():
+        old = json.loads(run.file("manifest.json").read_text())["config"]
+        if old != json.loads(json.dumps(config)):
+            raise OcnetInputError("--resume", f"the settings differ from the run in {run.path}")
+    elif episodes_log.exists() or run.file("expert.jsonl").exists():
+        raise OcnetInputError("--out", f"{run.path} already holds a run; pass --resume to continue it or choose another folder")
+    else:
+        run.write_manifest("train --from-scratch" if options.from_scratch else "train", config, options.seed)
+    t0 = time.perf_counter()
+    n_envs = options.n_envs or os.cpu_count() or 1
+    expert_flights, bc = 0, None
+    if not options.from_scratch:
+        params = sample_params(options.expert_samples, [options.seed, TRAIN_SEED_STREAM])
+        records = [asdict(r) for r in expert_dataset(params, run.file("expert.jsonl"), ExpertOptions(workers=n_envs),
+                                                    progress=None)]
+        expert_flights = sum(r["tries"] for r in records)
+    t_expert = time.perf_counter() - t0
+    rollout = options.n_steps * n_envs
+    ppo_budget = (options.budget - expert_flights) // rollout * rollout  # whole PPO updates only
+    if ppo_budget <= 0:
+        raise OcnetInputError("--budget", f"the expert used {expert_flights} flights of the {options.budget}; raise --budget")
+    env = _vec_env(n_envs, options.seed, cache_dir)
+    try:
+        done = 0
+        if resume and run.file("checkpoint.zip").exists():
+            ck = json.loads(run.file("checkpoint.json").read_text())
+            model = PPO.load(run.file("checkpoint.zip"), env=env, device="cpu")
+            done = int(ck["episodes"])
+            kept = [r for r in read_jsonl(episodes_log) if r["phase"] != "ppo" or r["episode"] <= done]
+            tmp = run.file(".episodes.tmp")
+            tmp.write_text("".join(json.dumps(r) + "\n" for r in kept))
+            os.replace(tmp, episodes_log)
+        else:
+            if episodes_log.exists():
+                episodes_log.unlink()
+            model = new_model(env, options, 0.0)
+            if not options.from_scratch:
+                bc = pretrain(model, records, options)
+                write_json(run.file("pretrain.json"), bc)
+                for r in records:  # the expert's flights are episodes of the budget too
+                    append_jsonl(episodes_log, {"episode": None, "phase": "expert", "reward": r["reward"],
+                                                "success": r["success"], "params": r["params"],
+                                                "fuel_per_mu_kg": r["fuel_per_mu_kg"], "actions": r["actions"]})
+            _checkpoint(model, run, 0)
+        remaining = ppo_budget - done
+        t_ppo = time.perf_counter()
+        if remaining > 0:
+            cb = EpisodeLog(run, done, ppo_budget, progress)
+            model.learn(total_timesteps=remaining, callback=cb, reset_num_timesteps=False)
+        _checkpoint(model, run, ppo_budget)
+        model.save(run.file("policy.zip"))
+    finally:
+        env.close()
+    eps = [r for r in read_jsonl(episodes_log)]
+    result = {
+        "mode": "from_scratch" if options.from_scratch else "distilled",
+        "episodes": len(eps), "expert_flights": expert_flights, "ppo_episodes": ppo_budget,
+        "wall_time_s": time.perf_counter() - t0, "expert_time_s": t_expert, "ppo_time_s": time.perf_counter() - t_ppo,
+        "pretrain": bc, "success_rate_last_256": float(np.mean([e["success"] for e in eps[-256:]])) if eps else None,
+        "mean_reward_last_256": float(np.mean([e["reward"] for e in eps[-256:]])) if eps else None,
+        "policy": str(run.file("policy.zip")),
+        "paper": {"episodes": PAPER_EPISODES, "hours": PAPER_HOURS},
+    }
+    write_json(run.file("result.json"), result)
+    return result

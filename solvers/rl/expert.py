@@ -1,0 +1,197 @@
+"""The expert for distillation: the reduced-order IPOPT answer for each sampled target, flown on the
+full model so its real reward is known (SPEC §4).
+
+Per scenario the expert solves the case on the reduced model with the target where the scenario puts
+it (the target is a parameter of the NLP: no rebuild), flies the answer on the full model and scores
+it with the paper's reward. **Refined where that pays**: the reduced model's stand-ins for CQI and N_L
+are a guess, and the capture phase is chaotic, so when the first answer does not capture the expert
+tries the next stand-in variant (wider mouth, MUs carried deeper, ...) and keeps the first that
+captures, or the best reward if none does. Runs that capture the first time cost one IPOPT solve and
+one mission.
+
+The dataset is computed on a process pool (one IPOPT problem per variant and process, built once)
+and appended to a JSONL file record by record, so a killed run resumes and a finished one is a cache:
+the same scenarios are never solved twice.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
+
+import numpy as np
+
+from ...problems.cases import case_study
+from ...runs import append_jsonl, read_jsonl
+from .env import OBS_NAMES, action_of, nominal_params, observe, reward_of, scenario_for
+
+DEFAULT_VARIANTS: tuple[dict[str, float], ...] = (
+    {"speed_margin_m_s": 0.25},
+    {"speed_margin_m_s": 0.5},
+    {"max_closing_speed_m_s": 10.5},
+    {},
+)
+"""IPOPT settings tried in turn: ``IpoptOptions`` fields, or ``speed_margin_m_s``, which first solves
+for the slowest arrival the stand-ins allow at this target (``objective="closing_speed"``) and then
+minimises fuel with the closing speed capped at that minimum plus the margin. The capture phase
+punishes fast arrivals: along Z (targets −55 … −45 m) the fuel-minimal answer with ocnet's default
+stand-ins captured 11 of 21 targets, with the speed capped at 11.0 m/s 14, at 10.5 m/s 19, and at the
+slowest arrival + 0.25 m/s 11 of 11 (+ 0.1 m/s: 9 of 11, too tight for the reduced model's error), for
+~9 % more fuel (0.0588 against 0.054 kg). The paper's reward pays 10 for a capture and ~0.01 for that
+fuel, so the expert takes robustness first; the later variants are the fallbacks."""
+
+
+@dataclass
+class ExpertOptions:
+    case: int = 1
+    variants: tuple[dict[str, float], ...] = DEFAULT_VARIANTS
+    refine: bool = True
+    """Try the next variant when an answer does not capture on the full model."""
+    workers: int | None = None
+
+
+@dataclass
+class ExpertRecord:
+    key: str
+    params: dict[str, float]
+    observation: list[float]
+    action: list[float] | None
+    """The normalised action (None if IPOPT failed for every variant)."""
+    actions: dict[str, Any] | None
+    variant: int | None
+    ipopt_status: list[str]
+    predicted_fuel_per_mu_kg: float | None
+    success: bool
+    reward: float | None
+    fuel_per_mu_kg: float | None
+    cqi_settled: float | None
+    locked_pairs: int | None
+    tries: int = 1
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def params_key(params: dict[str, float]) -> str:
+    return json.dumps([round(float(params[n]), 9) for n in OBS_NAMES])
+
+
+_PROBLEMS: dict[tuple, Any] = {}
+
+
+def _problem(case_no: int, variant: dict[str, float]):
+    from ..ipopt import IpoptOptions, ReducedProblem
+
+    key = (case_no, json.dumps(variant, sort_keys=True))
+    if key not in _PROBLEMS:
+        _PROBLEMS[key] = ReducedProblem(case_study(case_no), IpoptOptions(**variant))
+    return _PROBLEMS[key]
+
+
+def solve_variant(case_no: int, variant: dict[str, float], target_m):
+    """IPOPT's answer for one target under one variant (see :data:`DEFAULT_VARIANTS`)."""
+    variant = dict(variant)
+    margin = variant.pop("speed_margin_m_s", None)
+    if margin is None:
+        return _problem(case_no, variant).solve(target_m=target_m)
+    slowest = _problem(case_no, dict(variant, objective="closing_speed")).solve(target_m=target_m)
+    if not slowest.success:
+        return slowest
+    return _problem(case_no, variant).solve(target_m=target_m,
+                                            max_closing_speed_m_s=slowest.closing_speed_m_s + margin)
+
+
+def solve_one(params: dict[str, float], options: ExpertOptions) -> ExpertRecord:
+    """The expert's answer for one target (see the module docstring)."""
+    from ...sim.cache import default_cache_dir
+    from ...sim.mission import simulate
+
+    case = case_study(options.case)
+    scenario = scenario_for(case.scenario, params)
+    cache = _cache(default_cache_dir())
+    statuses: list[str] = []
+    best: tuple | None = None
+    tries = 0
+    for k, variant in enumerate(options.variants):
+        res = solve_variant(options.case, variant, scenario.target.centre_m)
+        statuses.append(res.status)
+        if not res.success:
+            continue
+        tries += 1
+        outcome = simulate(scenario, res.actions, deployment_cache=cache)
+        reward = reward_of(outcome, res.actions, scenario)
+        if best is None or reward > best[0]:
+            best = (reward, k, res, outcome)
+        if outcome.success or not options.refine:
+            break
+    obs = observe(params).tolist()
+    if best is None:
+        return ExpertRecord(params_key(params), dict(params), obs, None, None, None, statuses, None, False, None,
+                            None, None, None, tries)
+    reward, k, res, outcome = best
+    return ExpertRecord(params_key(params), dict(params), obs, action_of(case, res.actions).tolist(),
+                        res.actions.to_dict(), k, statuses, res.fuel_per_mu_kg, bool(outcome.success), reward,
+                        outcome.fuel_per_mu_kg, outcome.cqi_settled if np.isfinite(outcome.cqi_settled) else None,
+                        outcome.locked_pairs, tries)
+
+
+_CACHES: dict[str, Any] = {}
+
+
+def _cache(directory):
+    from ...sim.cache import DeploymentCache
+
+    key = str(directory)
+    if key not in _CACHES:
+        _CACHES[key] = DeploymentCache(directory)
+    return _CACHES[key]
+
+
+def _work(args):
+    params, options = args
+    return solve_one(params, options)
+
+
+def sample_params(n: int, seed: int, vary: Sequence[str] = ("z_position_m",)) -> list[dict[str, float]]:
+    """``n`` targets drawn like :class:`~ocnet.solvers.rl.env.TetherNetEnv` draws them, from ``seed``."""
+    from .env import OBSERVATION
+
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        p = nominal_params()
+        for name, c, h, _ in OBSERVATION:
+            if name in vary:
+                p[name] = float(c + h * rng.uniform(-1.0, 1.0))
+        out.append(p)
+    return out
+
+
+def expert_dataset(params: Iterable[dict[str, float]], path: str | Path, options: ExpertOptions | None = None,
+                   progress: Callable[[int, int], None] | None = None) -> list[ExpertRecord]:
+    """Expert records for ``params``, read from ``path`` where already there, the rest computed in
+    parallel and appended as each finishes."""
+    import multiprocessing as mp
+
+    options = options or ExpertOptions()
+    path = Path(path)
+    params = list(params)
+    done = {r["key"]: r for r in read_jsonl(path)} if path.exists() else {}
+    todo = [p for p in params if params_key(p) not in done]
+    workers = options.workers or os.cpu_count() or 1
+    if progress is not None:
+        progress(len(params) - len(todo), len(params))
+    if todo:
+        from ...sim.mission import ensure_compiled
+
+        ensure_compiled()  # compile before forking so the workers share it
+        ctx = mp.get_context("fork")
+        with ctx.Pool(workers) as pool:
+            for rec in pool.imap_unordered(_work, [(p, options) for p in todo]):
+                d = asdict(rec)
+                append_jsonl(path, d)
+                done[rec.key] = d
+                if progress is not None:
+                    progress(sum(1 for p in params if params_key(p) in done), len(params))
+    return [ExpertRecord(**done[params_key(p)]) for p in params]
