@@ -37,10 +37,10 @@ def main(argv: list[str] | None = None) -> None:
     # 1-3. Expert, cloning and fine-tuning in one call; every episode lands in episodes.jsonl as it goes.
     options = (TrainOptions(budget=44, expert_samples=4, n_steps=8, n_envs=1) if args.fast
                else TrainOptions(budget=2000, expert_samples=128))
-    result = train(out / "train", options, progress=lambda n, total: print(f"\r  PPO episode {n}/{total}", end="",
+    result = train(out / "train", options, progress=lambda n, total: print(f"\r  {n}/{total} (expert targets, then PPO episodes)", end="",
                                                                            flush=True))
     print()
-    print(f"trained: {result['episodes']} logged episodes ({result['expert_flights']} expert flights), "
+    print(f"trained: {result['full_model_episodes']} full-model episodes ({result['expert_flights']} expert flights), "
           f"{result['wall_time_s'] / 60:.1f} min; cloned {result['pretrain']['cloned_samples']} expert captures "
           f"(actor MSE {result['pretrain']['actor_mse']:.2e})")
 

@@ -304,26 +304,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         raise OcnetInputError("--workers", f"{args.workers} is out of range; allowed [1, 1024]")
     z_lo = check_range("--z-range MIN", args.z_range[0], -1e3, 1e3, unit="m")
     z_hi = check_range("--z-range MAX", args.z_range[1], z_lo, 1e3, unit="m")
-    out_dir = args.out
-    if out_dir is None:
-        if args.resume:
-            raise OcnetInputError("--resume", "needs --out DIR, the campaign to continue")
-        from datetime import datetime, timezone
-
-        out_dir = Path("runs") / ("evaluate-" + datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ"))
+    out_dir = _default_out("evaluate-", args)
     from .campaign import robustness_campaign
 
-    bar = None
-    progress = None
-    if not args.no_progress and not args.json and sys.stderr.isatty():
-        from tqdm import tqdm
-
-        bar = tqdm(total=args.samples, unit="mission", desc="evaluating", file=sys.stderr)
-
-        def progress(done: int, total: int) -> None:
-            bar.n = done
-            bar.refresh()
-
+    bar, progress = _bar(args, args.samples, "evaluating", "mission")
     res = robustness_campaign(actions, samples=args.samples, seed=args.seed, scenario=scenario,
                               z_range_m=(z_lo, z_hi), out_dir=out_dir, resume=args.resume, workers=args.workers,
                               scheduler=args.scheduler, progress=progress, plot=not args.no_plot)
@@ -432,7 +416,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(res))
         return 0
-    print(f"ocnet train: {res['mode']} PPO, {res['episodes']} full-model episodes ({res['expert_flights']} expert "
+    print(f"ocnet train: {res['mode']} PPO, {res['full_model_episodes']} full-model episodes ({res['expert_flights']} expert "
           f"flights) in {res['wall_time_s'] / 60:.1f} min (paper: 11712 episodes, 511 h)")
     if res["pretrain"]:
         print(f"  behaviour cloning: {res['pretrain']['cloned_samples']} expert captures, actor MSE "
@@ -444,7 +428,6 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    from .errors import OcnetInputError
     from .problems import default_scenario
     from .problems.cases import PAPER_OPTIMUM_KG, case_study
     from .scenario import Scenario
@@ -467,13 +450,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     popts = PipelineOptions(bo=opts, seed_points=args.seed_points)
     if args.method == "pipeline":
         popts.check()
-    out_dir = args.out
-    if out_dir is None:
-        if args.resume:
-            raise OcnetInputError("--resume", "needs --out DIR, the run to continue")
-        from datetime import datetime, timezone
-
-        out_dir = Path("runs") / (f"solve-case{args.case}-" + datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ"))
+    out_dir = _default_out(f"solve-case{args.case}-", args)
     say = (lambda *a: None) if args.json else print
     if args.method == "ipopt":
         return _solve_ipopt(case, popts, out_dir, args, say)

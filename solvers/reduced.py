@@ -77,36 +77,11 @@ class IgnitionState:
 
 
 def full_ignition_state(scenario: Scenario, m0_kg: float, cache=None):
-    """(model, state) of the full model at ignition for MUs of mass ``m0_kg`` (from the deployment cache)."""
-    from ..model.system import build_model
-    from ..sim.cache import DeploymentCache
-    from ..sim.mission import Stepper, ensure_compiled
+    """(model, state) of the full model at ignition for MUs of mass ``m0_kg`` (see
+    :func:`ocnet.sim.mission.ignition_state`)."""
+    from ..sim.mission import ignition_state
 
-    ensure_compiled()
-    cache = cache if cache is not None else _shared_cache()
-    actions = Actions(psi_deg=(45.0, 135.0, -135.0, -45.0), theta_deg=45.0, m0_kg=m0_kg)
-    model = build_model(scenario, actions)
-    state = cache.lookup(scenario, m0_kg)
-    if state is None:
-        runner = Stepper(model, scenario)
-        n = int(round(scenario.thrusters.ignition_time_s / model.dt))
-        runner.advance(n, burning=False, closing=False, tether_locked=False, stop=False)
-        state = runner.s
-        if isinstance(cache, DeploymentCache):
-            cache.store(scenario, m0_kg, state)
-    return model, state
-
-
-_CACHE = None
-
-
-def _shared_cache():
-    global _CACHE
-    if _CACHE is None:
-        from ..sim.cache import DeploymentCache, default_cache_dir
-
-        _CACHE = DeploymentCache(default_cache_dir())
-    return _CACHE
+    return ignition_state(scenario, m0_kg, cache)
 
 
 class ReducedModel:
@@ -154,6 +129,7 @@ class ReducedModel:
         self.closing_distance_m = th.closing_distance_m
         self.cap_s = th.closing_cap_s
         self._rhs = None
+        self._flights: dict[tuple[float, int], Any] = {}
 
     # ---------------------------------------------------------------- coarse-graining
     def _lumping(self, model) -> None:
@@ -291,23 +267,29 @@ class ReducedModel:
         w = np.concatenate([self.coarse_mass_kg, np.full(4, m_mu)])
         return (w[:, None] * pos).sum(axis=0) / w.sum()
 
+    def _flight_function(self, h: float, n: int):
+        """``n`` RK4 steps of ``h`` as one CasADi function (built once per step size)."""
+        if (h, n) not in self._flights:
+            import casadi as ca
+
+            f = self.rhs()
+            x = ca.SX.sym("x", self.n_states)
+            t = ca.SX.sym("t")
+            u = ca.SX.sym("u", 7)
+            k1 = f(x, t, u)
+            k2 = f(x + 0.5 * h * k1, t + 0.5 * h, u)
+            k3 = f(x + 0.5 * h * k2, t + 0.5 * h, u)
+            k4 = f(x + h * k3, t + h, u)
+            step = ca.Function("rk4", [x, t, u], [x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)])
+            self._flights[(h, n)] = step.mapaccum(n)
+        return self._flights[(h, n)]
+
     def simulate(self, actions: Actions, target_m: np.ndarray | None = None, dt_s: float = 0.01) -> "ReducedFlight":
         """Fly the burn forward (RK4, ``dt_s``) until the closing distance or the cap (an initial guess,
         and the reduced model's own prediction of a decision)."""
-        import casadi as ca
-
-        f = self.rhs()
-        x = ca.SX.sym("x", self.n_states)
-        t = ca.SX.sym("t")
-        u = ca.SX.sym("u", 7)
         h = dt_s
-        k1 = f(x, t, u)
-        k2 = f(x + 0.5 * h * k1, t + 0.5 * h, u)
-        k3 = f(x + 0.5 * h * k2, t + 0.5 * h, u)
-        k4 = f(x + h * k3, t + h, u)
-        step = ca.Function("rk4", [x, t, u], [x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)])
         n = int(math.ceil(self.cap_s / h))
-        run = step.mapaccum(n)
+        run = self._flight_function(h, n)
         uvec = self.control_vector(actions)
         times = np.arange(n) * h
         traj = np.asarray(run(self.state_vector(actions.m0_kg), times[None, :], uvec))

@@ -129,7 +129,7 @@ def test_killed_training_resumes_from_its_checkpoint(trained):
     ppo = [e["episode"] for e in eps if e["phase"] == "ppo"]
     assert ppo == list(range(1, result["ppo_episodes"] + 1))  # none lost, none twice
     assert sum(e["phase"] == "expert" for e in eps) == 4
-    assert result["expert_flights"] + result["ppo_episodes"] <= 44
+    assert result["full_model_episodes"] == result["expert_flights"] + result["ppo_episodes"] <= 44
     assert (out / "policy.zip").stat().st_size > 1000 and (out / "manifest.json").exists()
 
 
@@ -181,3 +181,12 @@ def test_learning_commands_refuse_bad_input(tmp_path, args, field):
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 2 and field in res.stderr, res.stderr
     assert not (tmp_path / "x").exists()
+
+
+def test_evaluate_without_flags_uses_the_shipped_policy(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "ocnet.cli", "evaluate", "--samples", "1", "--seed", "11",
+                          "--workers", "1", "--no-plot", "--out", str(tmp_path / "ev"), "--json"],
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    d = json.loads(res.stdout)
+    assert d["policy_path"] == str(SHIPPED_POLICY_PATH) and d["policy"]["samples"] == 1

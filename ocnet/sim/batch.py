@@ -27,7 +27,7 @@ from typing import Callable, Iterable, Iterator, Sequence
 from ..actions import Actions
 from ..outcome import Outcome
 from ..scenario import Scenario
-from .cache import DeploymentCache
+from .cache import process_cache
 
 
 @dataclass
@@ -45,9 +45,6 @@ class MissionError:
         return {"error": self.error, "message": self.message}
 
 
-_WORKER_CACHES: dict[str | None, DeploymentCache] = {}
-
-
 def fly_one(scenario: Scenario, actions: Actions, reuse_deployment: bool = True,
             cache_dir: str | None = None) -> Outcome | MissionError:
     """Fly one member, turning any exception into a :class:`MissionError` (runs in a worker).
@@ -56,7 +53,7 @@ def fly_one(scenario: Scenario, actions: Actions, reuse_deployment: bool = True,
     try:
         from .mission import simulate
 
-        cache = _WORKER_CACHES.setdefault(cache_dir, DeploymentCache(cache_dir)) if reuse_deployment else None
+        cache = process_cache(cache_dir) if reuse_deployment else None
         return simulate(scenario, actions, deployment_cache=cache)
     except Exception as exc:  # noqa: BLE001 - every failure must land in its slot
         return MissionError(type(exc).__name__, str(exc), traceback.format_exc())

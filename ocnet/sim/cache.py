@@ -118,3 +118,15 @@ class DeploymentCache:
         self._mem.move_to_end(key)
         while len(self._mem) > self.max_entries:
             self._mem.popitem(last=False)
+
+
+_PROCESS_CACHES: dict[str | None, DeploymentCache] = {}
+
+
+def process_cache(directory: str | Path | None = None) -> DeploymentCache:
+    """This process's one :class:`DeploymentCache` for ``directory`` (``None``: memory only), shared by
+    everything the process flies (batch workers, the reduced model, the learning environment)."""
+    key = None if directory is None else str(directory)
+    if key not in _PROCESS_CACHES:
+        _PROCESS_CACHES[key] = DeploymentCache(directory)
+    return _PROCESS_CACHES[key]

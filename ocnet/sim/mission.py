@@ -93,6 +93,25 @@ class Stepper:
         return (w[:, None] * self.s.pos[:n]).sum(axis=0) / w.sum()
 
 
+def ignition_state(scenario: Scenario, m0_kg: float, cache: DeploymentCache | None = None):
+    """(model, state) of the full model at ignition for MUs of mass ``m0_kg``: from ``cache`` (default:
+    this process's disk cache) or flown and stored there. The deployment does not depend on the thrust,
+    so the model is built with placeholder angles; only its constant arrays and the state matter."""
+    from .cache import default_cache_dir, process_cache
+
+    ensure_compiled()
+    cache = cache if cache is not None else process_cache(default_cache_dir())
+    model = build_model(scenario, Actions(psi_deg=(45.0, 135.0, -135.0, -45.0), theta_deg=45.0, m0_kg=m0_kg))
+    state = cache.lookup(scenario, m0_kg)
+    if state is None:
+        runner = Stepper(model, scenario)
+        runner.advance(int(round(scenario.thrusters.ignition_time_s / model.dt)),
+                       burning=False, closing=False, tether_locked=False, stop=False)
+        state = runner.s
+        cache.store(scenario, m0_kg, state)
+    return model, state
+
+
 class _Recorder:
     def __init__(self, model: SystemModel, interval_s: float):
         self.model = model

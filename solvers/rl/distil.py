@@ -221,7 +221,7 @@ def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: b
     if not options.from_scratch:
         params = sample_params(options.expert_samples, [options.seed, TRAIN_SEED_STREAM])
         records = [asdict(r) for r in expert_dataset(params, run.file("expert.jsonl"), ExpertOptions(workers=n_envs),
-                                                    progress=None)]
+                                                    progress=progress)]
         expert_flights = sum(r["tries"] for r in records)
     t_expert = time.perf_counter() - t0
     rollout = options.n_steps * n_envs
@@ -235,6 +235,8 @@ def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: b
             ck = json.loads(run.file("checkpoint.json").read_text())
             model = PPO.load(run.file("checkpoint.zip"), env=env, device="cpu")
             done = int(ck["episodes"])
+            if run.file("pretrain.json").exists():
+                bc = json.loads(run.file("pretrain.json").read_text())
             kept = [r for r in read_jsonl(episodes_log) if r["phase"] != "ppo" or r["episode"] <= done]
             tmp = run.file(".episodes.tmp")
             tmp.write_text("".join(json.dumps(r) + "\n" for r in kept))
@@ -263,8 +265,10 @@ def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: b
     eps = [r for r in read_jsonl(episodes_log)]
     result = {
         "mode": "from_scratch" if options.from_scratch else "distilled",
-        "episodes": len(eps), "expert_flights": expert_flights, "ppo_episodes": ppo_budget,
-        "wall_time_s": time.perf_counter() - t0, "expert_time_s": t_expert, "ppo_time_s": time.perf_counter() - t_ppo,
+        "full_model_episodes": expert_flights + ppo_budget, "episodes": len(eps),
+        "expert_flights": expert_flights, "ppo_episodes": ppo_budget,
+        "wall_time_s": time.perf_counter() - t0,  # this process's: a resumed run reports its own part
+        "expert_time_s": t_expert, "ppo_time_s": time.perf_counter() - t_ppo,
         "pretrain": bc, "success_rate_last_256": float(np.mean([e["success"] for e in eps[-256:]])) if eps else None,
         "mean_reward_last_256": float(np.mean([e["reward"] for e in eps[-256:]])) if eps else None,
         "policy": str(run.file("policy.zip")),

@@ -118,9 +118,9 @@ class TetherNetEnv(gym.Env):
         self.case = case if isinstance(case, CaseStudy) else case_study(int(case), scenario=scenario)
         self.base = scenario or self.case.scenario
         self.vary = tuple(vary)
-        from ...sim.cache import DeploymentCache, default_cache_dir
+        from ...sim.cache import default_cache_dir, process_cache
 
-        self.cache = DeploymentCache(cache_dir if cache_dir is not None else default_cache_dir())
+        self.cache = process_cache(cache_dir if cache_dir is not None else default_cache_dir())
         self.observation_space = spaces.Box(-1.0, 1.0, (len(OBSERVATION),), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (self.case.dim,), np.float32)
         self.params: dict[str, float] | None = None

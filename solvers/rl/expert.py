@@ -104,12 +104,12 @@ def solve_variant(case_no: int, variant: dict[str, float], target_m):
 
 def solve_one(params: dict[str, float], options: ExpertOptions) -> ExpertRecord:
     """The expert's answer for one target (see the module docstring)."""
-    from ...sim.cache import default_cache_dir
+    from ...sim.cache import default_cache_dir, process_cache
     from ...sim.mission import simulate
 
     case = case_study(options.case)
     scenario = scenario_for(case.scenario, params)
-    cache = _cache(default_cache_dir())
+    cache = process_cache(default_cache_dir())
     statuses: list[str] = []
     best: tuple | None = None
     tries = 0
@@ -134,18 +134,6 @@ def solve_one(params: dict[str, float], options: ExpertOptions) -> ExpertRecord:
                         res.actions.to_dict(), k, statuses, res.fuel_per_mu_kg, bool(outcome.success), reward,
                         outcome.fuel_per_mu_kg, outcome.cqi_settled if np.isfinite(outcome.cqi_settled) else None,
                         outcome.locked_pairs, tries)
-
-
-_CACHES: dict[str, Any] = {}
-
-
-def _cache(directory):
-    from ...sim.cache import DeploymentCache
-
-    key = str(directory)
-    if key not in _CACHES:
-        _CACHES[key] = DeploymentCache(directory)
-    return _CACHES[key]
 
 
 def _work(args):
