@@ -113,3 +113,32 @@ def test_m0_interpolation_between_two_deployments_is_close_to_a_real_one(scenari
 def test_bad_options_are_refused_by_name(bad):
     with pytest.raises(OcnetInputError, match=next(iter(bad))):
         ReducedOptions(**bad).check()
+
+
+def test_a_coarse_thread_is_the_damped_oscillator_its_options_say():
+    """Linearise the reduced model's RHS about a taut coarse thread (CasADi's Jacobian) and read the
+    relative motion's natural frequency and damping ratio with python-control: √(k/m_red) and ζ."""
+    import casadi as ca
+    import control
+
+    zeta = 0.3
+    rm = ReducedModel(default_scenario(), (2.5, 2.5), ReducedOptions(thread_damping_ratio=zeta))
+    i, j = rm.pairs[0]
+    l0 = rm.rest_lengths()[0]
+    pos = np.zeros((rm.n_bodies, 3))
+    pos[j] = [l0 + 0.5, 0.0, 0.0]  # taut along x; lump i's other threads are slack (j's are not)
+    x0 = np.concatenate([pos.ravel(), np.zeros(pos.size)])
+    u = rm.control_vector(Actions(psi_deg=(0, 0, 0, 0), theta_deg=0, thrust_n=1e-300))
+    x = ca.SX.sym("x", rm.n_states)
+    J = np.asarray(ca.Function("J", [x], [ca.jacobian(rm.rhs()(x, 0.0, u), x)])(x0))
+    nb = rm.n_bodies
+    acc = lambda b: 3 * nb + 3 * b  # noqa: E731  row of body b's x-acceleration
+    posx = lambda b: 3 * b  # noqa: E731
+    velx = lambda b: 3 * nb + 3 * b  # noqa: E731
+    # relative coordinate r = x_j - x_i: move i alone (only the thread (i, j) feels it), r changes by -δ
+    d_r = -(J[acc(j), posx(i)] - J[acc(i), posx(i)])
+    d_v = -(J[acc(j), velx(i)] - J[acc(i), velx(i)])
+    wn, z, _ = control.damp(control.ss([[0.0, 1.0], [d_r, d_v]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]]), doprint=False)
+    mi, mj = rm.coarse_mass_kg[i], rm.coarse_mass_kg[j]
+    assert z[0] == pytest.approx(zeta, rel=1e-4)
+    assert wn[0] == pytest.approx(np.sqrt(rm.options.thread_stiffness_n_m * (mi + mj) / (mi * mj)), rel=1e-4)
