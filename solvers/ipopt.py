@@ -356,23 +356,6 @@ class ReducedProblem:
         )
 
 
-def _collocation_matrices(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Derivative matrix C[r, j] (Lagrange basis r at point j) and end-point weights D[r]."""
-    d = len(tau) - 1
-    Cm = np.zeros((d + 1, d + 1))
-    Dm = np.zeros(d + 1)
-    for r in range(d + 1):
-        basis = np.poly1d([1.0])
-        for s in range(d + 1):
-            if s != r:
-                basis *= np.poly1d([1.0, -tau[s]]) / (tau[r] - tau[s])
-        Dm[r] = basis(1.0)
-        deriv = np.polyder(basis)
-        for j in range(d + 1):
-            Cm[r, j] = deriv(tau[j])
-    return Cm, Dm
-
-
 def _silhouette_axes(axis: Sequence[float]) -> tuple[np.ndarray, np.ndarray, bool]:
     """Unit vectors in the X–Y plane along the target's axis and across it (its silhouette seen along
     −Z), and whether the axis points along the approach (a round silhouette: any pair will do)."""
