@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ocnet.files import read_jsonl
 from ocnet.problems.cases import PAPER_OPTIMUM_KG, PAPER_WALL_TIME_H, case_study
-from ocnet.runs import read_jsonl
 from ocnet.solvers.bo import BayesianOptimisation, BOOptions, _Data, _Surrogate
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ocnet.runs import read_jsonl
+from ocnet.files import read_jsonl
 from ocnet.viz.learning import distribution_figures, reward_curves
 
 

@@ -5,7 +5,8 @@
   warm-up, in the same process, plus the per-phase split and steps per second.
 * ``cached_mission_s``: the same mission starting from a cached state at ignition.
 * ``compile_s``: compiling (or loading from numba's cache) both kernels in this process.
-* ``campaign``: the 50-scenario robustness campaign (Z noise U(-5, 5) m) on ``--workers`` processes.
+* ``campaign``: the 50-target robustness campaign (held-out Z noise U(-5, 5) m, seed 0) on ``--workers``
+  processes: ``ocnet evaluate --psi 60 80 -80 -60 --theta 45 --samples 50 --seed 0``.
 * ``agreement``: five scenarios (nominal, Z -4 / +4 m, spinning target, a miss) on the fast integrator,
   the reference, and the reference at a second step (0.07 ms) to show the reference's own spread.
 * ``convergence``: the fast integrator's outcome as its step halves.
@@ -25,14 +26,12 @@ import tempfile
 import time
 
 from ocnet import Actions, Scenario
-from ocnet.model.system import build_model
+from ocnet.model import layout as L
 from ocnet.problems import known_good_actions
 from ocnet.problems.agreement import agreement_cases
-from ocnet.sim import kernels as K
 from ocnet.sim.batch import simulate_many
 from ocnet.sim.cache import DeploymentCache
 from ocnet.sim.mission import Stepper, ensure_compiled, simulate
-
 
 
 def on(integrator: str, **mission) -> Scenario:
@@ -41,7 +40,7 @@ def on(integrator: str, **mission) -> Scenario:
 
 def phase_split(scenario: Scenario, actions: Actions) -> dict[str, float]:
     """Wall time of deploy / burn / capture for one mission, run phase by phase."""
-    st = Stepper(build_model(scenario, actions), scenario)
+    st = Stepper.holding(scenario, actions)
     dt = st.model.dt
     out = {}
     for name, seconds, flags in (
@@ -52,7 +51,7 @@ def phase_split(scenario: Scenario, actions: Actions) -> dict[str, float]:
         t0 = time.perf_counter()
         st.advance(int(round(seconds / dt)), **flags)
         out[name] = time.perf_counter() - t0
-    out["steps"] = int(st.s.scalars[K.S_STEP])
+    out["steps"] = int(st.s.scalars[L.S_STEP])
     out["steps_per_s"] = out["steps"] / (out["deploy_s"] + out["burn_s"] + out["capture_s"])
     return out
 
@@ -78,11 +77,11 @@ def missions(actions: Actions, repeats: int) -> dict:
 
 
 def campaign(actions: Actions, workers: int) -> dict:
-    from ocnet.campaign import robustness_campaign
+    from ocnet.solvers.robustness import robustness_campaign
 
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
-        res = robustness_campaign(actions, samples=50, seed=0, out_dir=d, workers=workers, plot=False)
+        res = robustness_campaign(actions, samples=50, seed=0, out_dir=d, workers=workers)
         total = time.perf_counter() - t0
     return {"samples": 50, "workers": workers, "wall_s": total, "success_rate": res.summary["success_rate"],
             "mean_fuel_per_mu_kg": res.summary["mean_fuel_per_mu_kg"]}

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ocnet.files import read_jsonl
 from ocnet.problems.cases import PAPER_OPTIMUM_KG, case_study
-from ocnet.runs import read_jsonl
 from ocnet.solvers.bo import BayesianOptimisation, BOOptions
 from ocnet.solvers.pipeline import Pipeline, PipelineOptions
 

@@ -34,17 +34,12 @@ def main(argv: list[str] | None = None) -> None:
 
     # 3. Fly it. record=True keeps a trajectory sampled every record_interval_s.
     outcome = simulate(scenario, actions, record=True, record_interval_s=0.1)
-    for label, value in outcome.summary_rows():
+    for label, value in outcome.summary_rows(scenario):
         print(f"  {label:<24} {value}")
 
     # 4. Figures: snapshots at t = 15, 17, 20, 28 s, the CQI history and the MU tracks.
-    tr = outcome.trajectory
-    args.out.mkdir(parents=True, exist_ok=True)
-    print("wrote", figures.snapshots(tr, scenario, args.out / "snapshots.png"))
-    print("wrote", figures.cqi_history(tr, args.out / "cqi.png"))
-    print("wrote", figures.mu_tracks(tr, scenario, args.out / "mu_tracks.png"))
-    if not args.fast:
-        print("wrote", figures.animate(tr, scenario, args.out / "mission.gif", every=5))
+    for path in figures.mission_figures(outcome.trajectory, scenario, args.out, animate=not args.fast):
+        print("wrote", path)
     if not outcome.success:
         raise SystemExit(f"expected a capture, got: {outcome.failure}")
 

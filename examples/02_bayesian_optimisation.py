@@ -13,11 +13,13 @@ The paper's budget (80 + 500) is `ocnet solve --case 1`.
 from __future__ import annotations
 
 import argparse
+import shutil
 from pathlib import Path
 
 from ocnet.problems import known_good_actions
 from ocnet.problems.cases import case_study
 from ocnet.solvers.bo import BayesianOptimisation, BOOptions
+from ocnet.viz.optimisation import convergence_figure
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -35,10 +37,10 @@ def main(argv: list[str] | None = None) -> None:
     options = BOOptions(init_points=12, budget=6, seed=0) if args.fast else BOOptions(init_points=40, budget=60, seed=0)
     bo = BayesianOptimisation(case, options, warm_start=[known_good_actions()])
 
-    # 3. Solve. Each evaluation lands in out/evaluations.jsonl; resume=True would continue a killed run.
+    # 3. Solve. Each evaluation lands in out/evaluations.jsonl; resume=True would continue a killed run
+    #    (a run directory is never overwritten: this tutorial starts its own afresh).
     out = args.out / ("fast" if args.fast else "full")
-    if (out / "evaluations.jsonl").exists():
-        (out / "evaluations.jsonl").unlink()
+    shutil.rmtree(out, ignore_errors=True)
     result = bo.run(out, progress=lambda n, total, best: print(f"\r  {n}/{total} missions, best feasible "
                                                                  f"{best if best is None else round(best, 4)} kg",
                                                                  end="", flush=True))
@@ -49,7 +51,8 @@ def main(argv: list[str] | None = None) -> None:
     print(f"best: psi = {tuple(round(p, 1) for p in a.psi_deg)} deg, theta = {a.theta_deg:.1f} deg")
     print(f"fuel per MU {result.best_fuel_per_mu_kg:.4f} kg (paper's Case 1 optimum, its own model: 0.079 kg)")
     print(f"verified: success {v.success}, CQI {v.cqi_settled:.2f}, N_L {v.locked_pairs}")
-    print("figure:", out / "convergence.png")
+    print("figure:", convergence_figure({case.number: result.history_best_fuel}, out / "convergence.png",
+                                        init_points=options.init_points))
     if not v.success:
         raise SystemExit("the best point did not verify")
 

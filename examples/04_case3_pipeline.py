@@ -21,6 +21,7 @@ from pathlib import Path
 from ocnet.problems.cases import case_study
 from ocnet.solvers.bo import BOOptions
 from ocnet.solvers.pipeline import Pipeline, PipelineOptions
+from ocnet.viz.optimisation import convergence_figure
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -52,7 +53,8 @@ def main(argv: list[str] | None = None) -> None:
           f"paper 0.058 kg); first verified capture at evaluation {result.bo.first_feasible_evaluation}")
     print(f"structure: m0 - 2.0 kg - fuel = {a.m0_kg - 2.0 - result.bo.best_fuel_per_mu_kg:+.4f} kg, F = {a.thrust_n:.2f} N")
     print(f"verified: success {v.success}, CQI {v.cqi_settled:.2f}, N_L {v.locked_pairs}")
-    print("figure:", result.bo.out_dir / "convergence.png")
+    print("figure:", convergence_figure({3: result.bo.history_best_fuel}, result.bo.out_dir / "convergence.png",
+                                        init_points=bo.init_points))
     if not v.success:
         raise SystemExit("the best point did not verify")
 

@@ -3,7 +3,8 @@ fuel-optimal planning of its corner thrusters, and learnt policies.
 
 Public API::
 
-    from ocnet import Scenario, Actions, Outcome, simulate, simulate_many
+    from ocnet import Scenario, Actions, ThrustPlan, Outcome, simulate, simulate_many
+    from ocnet import Controller, Command, OpenLoop, Observation, Sensor, PerfectSensor
 
 The names load on first use, so ``import ocnet`` (and ``ocnet --help``) stays light: numba is loaded
 with the simulator, and torch, Stable-Baselines3 or CasADi never here.
@@ -19,6 +20,13 @@ __version__ = "0.1.0"
 _EXPORTS = {
     "Scenario": "ocnet.scenario",
     "Actions": "ocnet.actions",
+    "ThrustPlan": "ocnet.actions",
+    "Controller": "ocnet.controller",
+    "Command": "ocnet.controller",
+    "OpenLoop": "ocnet.controller",
+    "Observation": "ocnet.sensing",
+    "Sensor": "ocnet.sensing",
+    "PerfectSensor": "ocnet.sensing",
     "Outcome": "ocnet.outcome",
     "Trajectory": "ocnet.outcome",
     "simulate": "ocnet.sim.mission",
@@ -29,10 +37,12 @@ _EXPORTS = {
 __all__ = [*_EXPORTS, "__version__"]
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .actions import Actions
+    from .actions import Actions, ThrustPlan
+    from .controller import Command, Controller, OpenLoop
     from .errors import OcnetInputError
     from .outcome import Outcome, Trajectory
     from .scenario import Scenario
+    from .sensing import Observation, PerfectSensor, Sensor
     from .sim.batch import simulate_many
     from .sim.cache import DeploymentCache
     from .sim.mission import simulate

@@ -62,3 +62,9 @@ def describe_range(
     lo_s = "-inf" if lo is None else f"{lo:g}"
     hi_s = "inf" if hi is None else f"{hi:g}"
     return f"{left}{lo_s}, {hi_s}{right}" + (f" {unit}" if unit else "")
+
+
+class ControllerError(RuntimeError):
+    """A controller returned a command the MUs cannot fly (wrong shape, non-finite, beyond F).
+
+    Not bad *input*: a bug in the controller. A batch records it in the member's slot."""

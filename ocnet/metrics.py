@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from .scenario import CaptureQualityParams
+from .scenario import CaptureQualityParams, Scenario
 
 
 def hull_volume_area(points: np.ndarray) -> tuple[float, float]:
@@ -67,18 +67,34 @@ def capture_quality(points: np.ndarray, net_com: np.ndarray, target_com: np.ndar
     return CQI(j, v, s, q)
 
 
-def is_success(cqi_settled: float, locked_pairs: int, final_mu_mass_kg: float, dry_mass_kg: float,
-               cq: CaptureQualityParams, diverged: bool = False) -> bool:
-    """Success = settled CQI ≤ 2.5, N_L ≥ 8, m_f ≥ dry mass, and the run did not diverge."""
-    return (not diverged and math.isfinite(cqi_settled) and cqi_settled <= cq.max_settled_cqi
-            and locked_pairs >= cq.min_locked_pairs and final_mu_mass_kg >= dry_mass_kg)
+def violations(cqi_settled: float, locked_pairs: int, final_mu_mass_kg: float, scenario: Scenario) -> list[str]:
+    """Which of the three success constraints a run breaks (SPEC §2), as readable reasons.
+
+    The limits are the scenario's (``capture_quality.max_settled_cqi``, ``capture_quality.min_locked_pairs``,
+    ``mu.dry_mass_kg``): their one home. A non-finite CQI breaks the first."""
+    cq, dry = scenario.capture_quality, scenario.mu.dry_mass_kg
+    out = []
+    if not (math.isfinite(cqi_settled) and cqi_settled <= cq.max_settled_cqi):
+        out.append(f"settled CQI {cqi_settled:.2f} > {cq.max_settled_cqi:g}")
+    if locked_pairs < cq.min_locked_pairs:
+        out.append(f"N_L {locked_pairs} < {cq.min_locked_pairs}")
+    if not final_mu_mass_kg >= dry:
+        out.append(f"final MU mass {final_mu_mass_kg:.3f} kg < dry mass {dry:g} kg")
+    return out
+
+
+def is_success(cqi_settled: float, locked_pairs: int, final_mu_mass_kg: float, scenario: Scenario,
+               diverged: bool = False) -> bool:
+    """Success = settled CQI ≤ its limit, N_L ≥ its minimum, every MU at or above the dry mass, and
+    the run did not diverge."""
+    return not diverged and not violations(cqi_settled, locked_pairs, final_mu_mass_kg, scenario)
 
 
 def paper_reward(m0_kg: float, propellant_rate_kg_s: float, burn_time_s: float, cqi_settled: float,
-                 locked_pairs: int, final_mu_mass_kg: float, success: bool,
-                 dry_mass_kg: float = 2.0, cq: CaptureQualityParams | None = None) -> float:
-    """The paper's one-step reward R = r_fuel + r_CQI + r_NL + r_mass + r_end (SPEC §4)."""
-    cq = cq or CaptureQualityParams()
+                 locked_pairs: int, final_mu_mass_kg: float, success: bool, scenario: Scenario) -> float:
+    """The paper's one-step reward R = r_fuel + r_CQI + r_NL + r_mass + r_end (SPEC §4), its
+    thresholds the scenario's success limits."""
+    cq, dry_mass_kg = scenario.capture_quality, scenario.mu.dry_mass_kg
     r = m0_kg - 1.2 * propellant_rate_kg_s * burn_time_s
     if cqi_settled > cq.max_settled_cqi:
         r -= math.log((cqi_settled - cq.max_settled_cqi) ** 2 + 1.0)
@@ -89,3 +105,16 @@ def paper_reward(m0_kg: float, propellant_rate_kg_s: float, burn_time_s: float, 
     if success:
         r += 10.0
     return r
+
+
+DIVERGED_CQI = 1e6
+"""The settled CQI a diverged run is scored with (it has none): a penalty of −27.6, a failure."""
+
+
+def mission_reward(outcome, plan, scenario: Scenario) -> float:
+    """The paper's reward of one flown mission (an :class:`~ocnet.Outcome`) of ``plan`` (its m₀ and F):
+    ``r_fuel`` uses the burn time at the plan's thrust, as the paper's constant decision does."""
+    rate = scenario.thrusters.propellant_rate_kg_s(plan.thrust_n)
+    cqi = DIVERGED_CQI if outcome.diverged or not math.isfinite(outcome.cqi_settled) else outcome.cqi_settled
+    return paper_reward(plan.m0_kg, rate, outcome.burn_time_s, cqi, outcome.locked_pairs,
+                        outcome.final_mu_mass_kg, outcome.success, scenario)

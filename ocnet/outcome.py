@@ -10,11 +10,14 @@ from typing import Any
 
 import numpy as np
 
+from .scenario import Scenario
+
 
 @dataclass
 class Event:
     """Something that happened at a time: ``ignition``, ``closing_distance``, ``closing_cap``,
-    ``thrust_off``, ``lock`` (with the pair index), ``end`` or ``diverged``."""
+    ``burn_ended`` (by the controller), ``thrust_off``, ``lock`` (with the pair index), ``end`` or
+    ``diverged``."""
 
     time_s: float
     kind: str
@@ -39,6 +42,8 @@ class Trajectory:
     com_distance_m: np.ndarray  # (T,)
     pair_distance_m: np.ndarray  # (T, 12) distance of each closing pair (ring order)
     pair_locked: np.ndarray  # (T, 12) bool
+    mu_thrust_n: np.ndarray  # (T, 4, 3) thrust vector of each MU held at the sample, N
+    mu_mass_kg: np.ndarray  # (T, 4) each MU's dynamic mass
     nodes_per_side: int
     events: list[Event] = field(default_factory=list)
 
@@ -47,7 +52,8 @@ class Trajectory:
             path, interval_s=self.interval_s, time_s=self.time_s, net_pos=self.net_pos, mu_pos=self.mu_pos,
             chaser_pos=self.chaser_pos, target_pos=self.target_pos, target_quat=self.target_quat,
             cqi=self.cqi, com_distance_m=self.com_distance_m, pair_distance_m=self.pair_distance_m,
-            pair_locked=self.pair_locked, nodes_per_side=self.nodes_per_side,
+            pair_locked=self.pair_locked, mu_thrust_n=self.mu_thrust_n, mu_mass_kg=self.mu_mass_kg,
+            nodes_per_side=self.nodes_per_side,
             event_time_s=np.array([e.time_s for e in self.events]),
             event_kind=np.array([e.kind for e in self.events]),
             event_detail=np.array([-1 if e.detail is None else e.detail for e in self.events]),
@@ -56,6 +62,11 @@ class Trajectory:
     def sample_at(self, t_s: float) -> int:
         """Index of the sample nearest to ``t_s``."""
         return int(np.argmin(np.abs(self.time_s - t_s)))
+
+
+VOLATILE_FIELDS = ("wall_time_s", "controller_time_s", "deployment_cached")
+"""Fields of an :class:`Outcome` that describe how it was computed (timings, the cache), not the mission:
+two flights of the same mission agree on everything else, bit for bit."""
 
 
 @dataclass
@@ -69,8 +80,11 @@ class Outcome:
     cqi_settled: float
     locked_pairs: int
     fuel_per_mu_kg: float
+    """Propellant burnt per MU, the mean over the four MUs, kg (the case studies' objective)."""
     final_mu_mass_kg: float
+    """The lightest MU's mass at the end, kg (the dry-mass rule applies to every MU)."""
     burn_time_s: float
+    """How long the thrusters were on, s (the burn phase, whatever each MU's throttle)."""
     sim_time_s: float
     closing_triggered: bool
     """True when the closing distance was reached; False when closing started at the miss cap."""
@@ -96,6 +110,16 @@ class Outcome:
     models are compared on it)."""
     mu_offset_at_closing_m: list[list[float]] | None = None
     """Each MU's position minus the target's centre at the closing instant, m (4 × 3)."""
+    fuel_by_mu_kg: list[float] | None = None
+    """Propellant burnt by each MU, kg (equal for a constant decision)."""
+    fuel_per_mu_max_kg: float | None = None
+    """The most any one MU burnt, kg."""
+    burn_end: str | None = None
+    """What ended the burn: ``closing_distance``, ``closing_cap`` or ``controller`` (None: diverged before)."""
+    controller: str = "OpenLoop"
+    controller_calls: int = 0
+    controller_time_s: float = 0.0
+    """Wall time spent inside the controller (and sensor) calls, s."""
     trajectory: Trajectory | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
@@ -103,29 +127,45 @@ class Outcome:
         d.pop("trajectory")
         return {k: _json_safe(v) for k, v in d.items()}
 
+    def mission_dict(self) -> dict[str, Any]:
+        """:meth:`to_dict` without the :data:`VOLATILE_FIELDS`: what two flights of one mission share."""
+        return {k: v for k, v in self.to_dict().items() if k not in VOLATILE_FIELDS}
+
     def to_json(self, **kwargs: Any) -> str:
         return json.dumps(self.to_dict(), **kwargs)
 
-    def summary_rows(self) -> list[tuple[str, str]]:
-        """(label, value) rows for a human-readable table."""
+    def summary_rows(self, scenario: Scenario) -> list[tuple[str, str]]:
+        """(label, value) rows for a human-readable table, with the scenario's success limits."""
+        cq = scenario.capture_quality
+        fuel = f"{self.fuel_per_mu_kg:.4f} kg"
+        if self.fuel_per_mu_max_kg is not None and self.fuel_per_mu_max_kg > self.fuel_per_mu_kg:
+            fuel += f" mean, {self.fuel_per_mu_max_kg:.4f} kg the most"
         rows = [
             ("success", "yes" if self.success else f"no ({self.failure})"),
-            ("settled CQI", f"{self.cqi_settled:.3f}  (limit 2.5)"),
-            ("locked pairs N_L", f"{self.locked_pairs} / 12  (need >= 8)"),
-            ("fuel per MU", f"{self.fuel_per_mu_kg:.4f} kg"),
-            ("final MU mass", f"{self.final_mu_mass_kg:.4f} kg  (dry mass limit)"),
+            ("settled CQI", f"{self.cqi_settled:.3f}  (limit {cq.max_settled_cqi:g})"),
+            ("locked pairs N_L", f"{self.locked_pairs} / 12  (need >= {cq.min_locked_pairs})"),
+            ("fuel per MU", fuel),
+            ("final MU mass", f"{self.final_mu_mass_kg:.4f} kg  (dry mass {scenario.mu.dry_mass_kg:g} kg)"),
             ("burn time", f"{self.burn_time_s:.3f} s"),
-            ("closing", (f"distance reached at t = {self.closing_time_s:.2f} s" if self.closing_triggered
-                         else (f"miss cap at t = {self.closing_time_s:.2f} s" if self.closing_time_s is not None
-                               else "never started"))),
+            ("closing", self._closing_text()),
             ("hull volume / area", f"{self.hull_volume_m3:.1f} m^3 / {self.hull_area_m2:.1f} m^2"),
             ("net-target COM distance", f"{self.com_distance_m:.3f} m (min {self.min_com_distance_m:.3f} m)"),
             ("simulated time", f"{self.sim_time_s:.2f} s"),
             ("wall time", f"{self.wall_time_s:.2f} s"),
         ]
+        if self.controller != "OpenLoop":
+            rows.append(("controller", f"{self.controller}: {self.controller_calls} calls, "
+                                       f"{1e3 * self.controller_time_s / max(self.controller_calls, 1):.3f} ms each"))
         if self.diverged:
             rows.insert(1, ("DIVERGED", "the integration blew up; this is not a capture"))
         return rows
+
+    def _closing_text(self) -> str:
+        if self.closing_time_s is None:
+            return "never started"
+        how = {"closing_distance": "distance reached", "closing_cap": "miss cap",
+               "controller": "burn ended by the controller"}.get(self.burn_end or "", "started")
+        return f"{how} at t = {self.closing_time_s:.2f} s"
 
 
 def _json_safe(v: Any) -> Any:

@@ -151,6 +151,10 @@ class ThrusterParams:
     closing_cap_s: float = _p(30.0, 0.0, 1e3, "s", lo_open=True,
                               doc="ocnet default: closing starts this long after ignition on a miss")
 
+    def propellant_rate_kg_s(self, thrust_n: float) -> float:
+        """Propellant mass flow of one MU thrusting at ``thrust_n`` (proportional to the thrust)."""
+        return self.reference_propellant_rate_kg_s * thrust_n / self.reference_thrust_n
+
 
 @dataclass(frozen=True)
 class ClosingParams:
@@ -162,7 +166,11 @@ class ClosingParams:
 
 @dataclass(frozen=True)
 class CaptureQualityParams:
-    """CQI constants and the success rule (SPEC §2; the paper's values)."""
+    """CQI constants and the success limits (SPEC §2; the paper's values).
+
+    This section is the one home of the limits: the outcome's verdict, every case study's constraints,
+    the reward and the figures read ``max_settled_cqi`` and ``min_locked_pairs`` here (and the
+    dry mass in ``mu.dry_mass_kg``)."""
 
     target_volume_m3: float = _p(125.3, 0.0, 1e6, "m^3", lo_open=True)
     target_area_m2: float = _p(159.9, 0.0, 1e6, "m^2", lo_open=True)
@@ -334,7 +342,7 @@ class Scenario:
 
     def save(self, path: str | Path) -> None:
         """Write this scenario as TOML (atomically: a temporary file is renamed into place)."""
-        from .runs import write_text_atomic
+        from .files import write_text_atomic
 
         write_text_atomic(Path(path), self.to_toml())
 

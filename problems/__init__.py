@@ -16,8 +16,8 @@ import tomllib
 from importlib.resources import files
 from pathlib import Path
 
-from ..actions import Actions
-from ..scenario import Scenario
+from ocnet.actions import Actions
+from ocnet.scenario import Scenario
 
 SCENARIO_DIR = Path(str(files(__name__).joinpath("scenarios")))
 DEFAULT_SCENARIO_PATH = SCENARIO_DIR / "default.toml"

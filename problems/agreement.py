@@ -7,9 +7,9 @@ The agreement test and ``benchmarks/bench_sim.py`` both read them from here.
 
 from __future__ import annotations
 
-from ..actions import Actions
-from ..scenario import Scenario
-from . import known_good_actions
+from ocnet.actions import Actions
+from ocnet.problems import known_good_actions
+from ocnet.scenario import Scenario
 
 MISS_ACTIONS = Actions(psi_deg=(180.0, 180.0, 180.0, 180.0), theta_deg=120.0)
 TARGETS = {

@@ -1,10 +1,10 @@
-"""The three optimisation case studies (SPEC §3), defined once for every solver.
+"""The three optimisation case studies (SPEC §3), declared once for every solver.
 
 Minimise the fuel burnt per MU subject to the three capture constraints
 
-* g₁: settled CQI ≤ 2.5,
-* g₂: N_L ≥ 8 locked pairs,
-* g₃: final MU mass m_f = m₀ − m_p ≥ 2.0 kg (the dry mass),
+* settled CQI ≤ 2.5,
+* N_L ≥ 8 locked pairs,
+* final MU mass m_f = m₀ − m_p ≥ 2.0 kg (the dry mass),
 
 over the variables of each case:
 
@@ -15,6 +15,13 @@ case  variables
 2     case 1 + m₀
 3     case 2 + F
 ====  ===================================================
+
+The objective and the constraints are declared over **named quantities** of a mission
+(:data:`QUANTITIES`: fuel per MU, final MU mass, settled CQI, N_L) in plain arithmetic, so the same
+declaration evaluates on a full-model :class:`~ocnet.Outcome` (numbers) and on the reduced model's
+CasADi expressions. A solver that cannot compute a quantity (the reduced model has no settled CQI)
+says how it stands in for it; it never rewrites the case. The limits are the scenario's
+(``capture_quality`` and ``mu.dry_mass_kg``): their one home.
 
 Bounds come in two presets. ``paper`` is the paper's, read literally in ocnet's frame: ψ₁, ψ₃ ∈
 [70°, 90°], ψ₂, ψ₄ ∈ [35°, 55°] push every MU towards +Y, and 60 random points in it gave no capture
@@ -32,20 +39,27 @@ Examples
 ['psi1_deg', 'psi2_deg', 'psi3_deg', 'psi4_deg', 'theta_deg', 'm0_kg', 'thrust_n']
 >>> case.to_actions(case.denormalise([0.5] * 7)).thrust_n
 8.5
+>>> [c.name for c in case.constraints]
+['cqi', 'locked_pairs', 'dry_mass']
+>>> round(case.constraints[2].slack({"final_mu_mass_kg": 2.03}), 6)  # >= 0: met
+0.03
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..actions import Actions
-from ..errors import OcnetInputError
-from ..outcome import Outcome
-from ..scenario import Scenario
+from ocnet.actions import Actions
+from ocnet.errors import OcnetInputError
+from ocnet.outcome import Outcome
+from ocnet.scenario import Scenario
+
+QUANTITIES = ("fuel_per_mu_kg", "final_mu_mass_kg", "cqi_settled", "locked_pairs")
+"""The quantities of a mission a case study is declared over."""
 
 
 @dataclass(frozen=True)
@@ -57,6 +71,32 @@ class Variable:
     hi: float
     unit: str
     step: float | None = None
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """``quantity >= limit`` or ``quantity <= limit``, met when :meth:`slack` is ≥ 0.
+
+    ``margin_scale`` sets the unit of :meth:`margin`, the form a surrogate model learns; with
+    ``log_margin`` (an upper limit on a positive quantity) the margin is the log ratio instead."""
+
+    name: str
+    quantity: str
+    sense: str
+    limit: float
+    margin_scale: float = 1.0
+    log_margin: bool = False
+
+    def slack(self, q: Mapping[str, Any]) -> Any:
+        """How far inside the constraint ``q`` is (≥ 0 met); plain arithmetic on ``q[quantity]``."""
+        v = q[self.quantity]
+        return v - self.limit if self.sense == ">=" else self.limit - v
+
+    def margin(self, value: float) -> float:
+        """A continuous violation, ≤ 0 exactly when met: ``−slack/scale``, or ``log(value/limit)``."""
+        if self.log_margin:
+            return math.log(max(value, 1e-9) / self.limit)
+        return -self.slack({self.quantity: value}) / self.margin_scale
 
 
 BOUNDS: dict[str, dict[str, tuple[float, float]]] = {
@@ -80,14 +120,17 @@ CASE_VARIABLES = {
 TITLES = {1: "thrust angles", 2: "thrust angles + initial MU mass", 3: "thrust angles + initial MU mass + thrust"}
 PAPER_OPTIMUM_KG = {1: 0.079, 2: 0.077, 3: 0.058}
 PAPER_WALL_TIME_H = {1: 17.0, 2: 24.1, 3: 38.9}
+MARGIN_CAP = 5.0
 
 
 @dataclass(frozen=True)
 class CaseStudy:
     """A fuel-minimal capture problem: variables and bounds, objective and constraints.
 
-    Solvers see it through :meth:`normalise` / :meth:`denormalise` (the unit box), :meth:`to_actions`
-    (what to fly), :meth:`objective` and :meth:`constraints` / :meth:`margin` (what came of it).
+    Solvers see it through :meth:`normalise` / :meth:`physical` (the unit box), :meth:`decision`
+    (what the variables set), :meth:`to_actions` (what to fly), :attr:`objective` and
+    :attr:`constraints` (declared over :data:`QUANTITIES`) and, for a full-model run,
+    :meth:`quantities`, :meth:`is_feasible` and :meth:`margin`.
     """
 
     number: int
@@ -96,8 +139,8 @@ class CaseStudy:
     scenario: Scenario = field(default_factory=Scenario)
     fixed_m0_kg: float = 2.5
     fixed_thrust_n: float = 8.9
-    max_settled_cqi: float = 2.5
-    min_locked_pairs: int = 8
+    objective: str = "fuel_per_mu_kg"
+    """The quantity minimised."""
 
     @property
     def title(self) -> str:
@@ -123,27 +166,54 @@ class CaseStudy:
     def dry_mass_kg(self) -> float:
         return self.scenario.mu.dry_mass_kg
 
+    @property
+    def constraints(self) -> tuple[Constraint, ...]:
+        """The three success constraints, with the scenario's limits."""
+        cq = self.scenario.capture_quality
+        return (
+            Constraint("cqi", "cqi_settled", "<=", cq.max_settled_cqi, log_margin=True),
+            Constraint("locked_pairs", "locked_pairs", ">=", float(cq.min_locked_pairs), margin_scale=4.0),
+            Constraint("dry_mass", "final_mu_mass_kg", ">=", self.dry_mass_kg, margin_scale=0.05),
+        )
+
+    def range_of(self, name: str) -> tuple[float, float]:
+        """(lo, hi) of a variable, or (fixed, fixed) for m₀ or F when the case fixes it."""
+        if name in self.names:
+            v = self.variables[self.names.index(name)]
+            return v.lo, v.hi
+        fixed = {"m0_kg": self.fixed_m0_kg, "thrust_n": self.fixed_thrust_n}
+        if name not in fixed:
+            raise OcnetInputError("variable", f"{name!r} is not a variable of {self.title}")
+        return fixed[name], fixed[name]
+
     # ---------------------------------------------------------------- maps
     def normalise(self, x: Sequence[float]) -> np.ndarray:
         """Physical values (degrees, kg, N) -> the unit box."""
         return (np.asarray(x, float) - self.lower) / (self.upper - self.lower)
 
+    def physical(self, u: Sequence[Any]) -> list[Any]:
+        """The unit box -> physical values, element by element (numbers or CasADi symbols alike)."""
+        return [v.lo + u[i] * (v.hi - v.lo) for i, v in enumerate(self.variables)]
+
     def denormalise(self, u: Sequence[float]) -> np.ndarray:
         """The unit box -> physical values, clipped to the bounds."""
-        u = np.clip(np.asarray(u, float), 0.0, 1.0)
-        return self.lower + u * (self.upper - self.lower)
+        return np.array(self.physical(np.clip(np.asarray(u, float), 0.0, 1.0)), float)
+
+    def decision(self, x: Sequence[Any]) -> dict[str, Any]:
+        """What the variables ``x`` (physical, in :attr:`names` order) set: ``psi_deg`` (4), ``theta_deg``,
+        ``m0_kg``, ``thrust_n``, the fixed parts filled in (numbers or CasADi symbols alike)."""
+        if len(x) != self.dim:
+            raise OcnetInputError("x", f"needs {self.dim} values ({', '.join(self.names)})")
+        d = dict(zip(self.names, x))
+        return {"psi_deg": [d["psi1_deg"], d["psi2_deg"], d["psi3_deg"], d["psi4_deg"]],
+                "theta_deg": d["theta_deg"], "m0_kg": d.get("m0_kg", self.fixed_m0_kg),
+                "thrust_n": d.get("thrust_n", self.fixed_thrust_n)}
 
     def to_actions(self, x: Sequence[float]) -> Actions:
         """The decision ``x`` (physical values, in :attr:`names` order) as :class:`~ocnet.Actions`."""
-        d = dict(zip(self.names, map(float, x)))
-        if len(d) != self.dim:
-            raise OcnetInputError("x", f"needs {self.dim} values ({', '.join(self.names)})")
-        return Actions(
-            psi_deg=(d["psi1_deg"], d["psi2_deg"], d["psi3_deg"], d["psi4_deg"]),
-            theta_deg=d["theta_deg"],
-            m0_kg=d.get("m0_kg", self.fixed_m0_kg),
-            thrust_n=d.get("thrust_n", self.fixed_thrust_n),
-        )
+        d = self.decision([float(v) for v in x])
+        return Actions(psi_deg=tuple(d["psi_deg"]), theta_deg=d["theta_deg"], m0_kg=d["m0_kg"],
+                       thrust_n=d["thrust_n"])
 
     def from_actions(self, a: Actions) -> np.ndarray:
         """The physical decision vector of ``a`` (its fixed parts must match the case)."""
@@ -151,45 +221,56 @@ class CaseStudy:
                 "psi4_deg": a.psi_deg[3], "theta_deg": a.theta_deg, "m0_kg": a.m0_kg, "thrust_n": a.thrust_n}
         return np.array([full[n] for n in self.names])
 
+    def named(self, x: Sequence[float]) -> dict[str, float]:
+        """The decision ``x`` (physical, in :attr:`names` order) keyed by variable name."""
+        return dict(zip(self.names, map(float, x)))
+
+    def unit_point(self, values: Mapping[str, float]) -> np.ndarray:
+        """The unit-box point of named physical values; a variable not given sits mid-range."""
+        x = [values.get(v.name, 0.5 * (v.lo + v.hi)) for v in self.variables]
+        return np.clip(self.normalise(x), 0.0, 1.0)
+
     def contains(self, x: Sequence[float]) -> bool:
         x = np.asarray(x, float)
         return bool(np.all(x >= self.lower - 1e-12) and np.all(x <= self.upper + 1e-12))
 
-    # ---------------------------------------------------------------- objective and constraints
+    # ---------------------------------------------------------------- objective and constraints on a run
     @staticmethod
-    def objective(outcome: Outcome) -> float:
-        """Fuel burnt per MU (kg): defined, and smooth in the decision, for every run, feasible or not."""
-        return float(outcome.fuel_per_mu_kg)
+    def quantities(outcome: Outcome) -> dict[str, float]:
+        """The named quantities of a full-model run; a diverged run has an infinite CQI."""
+        return {"fuel_per_mu_kg": float(outcome.fuel_per_mu_kg), "final_mu_mass_kg": float(outcome.final_mu_mass_kg),
+                "cqi_settled": math.inf if outcome.diverged else float(outcome.cqi_settled),
+                "locked_pairs": float(outcome.locked_pairs)}
 
-    def constraints(self, outcome: Outcome) -> dict[str, float]:
-        """The three constraints in g ≤ 0 form (CQI − 2.5, 8 − N_L, 2.0 − m_f); a diverged run gets +inf."""
-        cqi = outcome.cqi_settled if not outcome.diverged else math.inf
-        return {
-            "cqi": cqi - self.max_settled_cqi,
-            "locked_pairs": float(self.min_locked_pairs - outcome.locked_pairs),
-            "dry_mass": self.dry_mass_kg - outcome.final_mu_mass_kg,
-        }
+    def objective_value(self, q: Mapping[str, Any]) -> Any:
+        """The objective of quantities ``q`` (numbers or CasADi symbols)."""
+        return q[self.objective]
+
+    def violations(self, outcome: Outcome) -> dict[str, float]:
+        """Each constraint in g ≤ 0 form (CQI − 2.5, 8 − N_L, 2.0 − m_f); a diverged run gets +inf."""
+        q = self.quantities(outcome)
+        return {c.name: -c.slack(q) for c in self.constraints}
 
     def is_feasible(self, outcome: Outcome) -> bool:
-        return (not outcome.diverged) and all(g <= 0.0 for g in self.constraints(outcome).values())
+        return (not outcome.diverged) and all(g <= 0.0 for g in self.violations(outcome).values())
 
     def margin(self, outcome: Outcome) -> float:
         """One continuous constraint margin, ≤ 0 exactly when the run is feasible, for a surrogate to
-        learn: the largest of log(CQI/2.5), (8 − N_L)/4 and (2.0 − m_f)/0.05, capped at 5."""
-        if outcome.diverged or not math.isfinite(outcome.cqi_settled):
-            return 5.0
-        parts = (
-            math.log(max(outcome.cqi_settled, 1e-9) / self.max_settled_cqi),
-            (self.min_locked_pairs - outcome.locked_pairs) / 4.0,
-            (self.dry_mass_kg - outcome.final_mu_mass_kg) / 0.05,
-        )
-        return float(min(5.0, max(parts)))
+        learn: the largest of the constraints' margins (log(CQI/2.5), (8 − N_L)/4, (2.0 − m_f)/0.05),
+        capped at 5."""
+        q = self.quantities(outcome)
+        if outcome.diverged or not math.isfinite(q["cqi_settled"]):
+            return MARGIN_CAP
+        return float(min(MARGIN_CAP, max(c.margin(q[c.quantity]) for c in self.constraints)))
 
     def describe(self) -> dict[str, Any]:
         return {"case": self.number, "title": self.title, "bounds": self.bounds_preset,
                 "variables": [{"name": v.name, "lo": v.lo, "hi": v.hi, "unit": v.unit} for v in self.variables],
                 "fixed": {k: v for k, v in (("m0_kg", self.fixed_m0_kg), ("thrust_n", self.fixed_thrust_n))
-                          if k not in self.names}}
+                          if k not in self.names},
+                "objective": self.objective,
+                "constraints": [{"name": c.name, "quantity": c.quantity, "sense": c.sense, "limit": c.limit}
+                                for c in self.constraints]}
 
 
 def case_study(number: int, bounds: str = "default", scenario: Scenario | None = None) -> CaseStudy:

@@ -26,15 +26,18 @@ What it does, step by step:
    evaluated on ``candidates`` random points plus local perturbations of the best feasible ones, with
    the posterior computed from the Cholesky factor directly (skopt's own ``predict(return_std=True)``
    forms a dense product that cost 0.55 s per call at 500 points here).
-6. **Log and resume**: every finished evaluation is appended to ``evaluations.jsonl`` at once. A run
-   resumed with ``resume=True`` rereads it, flies the initial-design points that are missing and goes
-   on; the random candidates of each round are seeded by (seed, number of evaluations), so nothing is
-   repeated or lost.
+6. **Log and resume**: every finished evaluation is appended to ``evaluations.jsonl`` at once, in
+   a run directory (:class:`~ocnet.runs.RunDir`) whose manifest holds the settings. A run resumed
+   with ``resume=True`` rereads it, flies the initial-design points that are missing and goes on; the
+   random candidates of each round are seeded by (seed, number of evaluations), so nothing is
+   repeated or lost. The budget and the workers may change on resume; nothing else may.
+
+The caller draws the figures (:func:`ocnet.viz.optimisation.convergence_figure` of
+``BOResult.history_best_fuel``).
 """
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import asdict, dataclass, field
@@ -45,14 +48,15 @@ import numpy as np
 from scipy.linalg import solve_triangular
 from scipy.stats import norm
 
-from ..actions import Actions
-from ..errors import OcnetInputError
-from ..outcome import Outcome
-from ..problems.cases import CaseStudy
-from ..runs import RunDir, append_jsonl, read_jsonl, write_json
+from ocnet.actions import Actions
+from ocnet.errors import OcnetInputError
+from ocnet.outcome import Outcome
+from ocnet.problems.cases import CaseStudy
+from ocnet.runs import RunDir
 
 LOG_NAME = "evaluations.jsonl"
 FUEL_SCALE_KG = 0.1
+COMMAND = "solve --method bo"
 
 
 @dataclass
@@ -77,6 +81,18 @@ class BOOptions:
     """Random candidate points per proposal (plus as many local ones again around the best feasible)."""
     refit_every: int = 20
     """Re-optimise the GP hyperparameters each time the data reach a multiple of this."""
+
+    @classmethod
+    def paper(cls, **changes: Any) -> "BOOptions":
+        """The paper's budget (80 initial points + 500 iterations): ``ocnet solve --method bo``'s default."""
+        return cls(**changes)
+
+    def settings(self) -> dict[str, Any]:
+        """What defines the run (a resume must match it); the budget and the workers may change."""
+        d = asdict(self)
+        d.pop("budget")
+        d.pop("workers")
+        return d
 
     def check(self) -> None:
         for name, lo, hi in (("budget", 0, 100_000), ("init_points", 2, 100_000), ("candidates", 10, 10**6),
@@ -162,6 +178,8 @@ class BOResult:
     out_dir: Path
     first_feasible_evaluation: int | None = None
     """How many evaluations (in design order, 1-based) it took to reach the first verified capture."""
+    init_points: int = 0
+    """Size of the initial design (where the figures mark the start of the search)."""
 
     def to_dict(self) -> dict[str, Any]:
         a = self.best_actions
@@ -178,6 +196,8 @@ class BOResult:
             "surrogate_time_s": self.surrogate_time_s,
             "overexploit_events": self.overexploit_events,
             "first_feasible_evaluation": self.first_feasible_evaluation,
+            "history_best_fuel": self.history_best_fuel,
+            "init_points": self.init_points,
             "run_dir": str(self.out_dir),
         }
 
@@ -249,25 +269,30 @@ class BayesianOptimisation:
                                                          random_state=self.options.seed)]
         return np.array(pts)
 
-    def config(self) -> dict[str, Any]:
-        return {"case": self.case.describe(), "options": asdict(self.options),
+    def settings(self) -> dict[str, Any]:
+        """What defines this optimisation (a resumed run must match it)."""
+        return {"case": self.case.describe(), **self.options.settings(),
                 "warm_start": [list(map(float, x)) for x in self.warm_start],
                 "scenario": self.case.scenario.to_dict()}
 
+    def open(self, out_dir: str | Path, resume: bool = False) -> RunDir:
+        """The run directory of ``ocnet solve --method bo`` (refused or resumed by :class:`~ocnet.runs.RunDir`)."""
+        return RunDir.open(out_dir, COMMAND, self.settings(), resume=resume, seed=self.options.seed,
+                           details={"budget": self.options.budget, "workers": self.options.workers},
+                           scenario=self.case.scenario)
+
     # ---------------------------------------------------------------- run
-    def run(self, out_dir: str | Path, *, resume: bool = False,
+    def run(self, run: RunDir | str | Path, *, resume: bool = False,
             progress: Callable[[int, int, float | None], None] | None = None) -> BOResult:
-        """Optimise, logging to ``out_dir``; returns the best feasible point, re-flown and verified."""
-        from ..sim.batch import iter_simulate
-        from ..sim.mission import ensure_compiled, simulate
+        """Optimise in ``run`` (a :class:`~ocnet.runs.RunDir`, or a folder opened with :meth:`open`);
+        returns the best feasible point, re-flown and verified."""
+        from ocnet.sim.batch import iter_simulate
+        from ocnet.sim.mission import ensure_compiled, simulate
 
         opts, case = self.options, self.case
-        run = RunDir(out_dir)
-        log = run.file(LOG_NAME)
-        records = self._load(run, resume)
-        if not records:
-            run.write_manifest("solve --method bo", self.config(), opts.seed)
-            case.scenario.save(run.file("scenario.toml"))
+        if not isinstance(run, RunDir):
+            run = self.open(run, resume)
+        records = {int(r["index"]): r for r in run.records(LOG_NAME)}
         data = _Data()
         for rec in records.values():
             data.add(rec)
@@ -286,7 +311,7 @@ class BayesianOptimisation:
             jobs = [(case.scenario, case.to_actions(case.denormalise(u))) for u in us]
             for k, res in iter_simulate(jobs, workers=opts.workers):
                 rec = self._record(indices[k], us[k], phase, res)
-                append_jsonl(log, rec)
+                run.append(LOG_NAME, rec)
                 records[rec["index"]] = rec
                 data.add(rec)
                 report()
@@ -317,31 +342,12 @@ class BayesianOptimisation:
         return self._finish(run, data, records, t_start, surrogate_times, overexploits[0], simulate)
 
     # ---------------------------------------------------------------- pieces
-    def _load(self, run: RunDir, resume: bool) -> dict[int, dict[str, Any]]:
-        log = run.file(LOG_NAME)
-        if not resume:
-            if log.exists() and log.stat().st_size > 0:
-                raise OcnetInputError("--out", f"{run.path} already holds a run; pass --resume to continue it "
-                                               "or choose another folder")
-            return {}
-        if not run.file("manifest.json").exists():
-            return {}
-        old = json.loads(run.file("manifest.json").read_text())["config"]
-        new = self.config()
-        for key in ("case", "warm_start", "scenario"):
-            if old.get(key) != new[key]:
-                raise OcnetInputError(f"--resume ({key})", f"differs from the run in {run.path}")
-        for key in ("seed", "init_points", "candidates", "refit_every", "exploration_ratio", "xi"):
-            if old["options"].get(key) != new["options"][key]:
-                raise OcnetInputError(f"--resume ({key})", f"differs from the run in {run.path}")
-        return {int(r["index"]): r for r in read_jsonl(log)}
-
     def _record(self, index: int, u: np.ndarray, phase: str, res) -> dict[str, Any]:
         x = self.case.denormalise(u)
         rec: dict[str, Any] = {"index": index, "phase": phase, "u": [float(v) for v in u],
                                "x": dict(zip(self.case.names, map(float, x)))}
         if isinstance(res, Outcome):
-            rec.update(outcome=res.to_dict(), fuel_per_mu_kg=self.case.objective(res),
+            rec.update(outcome=res.to_dict(), fuel_per_mu_kg=self.case.objective_value(self.case.quantities(res)),
                        margin=self.case.margin(res), feasible=self.case.is_feasible(res))
         else:
             rec["error"] = res.to_dict()
@@ -413,11 +419,9 @@ class BayesianOptimisation:
             surrogate_time_s={"median_per_point": float(np.median(st)), "max_per_point": float(st.max()),
                               "median_last_50_rounds": float(np.median(st[-50:])), "rounds": len(surrogate_times)},
             overexploit_events=overexploits, out_dir=run.path, first_feasible_evaluation=first,
+            init_points=self.options.init_points,
         )
-        write_json(run.file("result.json"), result.to_dict())
-        from ..viz.optimisation import convergence_figure
-
-        convergence_figure({case.number: history}, run.file("convergence.png"), init_points=self.options.init_points)
+        run.write_json("result.json", result.to_dict())
         return result
 
 

@@ -67,12 +67,14 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..actions import Actions
-from ..errors import OcnetInputError
-from ..problems.cases import CaseStudy
-from .reduced import ReducedModel, ReducedOptions
+from ocnet.actions import Actions
+from ocnet.errors import OcnetInputError
+from ocnet.problems.cases import CaseStudy
+from ocnet.solvers.reduced import ReducedModel, ReducedOptions
 
 FUEL_SCALE_KG = 0.05
+ROW_SCALE = {"final_mu_mass_kg": 0.01}
+"""Scale of the NLP row of each quantity the reduced model computes and a constraint bounds."""
 DEFAULT_STARTS = ((60.0, 80.0, -80.0, -60.0, 45.0), (40.0, 70.0, -70.0, -40.0, 35.0))
 """Start decisions (ψ₁..ψ₄, θ in degrees; m₀ and F at mid-range): ocnet's known-good capture, and a
 flatter fallback tried only if IPOPT fails from the first."""
@@ -178,8 +180,7 @@ class ReducedProblem:
         self.options = options or IpoptOptions()
         self.options.check()
         o = self.options
-        m0_range = (case.lower[case.names.index("m0_kg")], case.upper[case.names.index("m0_kg")]) \
-            if "m0_kg" in case.names else (case.fixed_m0_kg, case.fixed_m0_kg)
+        m0_range = case.range_of("m0_kg")
         self.reduced = rm = ReducedModel(case.scenario, m0_range, o.reduced, cache)
         f = rm.rhs()
         nx, B, C = rm.n_states, rm.n_bodies, rm.C
@@ -203,12 +204,11 @@ class ReducedProblem:
         T_s = ca.MX.sym("T_s")
         self.T_SCALE = 5.0
         T = self.T_SCALE * T_s
-        phys = {nm: case.lower[i] + un[i] * (case.upper[i] - case.lower[i]) for i, nm in enumerate(case.names)}
+        dec = case.decision(case.physical([un[i] for i in range(dim)]))
         deg = math.pi / 180.0
-        psi = [phys[f"psi{q + 1}_deg"] * deg for q in range(4)]
-        theta = phys["theta_deg"] * deg
-        m0 = phys.get("m0_kg", case.fixed_m0_kg)
-        thrust = phys.get("thrust_n", case.fixed_thrust_n)
+        psi = [p * deg for p in dec["psi_deg"]]
+        theta = dec["theta_deg"] * deg
+        m0, thrust = dec["m0_kg"], dec["thrust_n"]
         ctrl = ca.vertcat(*psi, theta, m0, thrust)
         target = ca.MX.sym("target", 3)
         vcap = ca.MX.sym("vcap")  # cap on the closing speed, m/s (a parameter: no rebuild per cap)
@@ -238,7 +238,7 @@ class ReducedProblem:
             ubg.append(hi)
             names.append(name)
 
-        # first arrival: outside the closing distance at the check points before the end
+        # the burn: ends at the first arrival at the closing distance (outside it at the check points before)
         every = max(1, o.steps // o.arrival_checks)
         for k in range(every - 1, o.steps - 1, every):
             r = com(X[:, k], T * (k + 1) * h) - target
@@ -246,36 +246,57 @@ class ReducedProblem:
         XT = X[:, o.steps - 1]
         rT = com(XT, T) - target
         add(ca.sumsqr(rT) / dc**2, 1.0, 1.0, "closing_distance")
-        # the full model burns in whole time steps and stops on the step that reaches the closing
-        # distance, so it may burn up to one step longer than T: keep that step's propellant in hand
+
+        # ---- the case's quantities that the reduced model computes: its objective and constraints read them
+        # (the full model burns in whole time steps and stops on the step that reaches the closing distance,
+        # so it may burn up to one step longer than T: the final mass keeps that step's propellant in hand)
         dt_full = case.scenario.time_step_s
-        add((m0 - rate * (T + dt_full) - case.dry_mass_kg) / 0.01, 0.0, ca.inf, "dry_mass")
-        add(rT[2], 0.0, ca.inf, "approach_side")
-        add((rT[0] ** 2 + rT[1] ** 2) / max(o.lateral_offset_m, 1e-3) ** 2, -ca.inf, 1.0, "lateral_offset")
+        quantities = {"fuel_per_mu_kg": rate * T, "final_mu_mass_kg": m0 - rate * (T + dt_full)}
+        for con in case.constraints:
+            if con.quantity in quantities:
+                add(con.slack(quantities) / ROW_SCALE[con.quantity], 0.0, ca.inf, con.name)
+
+        # ---- stand-ins for the quantities it cannot compute (no contact, no closing phase), in case order
         posT = ca.reshape(XT[: 3 * B], 3, B)
         velT = ca.reshape(XT[3 * B:], 3, B)
         m_muT = m_mu0 - rate * T
         vcom = (ca.mtimes(velT[:, :C], weights) + m_muT * ca.sum2(velT[:, C:])) / (float(rm.coarse_mass_kg.sum()) + 4 * m_muT)
         speed2 = ca.sumsqr(vcom)
-        add((speed2 - vcap**2) / 100.0, -ca.inf, 0.0, "closing_speed")
         tgt = case.scenario.target
         e_ax, e_perp, end_on = _silhouette_axes(tgt.axis)
         half_ax = (0.5 * tgt.diameter_m if end_on else 0.5 * tgt.length_m) + o.mouth_margin_axial_m
         half_perp = 0.5 * tgt.diameter_m + o.mouth_margin_across_m
         ig = rm.ignition[0]
         com0 = (rm.coarse_mass_kg[:, None] * ig.pos[:C]).sum(0) / rm.coarse_mass_kg.sum()
-        for q in range(4):
-            rel = posT[:, C + q] - target
-            side_ax = math.copysign(1.0, float(np.dot(ig.pos[C + q] - com0, e_ax)))
-            side_perp = math.copysign(1.0, float(np.dot(ig.pos[C + q] - com0, e_perp)))
-            add(-rel[2], o.mu_depth_m, ca.inf, f"mu{q + 1}_depth")
-            add(side_ax * ca.dot(rel, ca.DM(e_ax)), half_ax, ca.inf, f"mu{q + 1}_axial")
-            add(side_perp * ca.dot(rel, ca.DM(e_perp)), half_perp, ca.inf, f"mu{q + 1}_across")
+
+        def settled_cqi_stand_ins():
+            """Net centred on the target, on the approach side, arriving no faster than the cap."""
+            add(rT[2], 0.0, ca.inf, "approach_side")
+            add((rT[0] ** 2 + rT[1] ** 2) / max(o.lateral_offset_m, 1e-3) ** 2, -ca.inf, 1.0, "lateral_offset")
+            add((speed2 - vcap**2) / 100.0, -ca.inf, 0.0, "closing_speed")
+
+        def locked_pairs_stand_ins():
+            """Every MU past the target's centre plane and outside its silhouette: the mouth open around it."""
+            for q in range(4):
+                rel = posT[:, C + q] - target
+                side_ax = math.copysign(1.0, float(np.dot(ig.pos[C + q] - com0, e_ax)))
+                side_perp = math.copysign(1.0, float(np.dot(ig.pos[C + q] - com0, e_perp)))
+                add(-rel[2], o.mu_depth_m, ca.inf, f"mu{q + 1}_depth")
+                add(side_ax * ca.dot(rel, ca.DM(e_ax)), half_ax, ca.inf, f"mu{q + 1}_axial")
+                add(side_perp * ca.dot(rel, ca.DM(e_perp)), half_perp, ca.inf, f"mu{q + 1}_across")
+
+        stand_ins = {"cqi_settled": settled_cqi_stand_ins, "locked_pairs": locked_pairs_stand_ins}
+        for con in case.constraints:
+            if con.quantity not in quantities:
+                if con.quantity not in stand_ins:
+                    raise OcnetInputError("case", f"the reduced model neither computes nor stands in for {con.quantity}")
+                stand_ins[con.quantity]()
+        self.stands_in_for = sorted(set(stand_ins) & {c.quantity for c in case.constraints})
         self.constraint_names = names
 
-        fuel = rate * T
+        fuel = quantities["fuel_per_mu_kg"]
         w = ca.vertcat(un, T_s)
-        objective = fuel / FUEL_SCALE_KG if o.objective == "fuel" else speed2 / 100.0
+        objective = case.objective_value(quantities) / FUEL_SCALE_KG if o.objective == "fuel" else speed2 / 100.0
         nlp = {"x": w, "p": ca.vertcat(target, vcap), "f": objective, "g": ca.vertcat(*g)}
         self._solver = ca.nlpsol("reduced_ocp", "ipopt", nlp, {
             "ipopt.print_level": o.print_level, "print_time": False, "ipopt.sb": "yes",
@@ -292,13 +313,8 @@ class ReducedProblem:
     # ---------------------------------------------------------------- solve
     def start_decisions(self) -> list[np.ndarray]:
         """The unit-box start points: each of ``options.starts`` with m₀ and F at mid-range."""
-        case = self.case
-        out = []
-        for s in self.options.starts:
-            full = {"psi1_deg": s[0], "psi2_deg": s[1], "psi3_deg": s[2], "psi4_deg": s[3], "theta_deg": s[4]}
-            x = [full.get(nm, 0.5 * (lo + hi)) for nm, lo, hi in zip(case.names, case.lower, case.upper)]
-            out.append(np.clip(case.normalise(x), 0.0, 1.0))
-        return out
+        names = ("psi1_deg", "psi2_deg", "psi3_deg", "psi4_deg", "theta_deg")
+        return [self.case.unit_point(dict(zip(names, s))) for s in self.options.starts]
 
     def initial_guess(self, u: np.ndarray, target: np.ndarray) -> np.ndarray:
         """(u, T / T_SCALE) with T the burn time of the reduced model flown forward from ``u``."""
@@ -350,7 +366,7 @@ class ReducedProblem:
         _, T, com_T, mus, speed = self._outputs(wv, target)
         return IpoptResult(
             case.number, stats["return_status"], True, iters, self.build_time_s, solve_time,
-            dict(zip(case.names, map(float, x))), case.to_actions(x), fuel, float(T),
+            case.named(x), case.to_actions(x), fuel, float(T),
             np.asarray(com_T).ravel().tolist(), np.asarray(mus).T.tolist(),
             tries[-1]["constraint_violation"], tries, float(speed),
         )

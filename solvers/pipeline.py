@@ -16,11 +16,14 @@ then Bayesian optimisation on the full model warm-started from IPOPT's answer, t
 Files: ``DIR/manifest.json``, ``DIR/ipopt.json`` (IPOPT's answer, written as soon as it exists),
 ``DIR/bo/`` (the Bayesian optimisation's own run: every evaluation appended as it finishes) and
 ``DIR/result.json``. ``resume=True`` reuses ``ipopt.json`` and resumes the BO run.
+
+:func:`solve` is the one entry point of ``ocnet solve``: ``pipeline`` (the above), ``ipopt`` (steps 1
+and 3 only: IPOPT's answer and its full-model flight) or ``bo`` (plain Bayesian optimisation, the
+paper's method), each with its documented defaults (:func:`default_options`).
 """
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -28,11 +31,14 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..errors import OcnetInputError
-from ..problems.cases import CaseStudy
-from ..runs import RunDir, write_json
-from .bo import BayesianOptimisation, BOOptions, BOResult
-from .ipopt import IpoptOptions, IpoptResult, ReducedProblem
+from ocnet.errors import OcnetInputError
+from ocnet.problems.cases import CaseStudy
+from ocnet.runs import RunDir
+from ocnet.solvers.bo import BayesianOptimisation, BOOptions, BOResult
+from ocnet.solvers.ipopt import IpoptOptions, IpoptResult, ReducedProblem
+
+METHODS = ("pipeline", "ipopt", "bo")
+COMMANDS = {m: f"solve --method {m}" for m in METHODS}
 
 
 @dataclass
@@ -145,31 +151,38 @@ class Pipeline:
         self.options = options or PipelineOptions()
         self.options.check()
 
-    def config(self) -> dict[str, Any]:
+    def settings(self, method: str = "pipeline") -> dict[str, Any]:
+        """What defines a run of ``method`` (a resumed run must match it)."""
         o = self.options
-        return {"case": self.case.describe(), "seed_points": o.seed_points, "seed_spread": o.seed_spread,
-                "bo": asdict(o.bo), "ipopt": _jsonable(asdict(o.ipopt)), "scenario": self.case.scenario.to_dict()}
+        out: dict[str, Any] = {"case": self.case.describe(), "ipopt": _jsonable(asdict(o.ipopt)),
+                               "scenario": self.case.scenario.to_dict()}
+        if method == "pipeline":
+            out.update(seed_points=o.seed_points, seed_spread=o.seed_spread, bo=o.bo.settings())
+        return out
 
     def solve_reduced(self) -> IpoptResult:
         return ReducedProblem(self.case, self.options.ipopt).solve()
+
+    def _open(self, out_dir: str | Path, method: str, resume: bool) -> RunDir:
+        o = self.options
+        return RunDir.open(out_dir, COMMANDS[method], self.settings(method), resume=resume, seed=o.bo.seed,
+                           details={"budget": o.bo.budget, "workers": o.bo.workers}, scenario=self.case.scenario)
+
+    def _ipopt(self, run: RunDir) -> IpoptResult:
+        """IPOPT's answer: reread from ``ipopt.json`` on resume, else solved and written at once."""
+        if run.exists("ipopt.json"):
+            return _ipopt_from_dict(self.case, run.read_json("ipopt.json"))
+        ipopt = self.solve_reduced()
+        run.write_json("ipopt.json", ipopt.to_dict())
+        return ipopt
 
     def run(self, out_dir: str | Path, *, resume: bool = False,
             progress: Callable[[int, int, float | None], None] | None = None,
             on_ipopt: Callable[[IpoptResult], None] | None = None) -> PipelineResult:
         case, o = self.case, self.options
         t0 = time.perf_counter()
-        run = RunDir(out_dir)
-        ip_path = run.file("ipopt.json")
-        if resume and ip_path.exists():
-            ipopt = _ipopt_from_dict(case, json.loads(ip_path.read_text()))
-        else:
-            if not resume and (run.file("bo") / "evaluations.jsonl").exists():
-                raise OcnetInputError("--out", f"{run.path} already holds a run; pass --resume to continue it "
-                                               "or choose another folder")
-            run.write_manifest("solve --method pipeline", self.config(), o.bo.seed)
-            case.scenario.save(run.file("scenario.toml"))
-            ipopt = self.solve_reduced()
-            write_json(ip_path, ipopt.to_dict())
+        run = self._open(out_dir, "pipeline", resume)
+        ipopt = self._ipopt(run)
         if on_ipopt is not None:
             on_ipopt(ipopt)
         warm = []
@@ -177,25 +190,62 @@ class Pipeline:
             x = np.array([ipopt.x[n] for n in case.names])
             warm = seed_cloud(case, x, o.seed_points, o.seed_spread, o.bo.seed, ipopt.fuel_per_mu_kg)
         bo = BayesianOptimisation(case, o.bo, warm_start=warm)
-        result = bo.run(run.file("bo"), resume=resume, progress=progress)
+        bo_run = run.child("bo", "solve --method pipeline (bo stage)", bo.settings(), seed=o.bo.seed,
+                           details={"budget": o.bo.budget, "workers": o.bo.workers})
+        result = bo.run(bo_run, progress=progress)
         full = gap = None
         if ipopt.success:
-            from ..runs import read_jsonl
-
-            first = next((r for r in read_jsonl(run.file("bo") / "evaluations.jsonl") if r["index"] == 0), None)
+            first = next((r for r in bo_run.records("evaluations.jsonl") if r["index"] == 0), None)
             if first is not None and "outcome" in first:
                 full = first["outcome"]
                 gap = reduced_full_gap(ipopt, full, case.scenario.target.centre_m)
         out = PipelineResult(case.number, ipopt, full, gap, result, bool(warm), time.perf_counter() - t0, run.path)
-        write_json(run.file("result.json"), out.to_dict())
+        run.write_json("result.json", out.to_dict())
+        return out
+
+    def run_ipopt(self, out_dir: str | Path, *, resume: bool = False,
+                  on_ipopt: Callable[[IpoptResult], None] | None = None) -> dict[str, Any]:
+        """``ocnet solve --method ipopt``: IPOPT's answer and its full-model flight (``result.json``)."""
+        from ocnet.sim.mission import simulate
+
+        case = self.case
+        run = self._open(out_dir, "ipopt", resume)
+        ip = self._ipopt(run)
+        if on_ipopt is not None:
+            on_ipopt(ip)
+        d = ip.to_dict()
+        out = {"case": case.number, "method": "ipopt", "actions": d["actions"], "fuel_per_mu_kg": None,
+               "verified": None, "ipopt": d, "run_dir": str(run.path)}
+        if ip.success:
+            outcome = simulate(case.scenario, ip.actions)
+            d["full_model"] = outcome.to_dict()
+            d["gap"] = reduced_full_gap(ip, d["full_model"], case.scenario.target.centre_m)
+            out.update(fuel_per_mu_kg=outcome.fuel_per_mu_kg, verified=d["full_model"])
+        run.write_json("result.json", out)
         return out
 
 
-def fly_ipopt(case: CaseStudy, ipopt: IpoptResult):
-    """IPOPT's answer flown on the full model (``ocnet solve --method ipopt``)."""
-    from ..sim.mission import simulate
+def default_options(method: str) -> PipelineOptions:
+    """The documented defaults of each method: the pipeline's BO is 20 + 100 missions (the warm start
+    puts the first evaluations where the captures are), plain BO the paper's 80 + 500."""
+    if method not in METHODS:
+        raise OcnetInputError("--method", f"{method!r} is not allowed; allowed {', '.join(METHODS)}")
+    return PipelineOptions(bo=BOOptions.paper()) if method == "bo" else PipelineOptions()
 
-    return simulate(case.scenario, ipopt.actions)
+
+def solve(case: CaseStudy, method: str, options: PipelineOptions, out_dir: str | Path, *, resume: bool = False,
+          progress: Callable[[int, int, float | None], None] | None = None,
+          on_ipopt: Callable[[IpoptResult], None] | None = None) -> dict[str, Any]:
+    """Solve ``case`` by ``method`` into ``out_dir``; returns what ``result.json`` holds."""
+    if method == "ipopt":
+        options.ipopt.check()
+        return Pipeline(case, options).run_ipopt(out_dir, resume=resume, on_ipopt=on_ipopt)
+    if method == "bo":
+        options.bo.check()
+        return BayesianOptimisation(case, options.bo).run(out_dir, resume=resume, progress=progress).to_dict()
+    if method == "pipeline":
+        return Pipeline(case, options).run(out_dir, resume=resume, progress=progress, on_ipopt=on_ipopt).to_dict()
+    raise OcnetInputError("--method", f"{method!r} is not allowed; allowed {', '.join(METHODS)}")
 
 
 def _ipopt_from_dict(case: CaseStudy, d: dict[str, Any]) -> IpoptResult:

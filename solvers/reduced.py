@@ -37,9 +37,9 @@ from typing import Any
 
 import numpy as np
 
-from ..actions import Actions
-from ..errors import OcnetInputError
-from ..scenario import Scenario
+from ocnet.actions import Actions
+from ocnet.errors import OcnetInputError
+from ocnet.scenario import Scenario
 
 
 @dataclass
@@ -79,7 +79,7 @@ class IgnitionState:
 def full_ignition_state(scenario: Scenario, m0_kg: float, cache=None):
     """(model, state) of the full model at ignition for MUs of mass ``m0_kg`` (see
     :func:`ocnet.sim.mission.ignition_state`)."""
-    from ..sim.mission import ignition_state
+    from ocnet.sim.mission import ignition_state
 
     return ignition_state(scenario, m0_kg, cache)
 
@@ -144,7 +144,7 @@ class ReducedModel:
         mass = model.initial.mass[: model.n_net]
         self.coarse_mass_kg = np.bincount(self.cell, weights=mass, minlength=self.C)
         # flat open net: rest separations of the lumps
-        from ..model.net import grid_positions
+        from ocnet.model.net import grid_positions
 
         flat = np.zeros((n * n, 3))
         flat[:, :2] = grid_positions(n, self.scenario.net.mesh_length_m)

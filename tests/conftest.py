@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
 from ocnet import Actions, Scenario, simulate
-from ocnet.model.system import build_model
+from ocnet.model.frames import quat_matrix
 from ocnet.problems import default_scenario, known_good_actions
 from ocnet.problems.agreement import MISS_ACTIONS  # thrust away from the target: -X and back
 from ocnet.sim.mission import Stepper
@@ -16,15 +18,24 @@ def _on(integrator: str) -> Scenario:
     return default_scenario().with_changes(mission={"integrator": integrator})
 
 
+@functools.lru_cache(maxsize=None)
+def flight(name: str, integrator: str):
+    """The suite's shared full missions, flown once per session: the known-good ``capture`` of the
+    default scenario (recorded every 0.1 s) and the deliberate ``miss`` (every 0.5 s)."""
+    if name == "capture":
+        return simulate(_on(integrator), known_good_actions(), record=True, record_interval_s=0.1)
+    return simulate(_on(integrator), MISS_ACTIONS, record=True, record_interval_s=0.5)
+
+
 @pytest.fixture(scope="session", params=["fast", "reference"])
 def capture(request):
-    """The known-good capture of the default scenario, recorded every 0.1 s, on each integrator."""
-    return simulate(_on(request.param), known_good_actions(), record=True, record_interval_s=0.1)
+    """The known-good capture of the default scenario on each integrator."""
+    return flight("capture", request.param)
 
 
 @pytest.fixture(scope="session", params=["fast", "reference"])
 def miss(request):
-    return simulate(_on(request.param), MISS_ACTIONS, record=True, record_interval_s=0.5)
+    return flight("miss", request.param)
 
 
 def small_scenario(**changes) -> Scenario:
@@ -40,7 +51,7 @@ def small_scenario(**changes) -> Scenario:
 
 def stepper(scenario: Scenario, actions: Actions | None = None) -> Stepper:
     actions = actions or Actions(psi_deg=(45.0, 135.0, 225.0, 315.0), theta_deg=30.0)
-    return Stepper(build_model(scenario, actions), scenario)
+    return Stepper.holding(scenario, actions)
 
 
 def linear_momentum(st: Stepper) -> np.ndarray:
@@ -50,11 +61,9 @@ def linear_momentum(st: Stepper) -> np.ndarray:
 
 def angular_momentum(st: Stepper) -> np.ndarray:
     """About the origin: point bodies, target translation and target spin."""
-    from ocnet.viz.figures import _rotation
-
     s = st.s
     L = np.cross(s.pos, s.mass[:, None] * s.vel).sum(axis=0)
     L += np.cross(s.target_pos, st.scenario.target.mass_kg * s.target_vel)
-    R = _rotation(s.target_quat)
+    R = quat_matrix(s.target_quat)
     L += R @ (st.model.target_inertia * s.target_omega)
     return L

@@ -12,9 +12,9 @@ import time
 import numpy as np
 import pytest
 
+from ocnet.files import read_jsonl
 from ocnet.problems import known_good_actions
 from ocnet.problems.cases import case_study
-from ocnet.runs import read_jsonl
 from ocnet.solvers.bo import BayesianOptimisation, BOOptions, _Surrogate
 
 
@@ -44,7 +44,6 @@ def test_small_run_finds_and_verifies_a_capture(small_run):
     assert all(c.contains([r["x"][n] for n in c.names]) for r in recs)
     h = [v for v in res.history_best_fuel if v is not None]
     assert all(b <= a for a, b in zip(h, h[1:]))
-    assert (out / "convergence.png").stat().st_size > 0
     result = json.loads((out / "result.json").read_text())
     assert {"case", "method", "actions", "fuel_per_mu_kg", "verified", "evaluations", "wall_time_s"} <= set(result)
 
@@ -90,6 +89,7 @@ def test_killed_run_resumes_without_repeating_or_losing(tmp_path):
     assert out["case"] == 1 and out["method"] == "bo" and out["evaluations"] == 16
     assert set(out["actions"]) == {"psi", "theta", "m0", "thrust"} and len(out["actions"]["psi"]) == 4
     assert out["verified"]["fuel_per_mu_kg"] == out["fuel_per_mu_kg"] and out["verified"]["success"]
+    assert (full / "convergence.png").stat().st_size > 10_000  # drawn by the command, not the solver
     part = tmp_path / "part"
     proc = subprocess.Popen(_solve("--out", str(part)), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     log = part / "evaluations.jsonl"

@@ -46,10 +46,10 @@ def test_bounds_presets():
 def test_constraints_and_margin_agree_with_the_success_rule(capture, miss):
     c = case_study(1)
     for out in (capture, miss):
-        g = c.constraints(out)
+        g = c.violations(out)
         assert c.is_feasible(out) == out.success
         assert (c.margin(out) <= 0) == out.success
         assert g["dry_mass"] == pytest.approx(2.0 - out.final_mu_mass_kg)
         assert g["locked_pairs"] == 8 - out.locked_pairs
-        assert c.objective(out) == out.fuel_per_mu_kg
+        assert c.objective_value(c.quantities(out)) == out.fuel_per_mu_kg
     assert c.margin(miss) > 1.0  # a miss is far from feasible

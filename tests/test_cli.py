@@ -30,12 +30,13 @@ def test_help_does_not_import_heavy_libraries():
 
 
 def test_simulate_does_not_import_torch_sb3_or_casadi():
+    # the whole command, mission included
     code = ("import sys, ocnet.cli\n"
-            "args = ocnet.cli.build_parser().parse_args(['simulate'])\n"
-            "ocnet.cli._resolve_inputs(args)\n"
-            "from ocnet.sim.mission import simulate\n"
+            "assert ocnet.cli.main(['simulate', '--json']) == 0\n"
             "print(sorted(m for m in ('torch', 'stable_baselines3', 'casadi', 'skopt', 'gymnasium') if m in sys.modules))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout.strip().splitlines()[0])["success"] is True
     assert out.stdout.strip().splitlines()[-1] == "[]"
 
 
@@ -52,7 +53,8 @@ def test_simulate_json_and_run_directory(tmp_path):
         assert (out_dir / name).stat().st_size > 0, name
     manifest = json.loads((out_dir / "manifest.json").read_text())
     assert manifest["versions"]["numpy"] and "seed" in manifest and "git_commit" in manifest
-    assert manifest["config"]["actions"]["psi_deg"] == data["actions"]["psi_deg"]
+    assert manifest["command"] == "simulate"
+    assert manifest["settings"]["actions"]["psi_deg"] == data["actions"]["psi_deg"]
     assert json.loads((out_dir / "outcome.json").read_text())["cqi_settled"] == data["cqi_settled"]
 
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import angular_momentum, linear_momentum, small_scenario, stepper
+from ocnet.model.frames import quat_matrix
 
 # every test runs on both integrators: the explicit reference and the fast XPBD one
 pytestmark = pytest.mark.parametrize("integrator", ["reference", "fast"])
@@ -68,8 +69,7 @@ def test_thrust_impulse_matches_momentum_change(integrator):
     st = stepper(sc)
     p0 = linear_momentum(st)
     _run(st, 0.8, burning=True, closing=False, tether_locked=False, stop=False)
-    F = st.model.params[14]
-    expected = F * st.model.thrust_dir.sum(axis=0) * 0.8
+    expected = (st.thrust_mag[:, None] * st.thrust_dir).sum(axis=0) * 0.8
     assert np.linalg.norm(expected) > 10.0
     assert np.allclose(linear_momentum(st) - p0, expected, rtol=1e-9, atol=1e-9)
 
@@ -90,10 +90,8 @@ def test_free_target_rotation_keeps_angular_momentum_and_energy(integrator):
     I = st.model.target_inertia
 
     def spin(st):
-        from ocnet.viz.figures import _rotation
-
         w = st.s.target_omega
-        return _rotation(st.s.target_quat) @ (I * w), 0.5 * np.dot(w, I * w)
+        return quat_matrix(st.s.target_quat) @ (I * w), 0.5 * np.dot(w, I * w)
 
     L0, E0 = spin(st)
     _run(st, 5.0, burning=False, closing=False, tether_locked=False, stop=False)

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from ocnet.sim import kernels as K
+from ocnet.model import layout as K
+from ocnet.sim import physics, reference
 
 R_CYL, H = 1.95, 5.5
 
@@ -25,7 +26,7 @@ R_CYL, H = 1.95, 5.5
     ],
 )
 def test_cylinder_distance(point, dist, normal):
-    d, nx, ny, nz = K.cylinder_distance(*point, R_CYL, H)
+    d, nx, ny, nz = physics.cylinder_distance(*point, R_CYL, H)
     assert d == pytest.approx(dist)
     assert np.allclose([nx, ny, nz], normal)
 
@@ -58,7 +59,7 @@ def _ball(pos, vel, p, t_end, push=(0.0, 0.0, 0.0), dt=1e-5, mass=0.01):
         f[:] = push
         tf[:] = 0.0
         tt[:] = 0.0
-        deepest = max(deepest, K.contact_forces(x, v, m, r, f, zero, zero, R, zero, p, tf, tt))
+        deepest = max(deepest, reference.contact_forces(x, v, m, r, f, zero, zero, R, zero, p, tf, tt))
         v += dt * f / m
         x += dt * v
         hist.append((x[0].copy(), v[0].copy(), tf.copy(), f[0] - push))

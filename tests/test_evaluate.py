@@ -11,8 +11,9 @@ import time
 
 import numpy as np
 
-from ocnet.campaign import z_offsets
-from ocnet.runs import read_jsonl
+from ocnet.files import read_jsonl
+from ocnet.outcome import VOLATILE_FIELDS
+from ocnet.problems.targets import HELD_OUT, TargetDistribution
 
 OCNET = [sys.executable, "-m", "ocnet.cli", "evaluate", "--psi", "60", "80", "-80", "-60", "--theta", "45"]
 
@@ -26,7 +27,7 @@ def _run(*args, check=True):
 
 def _strip(rec):
     out = dict(rec)
-    out["outcome"] = {k: v for k, v in rec["outcome"].items() if k not in ("wall_time_s", "deployment_cached")}
+    out["outcome"] = {k: v for k, v in rec["outcome"].items() if k not in VOLATILE_FIELDS}
     return out
 
 
@@ -40,7 +41,9 @@ def test_campaign_json_files_and_noise(tmp_path):
     recs = read_jsonl(out / "evaluations.jsonl")
     assert sorted(r["index"] for r in recs) == list(range(6))
     zs = {r["index"]: r["z_offset_m"] for r in recs}
-    assert np.allclose([zs[i] for i in range(6)], z_offsets(6, 3))
+    # the held-out stream: the very targets a policy evaluation with --seed 3 flies
+    assert np.allclose([zs[i] for i in range(6)],
+                       [p["z_position_m"] + 50.0 for p in TargetDistribution().sample(6, 3, HELD_OUT)])
     assert all(-5.0 <= z <= 5.0 for z in zs.values())
     for name in ("manifest.json", "scenario.toml", "summary.json", "captures_vs_z.png", "distributions.png"):
         assert (out / name).stat().st_size > 0

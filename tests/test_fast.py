@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from ocnet import Actions, Scenario, simulate
-from ocnet.model.system import build_model
 from ocnet.problems import known_good_actions
 from ocnet.problems.agreement import TARGETS, agreement_cases
 from ocnet.sim.batch import simulate_many
@@ -47,9 +46,9 @@ def test_fast_agrees_with_reference(pairs, name):
 
 def test_fast_and_reference_capture_statistics_agree():
     """Over eight noisy targets, the two integrators give the same capture statistics."""
-    from ocnet.campaign import z_offsets
+    from ocnet.problems.targets import HELD_OUT, TargetDistribution
 
-    zs = z_offsets(8, seed=11)
+    zs = [p["z_position_m"] + 50.0 for p in TargetDistribution().sample(8, 11, HELD_OUT)]
     jobs = [(Scenario().with_changes(target={"z_offset_m": float(z)}, mission={"integrator": integ}), KG)
             for integ in ("fast", "reference") for z in zs]
     res = simulate_many(jobs, workers=2)
@@ -70,7 +69,7 @@ def test_deployment_state_agrees_with_reference():
     steps of 0.1 and 0.05 ms: the two schemes converge to solutions 0.1 % apart; see BENCHMARKS.md.)"""
     def deployed(T, integrator, **mission):
         sc = Scenario().with_changes(mission={"integrator": integrator, **mission})
-        st = Stepper(build_model(sc, KG), sc)
+        st = Stepper.holding(sc, KG)
         st.advance(int(round(T / st.model.dt)), burning=False, closing=False, tether_locked=False, stop=False)
         n = st.model.n_net
         return st.s.pos[n:n + 4].copy(), st.s.pos[:n].mean(axis=0)
@@ -100,8 +99,7 @@ def test_cached_deployment_is_bit_identical_and_serves_every_z_offset():
         fresh = simulate(sc, KG)
         cached = simulate(sc, KG, deployment_cache=cache)
         assert cached.deployment_cached
-        assert cached.to_dict() | {"wall_time_s": 0, "deployment_cached": 0} == \
-            fresh.to_dict() | {"wall_time_s": 0, "deployment_cached": 0}
+        assert cached.mission_dict() == fresh.mission_dict()
     assert cache.hits == 2
     # another m0 or another thrust angle: angles do not matter, m0 does
     other_angles = Actions(psi_deg=(50, 70, -70, -50), theta_deg=40)

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from ocnet.metrics import capture_quality, hull_volume_area, is_success, paper_reward
-from ocnet.scenario import CaptureQualityParams
+from ocnet.metrics import capture_quality, hull_volume_area, is_success, paper_reward, violations
+from ocnet.scenario import CaptureQualityParams, Scenario
 
 CQ = CaptureQualityParams()
 
@@ -58,14 +58,31 @@ def test_cqi_formula():
     ],
 )
 def test_success_rule(cqi, nl, mf, diverged, ok):
-    assert is_success(cqi, nl, mf, 2.0, CQ, diverged) is ok
+    assert is_success(cqi, nl, mf, Scenario(), diverged) is ok
+
+
+def test_success_limits_are_the_scenarios():
+    """Change a limit in the scenario and every reader of it follows: the verdict, the reasons, the
+    case study's constraints and the reward's thresholds."""
+    from ocnet.problems.cases import case_study
+
+    strict = Scenario().with_changes(capture_quality={"max_settled_cqi": 1.0, "min_locked_pairs": 10},
+                                     mu={"dry_mass_kg": 2.2})
+    assert is_success(1.5, 12, 2.4, Scenario()) and not is_success(1.5, 12, 2.4, strict)
+    assert violations(1.5, 9, 2.1, strict) == ["settled CQI 1.50 > 1", "N_L 9 < 10",
+                                               "final MU mass 2.100 kg < dry mass 2.2 kg"]
+    limits = {c.name: (c.sense, c.limit) for c in case_study(1, scenario=strict).constraints}
+    assert limits == {"cqi": ("<=", 1.0), "locked_pairs": (">=", 10.0), "dry_mass": (">=", 2.2)}
+    assert paper_reward(2.5, 0.0121, 5.0, 1.5, 12, 2.4, False, strict) == pytest.approx(
+        2.5 - 1.2 * 0.0121 * 5.0 - math.log(0.5**2 + 1.0))
+    assert paper_reward(2.5, 0.0121, 5.0, 1.5, 12, 2.4, False, Scenario()) == pytest.approx(2.5 - 1.2 * 0.0121 * 5.0)
 
 
 def test_paper_reward_terms():
     # success: r_fuel + 10 only
-    r = paper_reward(2.5, 0.0121, 6.0, 1.0, 12, 2.43, True)
+    r = paper_reward(2.5, 0.0121, 6.0, 1.0, 12, 2.43, True, Scenario())
     assert r == pytest.approx(2.5 - 1.2 * 0.0121 * 6.0 + 10.0)
     # every penalty active
-    r = paper_reward(2.05, 0.0121, 10.0, 4.5, 5, 1.9, False)
+    r = paper_reward(2.05, 0.0121, 10.0, 4.5, 5, 1.9, False, Scenario())
     expected = 2.05 - 1.2 * 0.0121 * 10 - math.log(4 + 1) - math.log(9 + 1) - math.log(0.01 + 1)
     assert r == pytest.approx(expected)

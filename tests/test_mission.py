@@ -12,7 +12,7 @@ from ocnet.sim.mission import Stepper
 
 def _deploy(dt: float, seconds: float) -> Stepper:
     sc = Scenario().with_changes(mission={"integrator": "reference", "reference_time_step_s": dt})
-    st = Stepper(build_model(sc, Actions(psi_deg=(60, 80, -80, -60), theta_deg=45)), sc)
+    st = Stepper.holding(sc, Actions(psi_deg=(60, 80, -80, -60), theta_deg=45))
     status, _ = st.advance(int(round(seconds / dt)), burning=False, closing=False, tether_locked=False, stop=False)
     assert status == 0
     return st
@@ -118,7 +118,7 @@ def test_fast_integrator_reports_runaway_speed_as_divergence():
 
 def test_target_spin_and_z_offset_reach_the_model():
     sc = Scenario().with_changes(target={"z_offset_m": -3.0, "angular_velocity_rad_s": (0.0, 0.0, 0.05)})
-    model = build_model(sc, Actions(psi_deg=(60, 80, -80, -60), theta_deg=45))
+    model = build_model(sc, m0_kg=2.5, thrust_n=8.9)
     assert np.allclose(model.initial.target_pos, (9.0, 0.0, -53.0))
     st = Stepper(model, sc)
     st.advance(int(round(2.0 / model.dt)), burning=False, closing=False, tether_locked=False, stop=False)

@@ -9,8 +9,8 @@ import sys
 import numpy as np
 import pytest
 
+from ocnet.files import read_jsonl
 from ocnet.problems.cases import case_study
-from ocnet.runs import read_jsonl
 from ocnet.solvers.pipeline import seed_cloud
 
 SMALL = ["--init-points", "8", "--seed-points", "4", "--budget", "4", "--workers", "2", "--seed", "1", "--json"]
@@ -67,8 +67,9 @@ def test_pipeline_resume_reuses_ipopt_and_repeats_nothing(pipeline_run):
 
 def test_method_ipopt_returns_ipopts_answer_and_its_full_model_outcome(tmp_path):
     res = _solve("--case", "3", "--method", "ipopt", "--out", str(tmp_path / "ip"), "--json")
-    assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout)
+    # Case 3's reduced-model answer does not capture on the full model: reported, exit code 1
+    assert res.returncode == (0 if out["verified"]["success"] else 1), res.stderr
     assert out["method"] == "ipopt" and out["actions"] == out["ipopt"]["actions"]
     assert out["verified"] == out["ipopt"]["full_model"]
     assert out["fuel_per_mu_kg"] == out["verified"]["fuel_per_mu_kg"]

@@ -15,12 +15,14 @@ import numpy as np
 import pytest
 
 from ocnet.errors import OcnetInputError
+from ocnet.files import read_jsonl
 from ocnet.metrics import paper_reward
 from ocnet.problems import SHIPPED_POLICY_PATH, known_good_actions
 from ocnet.problems.cases import case_study
-from ocnet.runs import read_jsonl
+from ocnet.problems.targets import nominal_params, observe
+from ocnet.scenario import Scenario
 from ocnet.solvers.rl import ENV_ID, register
-from ocnet.solvers.rl.env import TetherNetEnv, action_of, nominal_params, observe
+from ocnet.solvers.rl.env import TetherNetEnv, action_of
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +50,7 @@ def test_one_step_episode_scores_the_papers_reward_exactly(env):
     o = info["outcome"]
     rate = 0.0121 * a.thrust_n / 8.9
     expected = paper_reward(a.m0_kg, rate, o["burn_time_s"], o["cqi_settled"], o["locked_pairs"],
-                            o["final_mu_mass_kg"], o["success"])
+                            o["final_mu_mass_kg"], o["success"], Scenario())
     assert reward == pytest.approx(expected, rel=1e-12)
     assert info["success"] and reward > 12.0  # a capture: m0 - 1.2 λ t + 10
     np.testing.assert_allclose(info["actions"]["psi_deg"], a.psi_deg, atol=1e-4)
@@ -84,10 +86,12 @@ def test_action_maps_onto_the_case_bounds_and_back(env):
 
 
 def test_expert_record_is_what_the_environment_scores(env, tmp_path):
+    from ocnet.runs import RunDir
     from ocnet.solvers.rl.expert import ExpertOptions, expert_dataset
 
     params = [dict(nominal_params(), z_position_m=-51.0)]
-    (rec,) = expert_dataset(params, tmp_path / "expert.jsonl", ExpertOptions(workers=1))
+    run = RunDir.open(tmp_path / "run", "test expert", {})
+    (rec,) = expert_dataset(params, run, ExpertOptions(workers=1))
     assert rec.ipopt_status[0] == "Solve_Succeeded" and rec.action is not None
     assert np.all(np.abs(rec.action) <= 1.0 + 1e-6)
     assert rec.observation == pytest.approx(observe(params[0]).tolist())
@@ -96,7 +100,7 @@ def test_expert_record_is_what_the_environment_scores(env, tmp_path):
     assert reward == pytest.approx(rec.reward, abs=1e-9) and info["success"] == rec.success
     # cached: asking again solves nothing and returns the same record
     t0 = time.perf_counter()
-    (again,) = expert_dataset(params, tmp_path / "expert.jsonl", ExpertOptions(workers=1))
+    (again,) = expert_dataset(params, run, ExpertOptions(workers=1))
     assert again == rec and time.perf_counter() - t0 < 1.0
 
 

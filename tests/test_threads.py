@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 
-from ocnet import Actions, Scenario
+from ocnet import Scenario
 from ocnet.model.system import build_model
-from ocnet.sim.kernels import thread_forces
+from ocnet.sim.reference import thread_forces
 
 K = 2.0e5  # N/m
 M = 0.01  # kg each end
@@ -66,7 +66,7 @@ def test_thread_carries_no_compression():
 
 
 def test_damping_from_ratio_and_reduced_mass():
-    model = build_model(Scenario(), Actions(psi_deg=(0, 0, 0, 0), theta_deg=0))
+    model = build_model(Scenario(), m0_kg=2.5, thrust_n=8.9)
     m = model.initial.mass
     mred = m[model.thread_i] * m[model.thread_j] / (m[model.thread_i] + m[model.thread_j])
     assert np.allclose(model.thread_c, 2 * 0.106 * np.sqrt(model.thread_k * mred))

@@ -1,4 +1,4 @@
-"""Scenario + Actions -> the flat arrays the kernels integrate.
+"""Scenario (+ the MUs' initial mass and thrust) -> the flat arrays the kernels integrate.
 
 This is where every modelling choice that turns SPEC §1 into numbers lives:
 
@@ -28,9 +28,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..actions import Actions
+from ..errors import OcnetInputError
 from ..scenario import Scenario
-from ..sim import kernels as K
+from . import layout as K
+from .frames import quat_from_y_to, quat_matrix
 from .net import NetTopology, build_topology, grid_positions
 
 
@@ -45,7 +46,7 @@ class SystemState:
     target_vel: np.ndarray  # (3,) m/s
     target_quat: np.ndarray  # (4,) (w, x, y, z) body -> world
     target_omega: np.ndarray  # (3,) rad/s, body frame
-    scalars: np.ndarray  # (S_SIZE,) step count, tether payout, burn time
+    scalars: np.ndarray  # (S_SIZE,) step count, tether payout, burn time, per-MU burn (ocnet.model.layout)
     locked: np.ndarray  # (12,) int8
     lock_len: np.ndarray  # (12,) m
     lock_k: np.ndarray  # (12,) N/m
@@ -72,7 +73,6 @@ class SystemModel:
     thread_c: np.ndarray
     ring: np.ndarray  # (12,) body indices of the closing attachment points, ring order
     target_inertia: np.ndarray  # (3,) kg m^2 principal, body frame (axis = body y)
-    thrust_dir: np.ndarray  # (4, 3) unit vectors
     params: np.ndarray  # (P_SIZE,)
     integrator: str  # "fast" or "reference"
     initial: SystemState
@@ -92,22 +92,13 @@ def _thread_mass(radius_m: float, density: float, length_m: float) -> float:
     return density * math.pi * radius_m**2 * length_m
 
 
-def quat_from_y_to(axis: tuple[float, float, float]) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) rotating the body y axis onto ``axis``."""
-    a = np.asarray(axis, float)
-    a = a / np.linalg.norm(a)
-    y = np.array([0.0, 1.0, 0.0])
-    c = float(np.dot(y, a))
-    if c < -1.0 + 1e-12:
-        return np.array([0.0, 0.0, 0.0, 1.0])  # half-turn about z
-    v = np.cross(y, a)
-    q = np.array([1.0 + c, v[0], v[1], v[2]])
-    return q / np.linalg.norm(q)
-
-
-def build_model(scenario: Scenario, actions: Actions) -> SystemModel:
-    """Build the lumped-mass system of ``scenario`` flown with ``actions`` (validated here)."""
-    actions.check_for(scenario.mu.dry_mass_kg)
+def build_model(scenario: Scenario, *, m0_kg: float, thrust_n: float) -> SystemModel:
+    """Build the lumped-mass system of ``scenario`` with MUs of initial mass ``m0_kg`` whose thrust
+    magnitude is at most ``thrust_n`` (N); the thrust itself is a control input of the kernels."""
+    if not m0_kg > scenario.mu.dry_mass_kg:
+        raise OcnetInputError("m0_kg", f"{m0_kg:g} kg must exceed the MU dry mass {scenario.mu.dry_mass_kg:g} kg")
+    if not thrust_n > 0.0:
+        raise OcnetInputError("thrust_n", f"{thrust_n:g} N must be positive")
     net, mu, teth, tgt = scenario.net, scenario.mu, scenario.tether, scenario.target
     n = scenario.nodes_per_side
     topo = build_topology(n)
@@ -125,7 +116,7 @@ def build_model(scenario: Scenario, actions: Actions) -> SystemModel:
     np.add.at(mass, topo.threads[:, 1], 0.5 * m_thread)
     m_ct = _thread_mass(mu.corner_thread_radius_m, net.density_kg_m3, mu.corner_thread_length_m)
     mass[topo.corners] += 0.5 * m_ct
-    mass[mu_index] = actions.m0_kg + 0.5 * m_ct
+    mass[mu_index] = m0_kg + 0.5 * m_ct
     winch_z = -0.5 * scenario.chaser.side_length_m
     nominal_length = abs(tgt.position_m[2] - winch_z)
     m_tether = _thread_mass(teth.radius_m, teth.density_kg_m3, nominal_length)
@@ -174,8 +165,7 @@ def build_model(scenario: Scenario, actions: Actions) -> SystemModel:
     )
     q0 = quat_from_y_to(tgt.axis)
     w_world = np.asarray(tgt.angular_velocity_rad_s, float)
-    Rm = _quat_matrix(q0)
-    w_body = Rm.T @ w_world
+    w_body = quat_matrix(q0).T @ w_world
 
     p = np.zeros(K.P_SIZE)
     p[K.P_DT] = scenario.time_step_s
@@ -192,11 +182,9 @@ def build_model(scenario: Scenario, actions: Actions) -> SystemModel:
     p[K.P_CONTACT_ZETA] = scenario.contact.damping_ratio
     p[K.P_MU_FRICTION] = scenario.contact.friction_coefficient
     p[K.P_SLIP_SPEED] = scenario.contact.friction_slip_speed_m_s
-    p[K.P_THRUST] = actions.thrust_n
-    p[K.P_PROP_RATE] = actions.propellant_rate_kg_s(
-        scenario.thrusters.reference_thrust_n, scenario.thrusters.reference_propellant_rate_kg_s
-    )
-    p[K.P_M0] = actions.m0_kg + 0.5 * m_ct
+    p[K.P_THRUST] = thrust_n
+    p[K.P_PROP_RATE] = scenario.thrusters.propellant_rate_kg_s(thrust_n)
+    p[K.P_M0] = m0_kg + 0.5 * m_ct
     p[K.P_M_DRY] = mu.dry_mass_kg + 0.5 * m_ct
     p[K.P_CLOSE_FORCE] = scenario.closing.force_n
     p[K.P_LOCK_DIST] = scenario.closing.lock_distance_m
@@ -237,16 +225,9 @@ def build_model(scenario: Scenario, actions: Actions) -> SystemModel:
         thread_c=c,
         ring=ring.astype(np.int64),
         target_inertia=inertia,
-        thrust_dir=actions.thrust_directions(),
         params=p,
         integrator=scenario.mission.integrator,
         initial=initial,
         net_mass_kg=net_mass,
         tether_mass_kg=m_tether,
     )
-
-
-def _quat_matrix(q: np.ndarray) -> np.ndarray:
-    R = np.empty((3, 3))
-    K.quat_to_matrix(q, R)
-    return R

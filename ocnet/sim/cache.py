@@ -22,11 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..model import layout as K
 from ..model.system import SystemState
 from ..scenario import Scenario
-from . import kernels as K
 
-CACHE_FORMAT = 1
+CACHE_FORMAT = 2  # 2: per-MU burn times in the scalars
 
 
 def default_cache_dir() -> Path:

@@ -1,33 +1,41 @@
-"""A whole mission: deploy -> burn -> close -> settle, with events, recording and the outcome.
+"""A whole mission: deploy -> burn (through the control hook) -> close -> settle, with events,
+recording and the outcome.
 
 Phases (SPEC §1):
 
 1. **deploy** ``0 <= t < ignition_time_s``: MUs ejected, net opens, tether spools freely.
 2. **burn** from ignition until the net's centre of mass comes within ``closing_distance_m`` of the
-   target's, or until the miss cap ``closing_cap_s`` after ignition. MU mass falls as propellant burns.
+   target's, the miss cap ``closing_cap_s`` after ignition, or the controller ends it. At ignition the
+   :class:`~ocnet.controller.Controller` is reset with the scenario and the plan; it is then called
+   with the :class:`~ocnet.sensing.Sensor`'s observation every control period, and its command (each
+   MU's thrust vector) is held until the next call. MU mass falls as each MU burns.
 3. **capture** for ``capture_duration_s``: thrusters off, winch locked, closing mechanism pulling and
    locking pairs. The settled CQI is the CQI at its end.
 
-The kernels run in chunks of one recording interval, so Python only runs once per sample.
+The kernels run in chunks that end at every recording sample and every control call, so Python runs
+only there; chunking changes no result (see :mod:`ocnet.sim.integrators`).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Callable
 
 import numpy as np
 
-from ..actions import Actions
-from ..metrics import capture_quality, is_success
+from ..actions import Plan, ThrustPlan
+from ..controller import Command, Controller, OpenLoop
+from ..errors import ControllerError, OcnetInputError
+from ..metrics import capture_quality, is_success, violations
+from ..model import layout as L
+from ..model.frames import quat_matrix
 from ..model.system import SystemModel, SystemState, build_model
 from ..outcome import Event, Outcome, Trajectory
 from ..scenario import Scenario
-from . import kernels as K
+from ..sensing import Observation, PerfectSensor, Sensor
 from .cache import DeploymentCache
-from .xpbd import advance_fast
-
-_KERNELS = {"reference": K.advance, "fast": advance_fast}
+from .integrators import INTEGRATORS
 
 _COMPILE_TIME_S: float | None = None
 
@@ -37,43 +45,57 @@ def ensure_compiled() -> float:
     global _COMPILE_TIME_S
     if _COMPILE_TIME_S is None:
         t0 = time.perf_counter()
-        for integrator in _KERNELS:
+        for integrator in INTEGRATORS:
             small = Scenario().with_changes(net={"side_length_m": 4.0, "stowed_side_length_m": 0.4},
                                             mission={"integrator": integrator})
-            model = build_model(small, Actions(psi_deg=(45, 135, 225, 315), theta_deg=45))
-            Stepper(model, small).advance(2, burning=True, closing=True, tether_locked=True, stop=True)
+            runner = Stepper(build_model(small, m0_kg=2.5, thrust_n=8.9), small)
+            runner.command(Command(np.tile([0.0, 0.0, -1.0], (4, 1)), np.full(4, 8.9)))
+            runner.advance(2, burning=True, closing=True, tether_locked=True, stop=True)
         _COMPILE_TIME_S = time.perf_counter() - t0
     return _COMPILE_TIME_S
 
 
 class Stepper:
-    """Low-level access: one mission's state, advanced through the kernel ``n`` steps at a time.
-
-    :func:`simulate` is built on it; tests and tools use it to run phases by hand.
-    """
+    """Low-level access: one mission's state and controls, advanced through the kernel ``n`` steps at
+    a time. :func:`simulate` is built on it; tests and tools use it to run phases by hand."""
 
     def __init__(self, model: SystemModel, scenario: Scenario, state: SystemState | None = None):
         self.model = model
         self.scenario = scenario
         self.s = (state or model.initial).copy()
         self.force = np.zeros_like(self.s.pos)
+        self.thrust_dir = np.zeros((4, 3))
+        self.thrust_mag = np.zeros(4)
+
+    @classmethod
+    def holding(cls, scenario: Scenario, plan: Plan, state: SystemState | None = None) -> "Stepper":
+        """A stepper for ``plan``'s MUs (m₀, F) holding its first thrust command, for phases run by hand."""
+        p = plan.to_plan()
+        runner = cls(build_model(scenario, m0_kg=p.m0_kg, thrust_n=p.thrust_n), scenario, state)
+        runner.command(Command(p.directions(0), p.magnitudes_n(0)))
+        return runner
 
     @property
     def step(self) -> int:
-        return int(self.s.scalars[K.S_STEP])
+        return int(self.s.scalars[L.S_STEP])
 
     @property
     def time_s(self) -> float:
         return self.step * self.model.dt
 
+    def command(self, cmd: Command) -> None:
+        """Hold ``cmd`` (each MU's unit thrust direction and magnitude) from now on."""
+        self.thrust_dir[:] = cmd.direction
+        self.thrust_mag[:] = cmd.magnitude_n
+
     def advance(self, n_steps: int, *, burning: bool, closing: bool, tether_locked: bool, stop: bool) -> tuple[int, int]:
         m, s = self.model, self.s
-        return _KERNELS[m.integrator](
+        return INTEGRATORS[m.integrator](
             s.pos, s.vel, s.mass, m.radius, self.force,
             m.thread_i, m.thread_j, m.thread_l0, m.thread_k, m.thread_c,
             m.ring, s.locked, s.lock_len, s.lock_k, s.lock_c, s.lock_step,
             s.target_pos, s.target_vel, s.target_quat, s.target_omega, m.target_inertia,
-            m.thrust_dir, s.scalars, m.params,
+            self.thrust_dir, self.thrust_mag, s.scalars, m.params,
             n_steps, burning, closing, tether_locked, stop,
         )
 
@@ -92,16 +114,32 @@ class Stepper:
         w = self.s.mass[:n]
         return (w[:, None] * self.s.pos[:n]).sum(axis=0) / w.sum()
 
+    def observe(self, since_step: int = 0) -> Observation:
+        """The true state as an :class:`~ocnet.sensing.Observation`, time counted from ``since_step``."""
+        s, m = self.s, self.model
+        n = m.n_net + 4
+        w = s.mass[:n]
+        mu = m.mu_index
+        return Observation(
+            time_s=(self.step - since_step) * m.dt,
+            target_position_m=s.target_pos.copy(), target_velocity_m_s=s.target_vel.copy(),
+            target_attitude=s.target_quat.copy(), target_rate_rad_s=quat_matrix(s.target_quat) @ s.target_omega,
+            mu_position_m=s.pos[mu].copy(), mu_velocity_m_s=s.vel[mu].copy(), mu_mass_kg=s.mass[mu].copy(),
+            net_com_m=(w[:, None] * s.pos[:n]).sum(axis=0) / w.sum(),
+            net_com_velocity_m_s=(w[:, None] * s.vel[:n]).sum(axis=0) / w.sum(),
+            net_mass_kg=float(w.sum()),
+        )
+
 
 def ignition_state(scenario: Scenario, m0_kg: float, cache: DeploymentCache | None = None):
     """(model, state) of the full model at ignition for MUs of mass ``m0_kg``: from ``cache`` (default:
     this process's disk cache) or flown and stored there. The deployment does not depend on the thrust,
-    so the model is built with placeholder angles; only its constant arrays and the state matter."""
+    so the model is built with the reference thrust; only its constant arrays and the state matter."""
     from .cache import default_cache_dir, process_cache
 
     ensure_compiled()
     cache = cache if cache is not None else process_cache(default_cache_dir())
-    model = build_model(scenario, Actions(psi_deg=(45.0, 135.0, -135.0, -45.0), theta_deg=45.0, m0_kg=m0_kg))
+    model = build_model(scenario, m0_kg=m0_kg, thrust_n=scenario.thrusters.reference_thrust_n)
     state = cache.lookup(scenario, m0_kg)
     if state is None:
         runner = Stepper(model, scenario)
@@ -125,35 +163,39 @@ class _Recorder:
             r.time_s, s.pos[:n].astype(np.float32), s.pos[n:n + 4].astype(np.float32),
             s.pos[self.model.chaser_index].copy(), s.target_pos.copy(), s.target_quat.copy(),
             r.net_com(), r.pair_distances(), s.locked.astype(bool),
+            r.thrust_dir * r.thrust_mag[:, None], s.mass[self.model.mu_index].copy(),
         ))
 
     def finish(self, scenario: Scenario, events: list[Event]) -> Trajectory:
-        t = np.array([row[0] for row in self.rows])
-        net = np.stack([row[1] for row in self.rows])
-        mus = np.stack([row[2] for row in self.rows])
+        rows = self.rows
+        t = np.array([row[0] for row in rows])
         cqi = np.empty(len(t))
         dist = np.empty(len(t))
-        for k, row in enumerate(self.rows):
+        for k, row in enumerate(rows):
             pts = np.concatenate([row[1], row[2]]).astype(float)
             if np.all(np.isfinite(pts)):
                 q = capture_quality(pts, row[6], row[4], scenario.capture_quality)
                 cqi[k], dist[k] = q.value, q.com_distance_m
             else:
                 cqi[k] = dist[k] = np.nan
+
+        def col(i: int) -> np.ndarray:
+            return np.stack([row[i] for row in rows])
+
         return Trajectory(
-            interval_s=self.interval_s, time_s=t, net_pos=net, mu_pos=mus,
-            chaser_pos=np.stack([row[3] for row in self.rows]), target_pos=np.stack([row[4] for row in self.rows]),
-            target_quat=np.stack([row[5] for row in self.rows]), cqi=cqi, com_distance_m=dist,
-            pair_distance_m=np.stack([row[7] for row in self.rows]),
-            pair_locked=np.stack([row[8] for row in self.rows]),
+            interval_s=self.interval_s, time_s=t, net_pos=col(1), mu_pos=col(2), chaser_pos=col(3),
+            target_pos=col(4), target_quat=col(5), cqi=cqi, com_distance_m=dist, pair_distance_m=col(7),
+            pair_locked=col(8), mu_thrust_n=col(9), mu_mass_kg=col(10),
             nodes_per_side=scenario.nodes_per_side, events=events,
         )
 
 
 def simulate(
-    scenario: Scenario | None = None,
-    actions: Actions | None = None,
+    scenario: Scenario,
+    plan: Plan,
     *,
+    controller: Controller | None = None,
+    sensor: Sensor | None = None,
     record: bool = False,
     record_interval_s: float | None = None,
     progress: Callable[[float, float], None] | None = None,
@@ -164,9 +206,14 @@ def simulate(
     Parameters
     ----------
     scenario
-        The physical scenario (default: :class:`~ocnet.Scenario` ``()``, the paper's).
-    actions
-        Thrust angles, m₀ and F (default: ocnet's known-good capture of the default scenario).
+        The physical scenario (e.g. :class:`~ocnet.Scenario` ``()``, the paper's).
+    plan
+        The decision: :class:`~ocnet.Actions` (constant angles, m₀, F) or a :class:`~ocnet.ThrustPlan`.
+        Its m₀ and F are the MUs' initial mass and thrust limit whatever the controller does.
+    controller
+        Who steers the burn (default :class:`~ocnet.controller.OpenLoop`: the plan as it is).
+    sensor
+        What the controller sees (default :class:`~ocnet.sensing.PerfectSensor`: the truth).
     record
         Keep a :class:`~ocnet.outcome.Trajectory` sampled every ``record_interval_s``.
     record_interval_s
@@ -180,144 +227,194 @@ def simulate(
     Examples
     --------
     >>> from ocnet import Scenario, Actions, simulate
-    >>> out = simulate(Scenario(), Actions(psi_deg=(24, 40, -40, -24), theta_deg=42))  # doctest: +SKIP
+    >>> out = simulate(Scenario(), Actions(psi_deg=(60, 80, -80, -60), theta_deg=45))  # doctest: +SKIP
     >>> out.success  # doctest: +SKIP
     True
     """
-    scenario = scenario or Scenario()
-    if actions is None:
-        from ..problems import known_good_actions
-
-        actions = known_good_actions()
-    model = build_model(scenario, actions)
+    if not isinstance(scenario, Scenario):
+        raise OcnetInputError("scenario", f"must be a Scenario, got {type(scenario).__name__}")
+    plan.check_for(scenario.mu.dry_mass_kg)
+    model = build_model(scenario, m0_kg=plan.m0_kg, thrust_n=plan.thrust_n)
     ensure_compiled()
     t_wall = time.perf_counter()
-    ignition = deployment_cache.lookup(scenario, actions.m0_kg) if deployment_cache is not None else None
-    runner = Stepper(model, scenario, ignition)
-    outcome = _fly(runner, scenario, actions, record, record_interval_s, progress,
-                   deployed=ignition is not None, cache=deployment_cache)
+    ignition = deployment_cache.lookup(scenario, plan.m0_kg) if deployment_cache is not None else None
+    mission = _Mission(Stepper(model, scenario, ignition), scenario, plan, controller or OpenLoop(),
+                       sensor or PerfectSensor(), record, record_interval_s, progress)
+    outcome = mission.fly(deployed=ignition is not None, cache=deployment_cache)
     outcome.wall_time_s = time.perf_counter() - t_wall
     return outcome
 
 
-def _fly(runner: Stepper, scenario: Scenario, actions: Actions, record: bool,
-         record_interval_s: float | None, progress, deployed: bool = False, cache=None) -> Outcome:
-    dt = runner.model.dt
-    th, mis = scenario.thrusters, scenario.mission
-    interval = record_interval_s if record_interval_s is not None else mis.record_interval_s
-    chunk = max(1, int(round(interval / dt)))
-    ign_steps = int(round(th.ignition_time_s / dt))
-    cap_steps = int(round(th.closing_cap_s / dt))
-    capture_steps = int(round(mis.capture_duration_s / dt))
-    max_time = (ign_steps + cap_steps + capture_steps) * dt
-    recorder = _Recorder(runner.model, chunk * dt) if record else None
-    events: list[Event] = []
-    min_dist = [np.inf]
+class _Mission:
+    """One flight through the phases; ``fly`` returns its :class:`~ocnet.Outcome`."""
 
-    def run_phase(n_steps: int, **flags) -> int:
+    def __init__(self, runner: Stepper, scenario: Scenario, plan: Plan, controller: Controller, sensor: Sensor,
+                 record: bool, record_interval_s: float | None, progress):
+        self.runner, self.scenario, self.plan = runner, scenario, plan
+        self.controller, self.sensor, self.progress = controller, sensor, progress
+        dt = runner.model.dt
+        th, mis = scenario.thrusters, scenario.mission
+        interval = record_interval_s if record_interval_s is not None else mis.record_interval_s
+        self.chunk = max(1, int(round(interval / dt)))
+        self.ign_steps = int(round(th.ignition_time_s / dt))
+        self.cap_steps = int(round(th.closing_cap_s / dt))
+        self.capture_steps = int(round(mis.capture_duration_s / dt))
+        self.max_time = (self.ign_steps + self.cap_steps + self.capture_steps) * dt
+        self.recorder = _Recorder(runner.model, self.chunk * dt) if record else None
+        self.events: list[Event] = []
+        self.min_dist = math.inf
+        self.calls = 0
+        self.control_time_s = 0.0
+
+    def run_phase(self, n_steps: int, **flags) -> int:
         """Run ``n_steps`` in recording-aligned chunks; return the kernel status that ended it."""
+        runner, chunk = self.runner, self.chunk
         end = runner.step + n_steps
-        status = K.RUNNING
+        status = L.RUNNING
         while runner.step < end:
-            to_boundary = chunk - (runner.step % chunk)
-            n = min(to_boundary, end - runner.step)
+            n = min(chunk - (runner.step % chunk), end - runner.step)
             status, _ = runner.advance(n, **flags)
-            on_sample = runner.step % chunk == 0
-            if on_sample and status != K.DIVERGED:
-                min_dist[0] = min(min_dist[0], float(np.linalg.norm(runner.net_com() - runner.s.target_pos)))
-                if recorder is not None:
-                    recorder.sample(runner)
-            if progress is not None:
-                progress(runner.time_s, max_time)
-            if status != K.RUNNING:
+            if runner.step % chunk == 0 and status != L.DIVERGED:
+                self.min_dist = min(self.min_dist, float(np.linalg.norm(runner.net_com() - runner.s.target_pos)))
+                if self.recorder is not None:
+                    self.recorder.sample(runner)
+            if self.progress is not None:
+                self.progress(runner.time_s, self.max_time)
+            if status != L.RUNNING:
                 break
         return status
 
-    if recorder is not None:
-        recorder.sample(runner)
-    if deployed:
-        status = K.RUNNING
-    else:
-        status = run_phase(ign_steps, burning=False, closing=False, tether_locked=False, stop=False)
-        if cache is not None and status == K.RUNNING:
-            cache.store(scenario, actions.m0_kg, runner.s)
-    closing_triggered = False
-    closing_time = None
-    com_offset = mu_offset = None
-    if status != K.DIVERGED:
-        events.append(Event(runner.time_s, "ignition"))
-        status = run_phase(cap_steps, burning=True, closing=False, tether_locked=False, stop=True)
-    if status != K.DIVERGED:
-        closing_triggered = status == K.CLOSING_DISTANCE_REACHED
-        closing_time = runner.time_s
-        tp = runner.s.target_pos
-        com_offset = (runner.net_com() - tp).tolist()
-        mu_offset = (runner.s.pos[runner.model.mu_index] - tp).tolist()
-        events.append(Event(closing_time, "closing_distance" if closing_triggered else "closing_cap"))
-        events.append(Event(closing_time, "thrust_off"))
-        if recorder is not None and runner.step % chunk != 0:
-            recorder.sample(runner)  # the closing instant itself
-        status = run_phase(capture_steps, burning=False, closing=True, tether_locked=True, stop=False)
-    diverged = status == K.DIVERGED
-    s = runner.s
-    for q in np.flatnonzero(s.locked):
-        events.append(Event(float(s.lock_step[q]) * dt, "lock", int(q)))
-    events.sort(key=lambda e: e.time_s)
-    events.append(Event(runner.time_s, "diverged" if diverged else "end"))
+    def control_steps(self) -> int:
+        """The controller's period in whole steps (the whole burn when it is called only once)."""
+        period = self.controller.control_period_s
+        if period is None:
+            return self.cap_steps
+        dt = self.runner.model.dt
+        if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0.0):
+            raise OcnetInputError("controller.control_period_s", f"{period!r} must be a positive number of seconds")
+        steps = int(round(period / dt))
+        if steps < 1:
+            raise OcnetInputError("controller.control_period_s",
+                                  f"{period:g} s is shorter than the integrator step ({dt:g} s); "
+                                  f"allowed control rates up to {1.0 / dt:g} Hz")
+        return steps
 
-    burn = float(s.scalars[K.S_BURN])
-    rate = actions.propellant_rate_kg_s(th.reference_thrust_n, th.reference_propellant_rate_kg_s)
-    fuel = rate * burn
-    m_final = actions.m0_kg - fuel
-    n_locked = int(s.locked.sum())
-    if diverged or not np.all(np.isfinite(runner.net_points())):
-        diverged = True
-        cqi_val, vol, area, dist = float("inf"), float("nan"), float("nan"), float("nan")
-    else:
-        if recorder is not None and runner.step % chunk != 0:
+    def decide(self, ignition_step: int) -> Command:
+        """One call of the control hook: measure, decide, check."""
+        t0 = time.perf_counter()
+        cmd = self.controller(self.sensor(self.runner.observe(ignition_step)))
+        self.control_time_s += time.perf_counter() - t0
+        self.calls += 1
+        if not isinstance(cmd, Command):
+            raise ControllerError(f"{type(self.controller).__name__} returned {type(cmd).__name__}, not a Command")
+        return cmd.checked(self.plan.thrust_n)
+
+    def burn(self) -> tuple[int, str | None]:
+        """The burn through the control hook; returns (kernel status, what ended the burn)."""
+        runner = self.runner
+        ignition_step = runner.step
+        plan: ThrustPlan = self.plan.to_plan()
+        self.controller.reset(self.scenario, plan)
+        self.sensor.reset(self.scenario)
+        period = self.control_steps()
+        end = ignition_step + self.cap_steps
+        status, burn_end = L.RUNNING, None
+        while True:
+            cmd = self.decide(ignition_step)
+            runner.command(cmd)
+            if cmd.end_burn:
+                burn_end = "controller"
+                break
+            status = self.run_phase(min(period, end - runner.step), burning=True, closing=False,
+                                    tether_locked=False, stop=True)
+            if status == L.DIVERGED:
+                break
+            if status == L.CLOSING_DISTANCE_REACHED:
+                burn_end = "closing_distance"
+                break
+            if runner.step >= end:
+                burn_end = "closing_cap"
+                break
+        runner.command(Command.coast())
+        return status, burn_end
+
+    def fly(self, deployed: bool, cache: DeploymentCache | None) -> Outcome:
+        runner, scenario, plan, events, recorder = self.runner, self.scenario, self.plan, self.events, self.recorder
+        dt = runner.model.dt
+        if recorder is not None:
             recorder.sample(runner)
-        q = capture_quality(runner.net_points(), runner.net_com(), s.target_pos, scenario.capture_quality)
-        cqi_val, vol, area, dist = q.value, q.hull_volume_m3, q.hull_area_m2, q.com_distance_m
-        min_dist[0] = min(min_dist[0], dist)
-    cq = scenario.capture_quality
-    success = is_success(cqi_val, n_locked, m_final, scenario.mu.dry_mass_kg, cq, diverged)
-    failure = None
-    if diverged:
-        failure = "diverged"
-    elif not success:
-        reasons = []
-        if not cqi_val <= cq.max_settled_cqi:
-            reasons.append(f"settled CQI {cqi_val:.2f} > {cq.max_settled_cqi:g}")
-        if n_locked < cq.min_locked_pairs:
-            reasons.append(f"N_L {n_locked} < {cq.min_locked_pairs}")
-        if m_final < scenario.mu.dry_mass_kg:
-            reasons.append(f"final MU mass {m_final:.3f} kg < dry mass {scenario.mu.dry_mass_kg:g} kg")
-        failure = "; ".join(reasons)
-    lock_times = [float(s.lock_step[q]) * dt if s.locked[q] else None for q in range(12)]
-    return Outcome(
-        cqi_settled=cqi_val,
-        locked_pairs=n_locked,
-        fuel_per_mu_kg=fuel,
-        final_mu_mass_kg=m_final,
-        burn_time_s=burn,
-        sim_time_s=runner.time_s,
-        closing_triggered=closing_triggered,
-        closing_time_s=closing_time,
-        success=success,
-        diverged=diverged,
-        failure=failure,
-        wall_time_s=0.0,
-        hull_volume_m3=vol,
-        hull_area_m2=area,
-        com_distance_m=dist,
-        min_com_distance_m=float(min_dist[0]),
-        tether_payout_m=float(s.scalars[K.S_PAYOUT]),
-        max_penetration_m=float(s.scalars[K.S_MAX_PEN]),
-        lock_times_s=lock_times,
-        deployment_cached=deployed,
-        integrator=runner.model.integrator,
-        time_step_s=runner.model.dt,
-        com_offset_at_closing_m=com_offset,
-        mu_offset_at_closing_m=mu_offset,
-        trajectory=recorder.finish(scenario, events) if recorder is not None else None,
-    )
+        status = L.RUNNING
+        if not deployed:
+            status = self.run_phase(self.ign_steps, burning=False, closing=False, tether_locked=False, stop=False)
+            if cache is not None and status == L.RUNNING:
+                cache.store(scenario, plan.m0_kg, runner.s)
+        closing_time = com_offset = mu_offset = burn_end = None
+        if status != L.DIVERGED:
+            events.append(Event(runner.time_s, "ignition"))
+            status, burn_end = self.burn()
+        if status != L.DIVERGED:
+            closing_time = runner.time_s
+            tp = runner.s.target_pos
+            com_offset = (runner.net_com() - tp).tolist()
+            mu_offset = (runner.s.pos[runner.model.mu_index] - tp).tolist()
+            events.append(Event(closing_time, {"controller": "burn_ended"}.get(burn_end, burn_end)))
+            events.append(Event(closing_time, "thrust_off"))
+            if recorder is not None and runner.step % self.chunk != 0:
+                recorder.sample(runner)  # the closing instant itself
+            status = self.run_phase(self.capture_steps, burning=False, closing=True, tether_locked=True, stop=False)
+        diverged = status == L.DIVERGED
+        s = runner.s
+        for q in np.flatnonzero(s.locked):
+            events.append(Event(float(s.lock_step[q]) * dt, "lock", int(q)))
+        events.sort(key=lambda e: e.time_s)
+        events.append(Event(runner.time_s, "diverged" if diverged else "end"))
+
+        rate = float(runner.model.params[L.P_PROP_RATE])
+        fuel_by_mu = [rate * float(s.scalars[L.S_MU_BURN + k]) for k in range(4)]
+        fuel = 0.25 * ((fuel_by_mu[0] + fuel_by_mu[1]) + (fuel_by_mu[2] + fuel_by_mu[3]))  # exact if all equal
+        m_final = plan.m0_kg - max(fuel_by_mu)
+        n_locked = int(s.locked.sum())
+        if diverged or not np.all(np.isfinite(runner.net_points())):
+            diverged = True
+            cqi_val, vol, area, dist = float("inf"), float("nan"), float("nan"), float("nan")
+        else:
+            if recorder is not None and runner.step % self.chunk != 0:
+                recorder.sample(runner)
+            q = capture_quality(runner.net_points(), runner.net_com(), s.target_pos, scenario.capture_quality)
+            cqi_val, vol, area, dist = q.value, q.hull_volume_m3, q.hull_area_m2, q.com_distance_m
+            self.min_dist = min(self.min_dist, dist)
+        success = is_success(cqi_val, n_locked, m_final, scenario, diverged)
+        failure = "diverged" if diverged else (None if success else "; ".join(violations(cqi_val, n_locked, m_final, scenario)))
+        return Outcome(
+            cqi_settled=cqi_val,
+            locked_pairs=n_locked,
+            fuel_per_mu_kg=fuel,
+            final_mu_mass_kg=m_final,
+            burn_time_s=float(s.scalars[L.S_BURN]),
+            sim_time_s=runner.time_s,
+            closing_triggered=burn_end == "closing_distance",
+            closing_time_s=closing_time,
+            success=success,
+            diverged=diverged,
+            failure=failure,
+            wall_time_s=0.0,
+            hull_volume_m3=vol,
+            hull_area_m2=area,
+            com_distance_m=dist,
+            min_com_distance_m=float(self.min_dist),
+            tether_payout_m=float(s.scalars[L.S_PAYOUT]),
+            max_penetration_m=float(s.scalars[L.S_MAX_PEN]),
+            lock_times_s=[float(s.lock_step[q]) * dt if s.locked[q] else None for q in range(12)],
+            deployment_cached=deployed,
+            integrator=runner.model.integrator,
+            time_step_s=dt,
+            com_offset_at_closing_m=com_offset,
+            mu_offset_at_closing_m=mu_offset,
+            fuel_by_mu_kg=fuel_by_mu,
+            fuel_per_mu_max_kg=max(fuel_by_mu),
+            burn_end=burn_end,
+            controller=type(self.controller).__name__,
+            controller_calls=self.calls,
+            controller_time_s=self.control_time_s,
+            trajectory=recorder.finish(scenario, events) if recorder is not None else None,
+        )

@@ -1,6 +1,6 @@
 """The fast integrator: extended position-based dynamics (XPBD, "small steps" variant), numba.
 
-Same model, same state arrays and same phase flags as :mod:`ocnet.sim.kernels`; only the time
+Same model, same state arrays and same phase flags as :mod:`ocnet.sim.reference`; only the time
 integration differs. Every stiff element of the reference model becomes a *compliant constraint* with
 the reference's own stiffness ``k`` (compliance ``α = 1/k``) and damping ``c`` (XPBD damping
 ``γ = c/(k·h)``), solved by one Gauss–Seidel pass per step of length ``h``:
@@ -28,44 +28,46 @@ import math
 import numpy as np
 from numba import njit
 
-from .kernels import (
+from ..model.layout import (
     CLOSING_DISTANCE_REACHED,
     DIVERGED,
     P_CENTRE,
     P_CHASER,
     P_CLOSE_FORCE,
-    P_CLOSING_DIST,
     P_CONTACT_OMEGA,
     P_CONTACT_ZETA,
     P_DT,
-    P_LOCK_DIST,
-    P_M0,
-    P_M_DRY,
     P_MAX_RADIUS,
     P_MAX_SPEED,
     P_MU_FRICTION,
     P_N_NET,
-    P_PROP_RATE,
     P_SLIP_SPEED,
     P_TARGET_BOUND,
     P_TARGET_HALF_LENGTH,
     P_TARGET_MASS,
     P_TARGET_RADIUS,
-    P_TETHER_EA,
-    P_TETHER_ZETA,
-    P_THRUST,
     P_WINCH_OFFSET_Z,
     RUNNING,
-    S_BURN,
     S_MAX_PEN,
     S_PAYOUT,
     S_STEP,
-    sphere_penetration,
-    lock_pair,
-    net_com_distance,
-    quat_to_matrix,
 )
-
+from .physics import (
+    advance_attitude,
+    burn_propellant,
+    closing_distance_reached,
+    divergence_due,
+    euler_update,
+    lock_if_close,
+    locked_tether_law,
+    pair_gap,
+    quat_to_matrix,
+    sphere_penetration,
+    spool_freely,
+    tether_gap,
+    too_fast,
+    world_rate,
+)
 
 # LLVM may contract to FMA, reassociate and use approximate reciprocals / sqrt in the two hot loops
 # (≈ 1.6x on them); NaN and infinity keep their meaning, so a blow-up still reaches the divergence
@@ -231,11 +233,11 @@ def advance_fast(
     ti, tj, l0, kk, cc,
     ring, locked, lock_len, lock_k, lock_c, lock_step,
     tx, tv, tq, tw, t_inertia,
-    thrust_dir, st, p,
+    thrust_dir, thrust_mag, st, p,
     n_steps, burning, closing, tether_locked, stop_at_closing_distance,
 ):
-    """XPBD counterpart of :func:`ocnet.sim.kernels.advance` (same arguments, flags and returns;
-    ``force`` is unused: the soft forces go straight into the velocities)."""
+    """XPBD counterpart of :func:`ocnet.sim.reference.advance_reference` (same arguments, flags and
+    returns; ``force`` is unused: the soft forces go straight into the velocities)."""
     h = p[P_DT]
     n_net = int(p[P_N_NET])
     centre = int(p[P_CENTRE])
@@ -270,10 +272,9 @@ def advance_fast(
 
         # ---- explicit soft forces, straight into the velocities: thrust and the closing pull
         if burning:
-            F = p[P_THRUST]
             for k_mu in range(4):
                 i = n_net + k_mu
-                g = h * F * inv_mass[i]
+                g = h * thrust_mag[k_mu] * inv_mass[i]
                 vel[i, 0] += g * thrust_dir[k_mu, 0]
                 vel[i, 1] += g * thrust_dir[k_mu, 1]
                 vel[i, 2] += g * thrust_dir[k_mu, 2]
@@ -284,10 +285,7 @@ def advance_fast(
                     continue
                 a = ring[q]
                 b = ring[(q + 1) % n_ring]
-                dx = pos[b, 0] - pos[a, 0]
-                dy = pos[b, 1] - pos[a, 1]
-                dz = pos[b, 2] - pos[a, 2]
-                l = math.sqrt(dx * dx + dy * dy + dz * dz)
+                dx, dy, dz, l = pair_gap(pos, a, b)
                 if l > 0.0:
                     f = h * p[P_CLOSE_FORCE] / l
                     vel[a, 0] += f * dx * inv_mass[a]
@@ -304,18 +302,10 @@ def advance_fast(
         # the target moves first (its velocity from the previous step's impulses), then the
         # spheres are projected out of it at its new pose
         quat_to_matrix(tq, R)
+        world_rate(R, tw, w_world)
         for a in range(3):
-            w_world[a] = R[a, 0] * tw[0] + R[a, 1] * tw[1] + R[a, 2] * tw[2]
             tx[a] += h * tv[a]
-        qw, qx, qy, qz = tq[0], tq[1], tq[2], tq[3]
-        hh = 0.5 * h
-        tq[0] = qw + hh * (-qx * tw[0] - qy * tw[1] - qz * tw[2])
-        tq[1] = qx + hh * (qw * tw[0] + qy * tw[2] - qz * tw[1])
-        tq[2] = qy + hh * (qw * tw[1] + qz * tw[0] - qx * tw[2])
-        tq[3] = qz + hh * (qw * tw[2] + qx * tw[1] - qy * tw[0])
-        qn = math.sqrt(tq[0] * tq[0] + tq[1] * tq[1] + tq[2] * tq[2] + tq[3] * tq[3])
-        for a in range(4):
-            tq[a] /= qn
+        advance_attitude(tq, tw, h)
         quat_to_matrix(tq, Rn)
 
         # ---- constraints, one Gauss–Seidel pass: threads, locked links, tether
@@ -326,18 +316,13 @@ def advance_fast(
                 if locked[q]:
                     _pull(pos, prev, inv_mass, ring[q], ring[(q + 1) % n_ring], lock_len[q], lock_k[q],
                           lock_c[q], h, 0.0, 0.0, 0.0)
-        dx = pos[centre, 0] - pos[chaser, 0]
-        dy = pos[centre, 1] - pos[chaser, 1]
-        dz = pos[centre, 2] - (pos[chaser, 2] + wz_off)
-        l_t = math.sqrt(dx * dx + dy * dy + dz * dz)
+        dx, dy, dz, l_t = tether_gap(pos, centre, chaser, wz_off)
         if tether_locked:
             s = st[S_PAYOUT]
-            k = p[P_TETHER_EA] / max(s, 1.0)
-            mred = mass[centre] * mass[chaser] / (mass[centre] + mass[chaser])
-            c = 2.0 * p[P_TETHER_ZETA] * math.sqrt(k * mred)
+            k, c = locked_tether_law(s, mass, centre, chaser, p)
             _pull(pos, prev, inv_mass, chaser, centre, s, k, c, h, 0.0, 0.0, -wz_off)
-        elif l_t > st[S_PAYOUT]:
-            st[S_PAYOUT] = l_t
+        else:
+            spool_freely(st, l_t)
 
         # ---- contact: compliant non-penetration + positional Coulomb friction
         t_imp[:] = 0.0
@@ -352,14 +337,7 @@ def advance_fast(
             vel_f[k] = (pos_f[k] - prev_f[k]) * inv_h
         for a in range(3):
             tv[a] += t_imp[a] / mt
-        tb0 = Rn[0, 0] * t_ang[0] + Rn[1, 0] * t_ang[1] + Rn[2, 0] * t_ang[2]
-        tb1 = Rn[0, 1] * t_ang[0] + Rn[1, 1] * t_ang[1] + Rn[2, 1] * t_ang[2]
-        tb2 = Rn[0, 2] * t_ang[0] + Rn[1, 2] * t_ang[1] + Rn[2, 2] * t_ang[2]
-        I0, I1, I2 = t_inertia[0], t_inertia[1], t_inertia[2]
-        w0, w1, w2 = tw[0], tw[1], tw[2]
-        tw[0] += (tb0 - h * (I2 - I1) * w1 * w2) / I0
-        tw[1] += (tb1 - h * (I0 - I2) * w2 * w0) / I1
-        tw[2] += (tb2 - h * (I1 - I0) * w0 * w1) / I2
+        euler_update(tw, Rn, t_ang, t_inertia, 1.0, h)
 
         # ---- closing locks (after the solve, on the new positions)
         if closing:
@@ -369,31 +347,17 @@ def advance_fast(
                     continue
                 a = ring[q]
                 b = ring[(q + 1) % n_ring]
-                dx = pos[b, 0] - pos[a, 0]
-                dy = pos[b, 1] - pos[a, 1]
-                dz = pos[b, 2] - pos[a, 2]
-                l = math.sqrt(dx * dx + dy * dy + dz * dz)
-                if l < p[P_LOCK_DIST]:
-                    lock_pair(q, a, b, l, mass, locked, lock_len, lock_k, lock_c, lock_step, p, st[S_STEP] + step)
+                dx, dy, dz, l = pair_gap(pos, a, b)
+                lock_if_close(q, a, b, l, mass, locked, lock_len, lock_k, lock_c, lock_step, p, st[S_STEP] + step)
 
-        # ---- propellant
         if burning:
-            st[S_BURN] += h
-            m_now = p[P_M0] - p[P_PROP_RATE] * st[S_BURN]
-            if m_now < p[P_M_DRY]:
-                m_now = p[P_M_DRY]
-            for k_mu in range(4):
-                mass[n_net + k_mu] = m_now
+            burn_propellant(mass, st, thrust_mag, p, h, n_net)
 
-        if step % 50 == 49:
-            for i in range(n_bodies):
-                v2 = vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1] + vel[i, 2] * vel[i, 2]
-                if not (v2 <= vmax2):
-                    st[S_STEP] += step + 1
-                    return DIVERGED, step + 1
-        if burning and stop_at_closing_distance:
-            if net_com_distance(pos, mass, n_mu_end, tx) <= p[P_CLOSING_DIST]:
-                st[S_STEP] += step + 1
-                return CLOSING_DISTANCE_REACHED, step + 1
+        if divergence_due(st, step) and too_fast(vel, vmax2):
+            st[S_STEP] += step + 1
+            return DIVERGED, step + 1
+        if burning and stop_at_closing_distance and closing_distance_reached(pos, mass, n_mu_end, tx, p):
+            st[S_STEP] += step + 1
+            return CLOSING_DISTANCE_REACHED, step + 1
     st[S_STEP] += n_steps
     return RUNNING, n_steps

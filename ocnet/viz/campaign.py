@@ -10,9 +10,11 @@ import numpy as np
 from .figures import _plt, _save
 
 
-def campaign_figures(records: list[dict[str, Any]], out_dir: str | Path, label: str = "fixed action") -> list[Path]:
+def campaign_figures(records: list[dict[str, Any]], out_dir: str | Path, cqi_limit: float,
+                     label: str = "fixed action") -> list[Path]:
     """``captures_vs_z.png`` (histogram of successes and failures over Z offset, 1 m bins) and
-    ``distributions.png`` (box plots of settled CQI and fuel per MU, successes vs failures)."""
+    ``distributions.png`` (box plots of settled CQI and fuel per MU, successes vs failures; the
+    scenario's CQI limit ``cqi_limit`` dashed)."""
     plt = _plt()
     out_dir = Path(out_dir)
     z = np.array([r["z_offset_m"] for r in records])
@@ -39,7 +41,7 @@ def campaign_figures(records: list[dict[str, Any]], out_dir: str | Path, label: 
         ax.boxplot([g if len(g) else [np.nan] for g in groups], tick_labels=["capture", "no capture"])
         ax.set_ylabel(name)
         if name == "settled CQI":
-            ax.axhline(2.5, color="k", ls="--", lw=0.8)
+            ax.axhline(cqi_limit, color="k", ls="--", lw=0.8)
             ax.set_yscale("log")
     fig.suptitle(label)
     fig.tight_layout()

@@ -11,6 +11,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..model.frames import quat_matrix
 from ..outcome import Trajectory
 from ..scenario import Scenario
 
@@ -26,15 +27,6 @@ def _plt():
     return plt
 
 
-def _rotation(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
-
-
 def _draw_target(ax, scenario: Scenario, centre: np.ndarray, quat: np.ndarray) -> None:
     r = 0.5 * scenario.target.diameter_m
     h = 0.5 * scenario.target.length_m
@@ -42,7 +34,7 @@ def _draw_target(ax, scenario: Scenario, centre: np.ndarray, quat: np.ndarray) -
     a = np.linspace(-h, h, 2)
     U, A = np.meshgrid(u, a)
     body = np.stack([r * np.cos(U), A, r * np.sin(U)], axis=-1)  # body y is the axis
-    world = body @ _rotation(quat).T + centre
+    world = body @ quat_matrix(quat).T + centre
     ax.plot_surface(world[..., 0], world[..., 1], world[..., 2], color="0.55", alpha=0.45, linewidth=0)
 
 
@@ -86,7 +78,7 @@ def snapshots(tr: Trajectory, scenario: Scenario, path: str | Path,
     return _save(fig, path)
 
 
-def cqi_history(tr: Trajectory, path: str | Path, limit: float = 2.5) -> Path:
+def cqi_history(tr: Trajectory, path: str | Path, limit: float) -> Path:
     """CQI and net–target COM distance over time, with phase events marked."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -122,7 +114,7 @@ def mu_tracks(tr: Trajectory, scenario: Scenario, path: str | Path) -> Path:
     return _save(fig, path)
 
 
-def animate(tr: Trajectory, scenario: Scenario, path: str | Path, fps: int = 10, every: int = 1) -> Path:
+def animate_mission(tr: Trajectory, scenario: Scenario, path: str | Path, fps: int = 10, every: int = 1) -> Path:
     """A GIF of the whole mission (one frame per ``every`` samples), view following the net."""
     plt = _plt()
     from matplotlib.animation import FuncAnimation, PillowWriter
@@ -146,6 +138,21 @@ def animate(tr: Trajectory, scenario: Scenario, path: str | Path, fps: int = 10,
     anim.save(str(path), writer=PillowWriter(fps=fps))
     plt.close(fig)
     return path
+
+
+def mission_figures(tr: Trajectory, scenario: Scenario, out_dir: str | Path, *, plot: bool = True,
+                    animate: bool = False) -> list[Path]:
+    """The figures of one recorded mission into ``out_dir``: ``snapshots.png``, ``cqi.png`` and
+    ``mu_tracks.png`` (``plot``), ``mission.gif`` (``animate``)."""
+    out = Path(out_dir)
+    paths = []
+    if plot:
+        paths.append(snapshots(tr, scenario, out / "snapshots.png"))
+        paths.append(cqi_history(tr, out / "cqi.png", scenario.capture_quality.max_settled_cqi))
+        paths.append(mu_tracks(tr, scenario, out / "mu_tracks.png"))
+    if animate:
+        paths.append(animate_mission(tr, scenario, out / "mission.gif", every=max(1, int(round(0.5 / tr.interval_s)))))
+    return paths
 
 
 def _save(fig, path: str | Path) -> Path:

@@ -26,7 +26,6 @@ again, so the log always matches the policy.
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from dataclasses import asdict, dataclass
@@ -36,14 +35,19 @@ from typing import Any, Callable
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from ...errors import OcnetInputError
-from ...runs import RunDir, append_jsonl, read_jsonl, write_json
-from .expert import ExpertOptions, expert_dataset, sample_params
+from ocnet.errors import OcnetInputError
+from ocnet.problems.targets import TRAIN, TargetDistribution
+from ocnet.runs import RunDir
+from ocnet.solvers.rl.expert import ExpertOptions, expert_dataset
 
 PAPER_EPISODES = 11_712
 PAPER_HOURS = 511.0
-TRAIN_SEED_STREAM = 1
-"""Training targets come from ``default_rng([seed, 1])``; held-out evaluation uses stream 2."""
+EPISODES = "episodes.jsonl"
+
+
+def command_of(options: "TrainOptions") -> str:
+    """The command a training run is recorded under."""
+    return "train --from-scratch" if options.from_scratch else "train"
 
 
 @dataclass
@@ -80,7 +84,7 @@ class TrainOptions:
             if not isinstance(v, int) or not lo <= v <= hi:
                 raise OcnetInputError(f"--{name.replace('_', '-')}", f"{v!r} is out of range; allowed [{lo}, {hi}]")
         if self.n_envs is not None and not 1 <= self.n_envs <= 256:
-            raise OcnetInputError("--n-envs", f"{self.n_envs!r} is out of range; allowed [1, 256]")
+            raise OcnetInputError("--workers", f"{self.n_envs!r} is out of range; allowed [1, 256]")
         if self.lr_schedule not in ("constant", "paper"):
             raise OcnetInputError("--lr-schedule", f"{self.lr_schedule!r} is not allowed; allowed constant, paper")
         for name, lo, hi in (("learning_rate", 1e-7, 1.0), ("bc_learning_rate", 1e-7, 1.0),
@@ -106,7 +110,7 @@ def paper_schedule(base: float | None = None) -> Callable[[float], float]:
 
 def _make_env(seed: int, rank: int, cache_dir: str | None):
     def thunk():
-        from .env import TetherNetEnv
+        from ocnet.solvers.rl.env import TetherNetEnv
 
         env = TetherNetEnv(1, cache_dir=cache_dir)
         env.reset(seed=seed * 1000 + rank)
@@ -176,7 +180,7 @@ class EpisodeLog(BaseCallback):
     def _on_step(self) -> bool:
         for info, r in zip(self.locals["infos"], self.locals["rewards"]):
             self.count += 1
-            append_jsonl(self.run.file("episodes.jsonl"), {
+            self.run.append(EPISODES, {
                 "episode": self.offset + self.count, "phase": "ppo", "reward": float(r),
                 "success": bool(info["success"]), "params": info["params"],
                 "fuel_per_mu_kg": info["outcome"]["fuel_per_mu_kg"], "actions": info["actions"]})
@@ -194,7 +198,7 @@ def _checkpoint(model, run: RunDir, episodes: int) -> None:
     tmp = run.file(".checkpoint.tmp.zip")
     model.save(tmp)
     os.replace(tmp, run.file("checkpoint.zip"))
-    write_json(run.file("checkpoint.json"), {"episodes": episodes, "num_timesteps": int(model.num_timesteps)})
+    run.write_json("checkpoint.json", {"episodes": episodes, "num_timesteps": int(model.num_timesteps)})
 
 
 def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: bool = False,
@@ -204,24 +208,14 @@ def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: b
 
     options = options or TrainOptions()
     options.check()
-    run = RunDir(out_dir)
-    config = {"options": asdict(options), "expert": asdict(ExpertOptions())}
-    episodes_log = run.file("episodes.jsonl")
-    if resume and run.file("manifest.json").exists():
-        old = json.loads(run.file("manifest.json").read_text())["config"]
-        if old != json.loads(json.dumps(config)):
-            raise OcnetInputError("--resume", f"the settings differ from the run in {run.path}")
-    elif episodes_log.exists() or run.file("expert.jsonl").exists():
-        raise OcnetInputError("--out", f"{run.path} already holds a run; pass --resume to continue it or choose another folder")
-    else:
-        run.write_manifest("train --from-scratch" if options.from_scratch else "train", config, options.seed)
+    settings = {"options": asdict(options), "expert": asdict(ExpertOptions())}
+    run = RunDir.open(out_dir, command_of(options), settings, resume=resume, seed=options.seed)
     t0 = time.perf_counter()
     n_envs = options.n_envs or os.cpu_count() or 1
     expert_flights, bc = 0, None
     if not options.from_scratch:
-        params = sample_params(options.expert_samples, [options.seed, TRAIN_SEED_STREAM])
-        records = [asdict(r) for r in expert_dataset(params, run.file("expert.jsonl"), ExpertOptions(workers=n_envs),
-                                                    progress=progress)]
+        params = TargetDistribution().sample(options.expert_samples, options.seed, TRAIN)
+        records = [asdict(r) for r in expert_dataset(params, run, ExpertOptions(workers=n_envs), progress=progress)]
         expert_flights = sum(r["tries"] for r in records)
     t_expert = time.perf_counter() - t0
     rollout = options.n_steps * n_envs
@@ -231,27 +225,24 @@ def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: b
     env = _vec_env(n_envs, options.seed, cache_dir)
     try:
         done = 0
-        if resume and run.file("checkpoint.zip").exists():
-            ck = json.loads(run.file("checkpoint.json").read_text())
+        if run.resumed and run.exists("checkpoint.zip"):
+            ck = run.read_json("checkpoint.json")
             model = PPO.load(run.file("checkpoint.zip"), env=env, device="cpu")
             done = int(ck["episodes"])
-            if run.file("pretrain.json").exists():
-                bc = json.loads(run.file("pretrain.json").read_text())
-            kept = [r for r in read_jsonl(episodes_log) if r["phase"] != "ppo" or r["episode"] <= done]
-            tmp = run.file(".episodes.tmp")
-            tmp.write_text("".join(json.dumps(r) + "\n" for r in kept))
-            os.replace(tmp, episodes_log)
+            if run.exists("pretrain.json"):
+                bc = run.read_json("pretrain.json")
+            # the episodes flown after the checkpoint trained nothing that was kept: fly them again
+            run.rewrite(EPISODES, [r for r in run.records(EPISODES) if r["phase"] != "ppo" or r["episode"] <= done])
         else:
-            if episodes_log.exists():
-                episodes_log.unlink()
             model = new_model(env, options, 0.0)
+            episodes = []
             if not options.from_scratch:
                 bc = pretrain(model, records, options)
-                write_json(run.file("pretrain.json"), bc)
-                for r in records:  # the expert's flights are episodes of the budget too
-                    append_jsonl(episodes_log, {"episode": None, "phase": "expert", "reward": r["reward"],
-                                                "success": r["success"], "params": r["params"],
-                                                "fuel_per_mu_kg": r["fuel_per_mu_kg"], "actions": r["actions"]})
+                run.write_json("pretrain.json", bc)
+                episodes = [{"episode": None, "phase": "expert", "reward": r["reward"], "success": r["success"],
+                             "params": r["params"], "fuel_per_mu_kg": r["fuel_per_mu_kg"], "actions": r["actions"]}
+                            for r in records]  # the expert's flights are episodes of the budget too
+            run.rewrite(EPISODES, episodes)  # a resume killed before the first checkpoint starts afresh
             _checkpoint(model, run, 0)
         remaining = ppo_budget - done
         t_ppo = time.perf_counter()
@@ -262,7 +253,7 @@ def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: b
         model.save(run.file("policy.zip"))
     finally:
         env.close()
-    eps = [r for r in read_jsonl(episodes_log)]
+    eps = run.records(EPISODES)
     result = {
         "mode": "from_scratch" if options.from_scratch else "distilled",
         "full_model_episodes": expert_flights + ppo_budget, "episodes": len(eps),
@@ -274,5 +265,5 @@ def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: b
         "policy": str(run.file("policy.zip")),
         "paper": {"episodes": PAPER_EPISODES, "hours": PAPER_HOURS},
     }
-    write_json(run.file("result.json"), result)
+    run.write_json("result.json", result)
     return result

@@ -1,13 +1,17 @@
 """The robustness study (SPEC §4): a policy, the fixed Case 1 optimum and the per-scenario IPOPT
-expert, side by side on the same held-out noisy scenarios.
+expert, side by side on the same held-out targets.
 
-Held-out targets are drawn from ``default_rng([seed, 2])`` (training uses stream 1, see
-:data:`~ocnet.solvers.rl.distil.TRAIN_SEED_STREAM`), so no evaluation target is a training one. Every
-finished mission is appended to ``evaluations.jsonl``; ``resume=True`` skips the ones already there.
+Held-out targets come from :class:`~ocnet.problems.targets.TargetDistribution` on the
+:data:`~ocnet.problems.targets.HELD_OUT` stream (training uses :data:`~ocnet.problems.targets.TRAIN`),
+so no evaluation target is a training one, and a fixed-action campaign with the same seed flies the
+same targets. Every finished mission is appended to ``evaluations.jsonl``; ``resume=True`` skips the
+ones already there, in a run directory whose manifest pins the policy (its SHA-256), the seed and
+the number of targets.
 """
 
 from __future__ import annotations
 
+import hashlib
 import statistics
 import time
 from pathlib import Path
@@ -15,12 +19,25 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ...problems.cases import case_study
-from ...runs import RunDir, append_jsonl, read_jsonl, write_json
-from .env import OBS_NAMES, observe, reward_of, scenario_for
-from .expert import ExpertOptions, expert_dataset, params_key, sample_params
+from ocnet.errors import OcnetInputError
+from ocnet.metrics import mission_reward
+from ocnet.problems.cases import case_study
+from ocnet.problems.targets import HELD_OUT, NAMES, TargetDistribution, observe, params_key, scenario_for
+from ocnet.runs import RunDir
+from ocnet.solvers.rl.expert import ExpertOptions, expert_dataset
+from ocnet.solvers.robustness import check_samples
 
-EVAL_SEED_STREAM = 2
+COMMAND = "evaluate --policy"
+LOG_NAME = "evaluations.jsonl"
+CONTENDERS = ("policy", "fixed_optimum", "expert")
+
+
+def file_sha256(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 class Policy:
@@ -30,8 +47,18 @@ class Policy:
         from stable_baselines3 import PPO
 
         self.path = Path(path)
-        self.model = PPO.load(self.path, device="cpu")
+        if not self.path.is_file():
+            raise OcnetInputError("--policy", f"{self.path} is not a file (a policy.zip written by ocnet train)")
+        try:
+            self.model = PPO.load(self.path, device="cpu")
+        except Exception as exc:  # noqa: BLE001 - SB3 raises whatever its zip reader or torch raises
+            raise OcnetInputError("--policy", f"{self.path} is not a PPO policy written by ocnet train "
+                                              f"({type(exc).__name__})") from None
         self.case = case_study(1)
+        if self.model.observation_space.shape != (len(NAMES),) or self.model.action_space.shape != (self.case.dim,):
+            raise OcnetInputError("--policy", f"{self.path} observes {self.model.observation_space.shape} and acts "
+                                              f"{self.model.action_space.shape}; a Case 1 policy needs ({len(NAMES)},) "
+                                              f"and ({self.case.dim},)")
 
     def action(self, observation: np.ndarray) -> np.ndarray:
         a, _ = self.model.predict(observation, deterministic=True)
@@ -43,7 +70,7 @@ class Policy:
 
     def inference_ms(self, repeats: int = 2000) -> float:
         """Median wall time of one decision (observation in, action out), ms."""
-        obs = observe({n: 0.0 for n in OBS_NAMES} | {"z_position_m": -50.0})
+        obs = observe({n: 0.0 for n in NAMES} | {"z_position_m": -50.0})
         for _ in range(50):
             self.action(obs)
         times = []
@@ -55,7 +82,7 @@ class Policy:
 
 
 def held_out_params(samples: int, seed: int) -> list[dict[str, float]]:
-    return sample_params(samples, [seed, EVAL_SEED_STREAM])
+    return TargetDistribution().sample(samples, seed, HELD_OUT)
 
 
 def _summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
@@ -73,25 +100,27 @@ def compare(policy_path: str | Path, out_dir: str | Path, samples: int = 50, see
             workers: int | None = None, resume: bool = False, fixed_actions=None,
             progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
     """Fly the policy, the fixed optimum and the expert on ``samples`` held-out targets."""
-    from ...problems import case1_optimum_actions
-    from ...sim.batch import iter_simulate
+    from ocnet.problems import case1_optimum_actions
+    from ocnet.sim.batch import iter_simulate
 
-    run = RunDir(out_dir)
-    log = run.file("evaluations.jsonl")
-    done = {(r["who"], r["key"]): r for r in read_jsonl(log)} if (resume and log.exists()) else {}
-    if not resume and log.exists():
-        log.unlink()
+    check_samples(samples)
+    policy = Policy(policy_path)  # refused before anything is written
+    fixed = fixed_actions or case1_optimum_actions()
     case = case_study(1)
     params = held_out_params(samples, seed)
-    policy = Policy(policy_path)
-    fixed = fixed_actions or case1_optimum_actions()
+    settings = {"policy_sha256": file_sha256(policy_path), "samples": samples, "seed": seed,
+                "fixed_actions": fixed.to_dict(), "targets": TargetDistribution().describe(),
+                "scenario": case.scenario.to_dict()}
+    run = RunDir.open(out_dir, COMMAND, settings, resume=resume, seed=seed,
+                      details={"policy_path": str(policy_path), "workers": workers}, scenario=case.scenario)
+    done = {(r["who"], r["key"]): r for r in run.records(LOG_NAME)}
     jobs, meta = [], []
     for p in params:
         for who, actions in (("policy", policy.actions(p)), ("fixed_optimum", fixed)):
             if (who, params_key(p)) not in done:
                 jobs.append((scenario_for(case.scenario, p), actions))
                 meta.append((who, p, actions))
-    total = 3 * len(params)
+    total = len(CONTENDERS) * len(params)
     count = [len(done)]
 
     def tick():
@@ -104,28 +133,28 @@ def compare(policy_path: str | Path, out_dir: str | Path, samples: int = 50, see
         rec = {"who": who, "key": params_key(p), "params": p, "actions": actions.to_dict()}
         if hasattr(res, "success"):
             rec.update(success=bool(res.success), fuel_per_mu_kg=res.fuel_per_mu_kg,
-                       reward=reward_of(res, actions, scenario_for(case.scenario, p)),
+                       reward=mission_reward(res, actions, scenario_for(case.scenario, p)),
                        cqi_settled=res.cqi_settled if np.isfinite(res.cqi_settled) else None,
                        locked_pairs=res.locked_pairs)
         else:
             rec.update(success=False, fuel_per_mu_kg=None, reward=None, error=res.to_dict())
-        append_jsonl(log, rec)
+        run.append(LOG_NAME, rec)
         done[(who, rec["key"])] = rec
         tick()
     # the expert: IPOPT per target (cached in expert.jsonl), each answer flown on the full model
-    experts = expert_dataset(params, run.file("expert.jsonl"), ExpertOptions(refine=False, workers=workers))
+    experts = expert_dataset(params, run, ExpertOptions(refine=False, workers=workers))
     for p, e in zip(params, experts):
         if ("expert", params_key(p)) not in done:
             rec = {"who": "expert", "key": params_key(p), "params": p, "actions": e.actions, "success": e.success,
                    "fuel_per_mu_kg": e.fuel_per_mu_kg, "reward": e.reward, "cqi_settled": e.cqi_settled,
                    "locked_pairs": e.locked_pairs, "ipopt_status": e.ipopt_status}
-            append_jsonl(log, rec)
+            run.append(LOG_NAME, rec)
             done[("expert", rec["key"])] = rec
             tick()
     out: dict[str, Any] = {"samples": samples, "seed": seed, "policy_path": str(policy_path),
                            "fixed_actions": fixed.to_dict()}
-    for who in ("policy", "fixed_optimum", "expert"):
+    for who in CONTENDERS:
         out[who] = _summary([done[(who, params_key(p))] for p in params])
     out["policy"]["inference_ms"] = policy.inference_ms()
-    write_json(run.file("result.json"), out)
+    run.write_json("result.json", out)
     return out

@@ -19,14 +19,17 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable
 
 import numpy as np
 
-from ...problems.cases import case_study
-from ...runs import append_jsonl, read_jsonl
-from .env import OBS_NAMES, action_of, nominal_params, observe, reward_of, scenario_for
+from ocnet.metrics import mission_reward
+from ocnet.problems.cases import case_study
+from ocnet.problems.targets import observe, params_key, scenario_for
+from ocnet.runs import RunDir
+from ocnet.solvers.rl.env import action_of
+
+EXPERT_LOG = "expert.jsonl"
 
 DEFAULT_VARIANTS: tuple[dict[str, float], ...] = (
     {"speed_margin_m_s": 0.25},
@@ -73,15 +76,11 @@ class ExpertRecord:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def params_key(params: dict[str, float]) -> str:
-    return json.dumps([round(float(params[n]), 9) for n in OBS_NAMES])
-
-
 _PROBLEMS: dict[tuple, Any] = {}
 
 
 def _problem(case_no: int, variant: dict[str, float]):
-    from ..ipopt import IpoptOptions, ReducedProblem
+    from ocnet.solvers.ipopt import IpoptOptions, ReducedProblem
 
     key = (case_no, json.dumps(variant, sort_keys=True))
     if key not in _PROBLEMS:
@@ -104,8 +103,8 @@ def solve_variant(case_no: int, variant: dict[str, float], target_m):
 
 def solve_one(params: dict[str, float], options: ExpertOptions) -> ExpertRecord:
     """The expert's answer for one target (see the module docstring)."""
-    from ...sim.cache import default_cache_dir, process_cache
-    from ...sim.mission import simulate
+    from ocnet.sim.cache import default_cache_dir, process_cache
+    from ocnet.sim.mission import simulate
 
     case = case_study(options.case)
     scenario = scenario_for(case.scenario, params)
@@ -120,7 +119,7 @@ def solve_one(params: dict[str, float], options: ExpertOptions) -> ExpertRecord:
             continue
         tries += 1
         outcome = simulate(scenario, res.actions, deployment_cache=cache)
-        reward = reward_of(outcome, res.actions, scenario)
+        reward = mission_reward(outcome, res.actions, scenario)
         if best is None or reward > best[0]:
             best = (reward, k, res, outcome)
         if outcome.success or not options.refine:
@@ -141,44 +140,28 @@ def _work(args):
     return solve_one(params, options)
 
 
-def sample_params(n: int, seed: int, vary: Sequence[str] = ("z_position_m",)) -> list[dict[str, float]]:
-    """``n`` targets drawn like :class:`~ocnet.solvers.rl.env.TetherNetEnv` draws them, from ``seed``."""
-    from .env import OBSERVATION
-
-    rng = np.random.default_rng(seed)
-    out = []
-    for _ in range(n):
-        p = nominal_params()
-        for name, c, h, _ in OBSERVATION:
-            if name in vary:
-                p[name] = float(c + h * rng.uniform(-1.0, 1.0))
-        out.append(p)
-    return out
-
-
-def expert_dataset(params: Iterable[dict[str, float]], path: str | Path, options: ExpertOptions | None = None,
-                   progress: Callable[[int, int], None] | None = None) -> list[ExpertRecord]:
-    """Expert records for ``params``, read from ``path`` where already there, the rest computed in
-    parallel and appended as each finishes."""
+def expert_dataset(params: Iterable[dict[str, float]], run: RunDir, options: ExpertOptions | None = None,
+                   progress: Callable[[int, int], None] | None = None, log: str = EXPERT_LOG) -> list[ExpertRecord]:
+    """Expert records for ``params``, read from the run's log ``log`` where already there, the rest
+    computed in parallel and appended as each finishes."""
     import multiprocessing as mp
 
     options = options or ExpertOptions()
-    path = Path(path)
     params = list(params)
-    done = {r["key"]: r for r in read_jsonl(path)} if path.exists() else {}
+    done = {r["key"]: r for r in run.records(log)}
     todo = [p for p in params if params_key(p) not in done]
     workers = options.workers or os.cpu_count() or 1
     if progress is not None:
         progress(len(params) - len(todo), len(params))
     if todo:
-        from ...sim.mission import ensure_compiled
+        from ocnet.sim.mission import ensure_compiled
 
         ensure_compiled()  # compile before forking so the workers share it
         ctx = mp.get_context("fork")
         with ctx.Pool(workers) as pool:
             for rec in pool.imap_unordered(_work, [(p, options) for p in todo]):
                 d = asdict(rec)
-                append_jsonl(path, d)
+                run.append(log, d)
                 done[rec.key] = d
                 if progress is not None:
                     progress(sum(1 for p in params if params_key(p) in done), len(params))

@@ -1,0 +1,5 @@
+"""``python -m ocnet.cli``."""
+
+from ocnet.cli import main
+
+raise SystemExit(main())

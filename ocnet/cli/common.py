@@ -1,0 +1,163 @@
+"""What every command shares: the parser that refuses in one line, number types, the flag groups,
+turning flags into a scenario and actions, default run folders and progress bars.
+
+Start-up stays light: only the standard library is imported here; each command imports what it
+needs when it runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+EXIT_OK = 0
+EXIT_UNVERIFIED = 1
+EXIT_BAD_INPUT = 2
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with a one-line error message and exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        sys.stderr.write(f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
+def number(text: str) -> float:
+    """A float, keeping 'nan'/'inf' so that validation can refuse them by field name."""
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+
+
+def _integer(text: str, lo: int, hi: int) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not lo <= v <= hi:
+        raise argparse.ArgumentTypeError(f"{v} is out of range; allowed [{lo}, {hi}]")
+    return v
+
+
+def seed(text: str) -> int:
+    """A seed: an integer in [0, 2**32 - 1]."""
+    return _integer(text, 0, 2**32 - 1)
+
+
+def workers(text: str) -> int:
+    """A number of worker processes: an integer in [1, 1024]."""
+    return _integer(text, 1, 1024)
+
+
+def add_run_flags(p: argparse.ArgumentParser, default_out: str, what: str) -> None:
+    """Flags of a long, resumable run: where it writes, resuming it, parallelism and output."""
+    p.add_argument("--out", type=Path, metavar="DIR",
+                   help=f"run directory (default {default_out}); it must be new or empty unless --resume")
+    p.add_argument("--resume", action="store_true",
+                   help=f"continue {what} in --out, made by this command with the same settings: finished "
+                        "missions are neither repeated nor lost")
+    p.add_argument("--workers", type=workers, metavar="N", help="missions flown at once, 1 ... 1024 (default: all cores)")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+def add_action_flags(p: argparse.ArgumentParser) -> None:
+    act = p.add_argument_group("actions (degrees, kg, N); any flag left out comes from the known-good capture")
+    act.add_argument("--psi", nargs=4, type=number, metavar=("P1", "P2", "P3", "P4"),
+                     help="in-plane thrust angle of MU 1..4, degrees from +X in the X-Y plane "
+                          "(MU 1 at the (+X,+Y) corner, then counter-clockwise seen from +Z); allowed [-360, 360]")
+    act.add_argument("--theta", type=number, metavar="T",
+                     help="thrust angle from the deployment axis -Z, shared by all MUs, degrees; allowed [0, 180]")
+    act.add_argument("--m0", type=number, metavar="KG",
+                     help="initial (wet) mass of each MU in kg; must exceed the dry mass (default 2.5)")
+    act.add_argument("--thrust", type=number, metavar="N", help="thrust magnitude per MU in N; allowed (0, 1000] (default 8.9)")
+
+
+def add_scenario_flags(p: argparse.ArgumentParser, z_offset: bool = True) -> None:
+    scn = p.add_argument_group("scenario")
+    scn.add_argument("--scenario", type=Path, metavar="FILE",
+                     help="a complete scenario TOML file (default: the built-in problems/scenarios/default.toml)")
+    if z_offset:
+        scn.add_argument("--z-offset", type=number, metavar="M",
+                         help="target Z deviation from its nominal position in m (the noise of the learning task, "
+                              "-5 ... +5 m there); overrides the scenario's target.z_offset_m")
+    scn.add_argument("--integrator", choices=("fast", "reference"),
+                     help="fast: XPBD at mission.fast_time_step_s (1 ms); reference: explicit Kelvin-Voigt at "
+                          "mission.reference_time_step_s (1e-4 s), the ground truth; default: the scenario's (fast)")
+
+
+def has_action_flags(args: argparse.Namespace) -> bool:
+    return any(getattr(args, f, None) is not None for f in ("psi", "theta", "m0", "thrust"))
+
+
+def resolve_scenario(args: argparse.Namespace):
+    """The scenario from ``--scenario``, ``--z-offset`` and ``--integrator`` (validated)."""
+    from ocnet.problems import default_scenario
+    from ocnet.scenario import Scenario
+
+    scenario = Scenario.load(args.scenario) if args.scenario else default_scenario()
+    changes = {}
+    if getattr(args, "z_offset", None) is not None:
+        changes["target"] = {"z_offset_m": args.z_offset}
+    if args.integrator is not None:
+        changes["mission"] = {"integrator": args.integrator}
+    return scenario.with_changes(**changes) if changes else scenario
+
+
+def resolve_actions(args: argparse.Namespace, scenario):
+    """Actions from the action flags, each missing one from the known-good capture (validated)."""
+    from ocnet.actions import Actions
+    from ocnet.problems import known_good_actions
+
+    base = known_good_actions()
+    actions = Actions(
+        psi_deg=tuple(args.psi) if args.psi is not None else base.psi_deg,
+        theta_deg=args.theta if args.theta is not None else base.theta_deg,
+        m0_kg=args.m0 if args.m0 is not None else base.m0_kg,
+        thrust_n=args.thrust if args.thrust is not None else base.thrust_n,
+    )
+    actions.check_for(scenario.mu.dry_mass_kg)
+    return actions
+
+
+def default_out(prefix: str, args: argparse.Namespace) -> Path:
+    """``--out``, or ``runs/<prefix><UTC time>`` for a new run (a resume needs ``--out``)."""
+    from ocnet.errors import OcnetInputError
+
+    if args.out is not None:
+        return args.out
+    if getattr(args, "resume", False):
+        raise OcnetInputError("--resume", "needs --out DIR, the run to continue")
+    from datetime import datetime, timezone
+
+    return Path("runs") / (prefix + datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ"))
+
+
+def progress_bar(args: argparse.Namespace, total: int, desc: str, unit: str):
+    """A tqdm bar on stderr (None when quiet, --json or not a terminal) and its ``progress(done, total,
+    *extra)`` callback (``extra``: a best value shown beside the bar)."""
+    if args.no_progress or args.json or not sys.stderr.isatty():
+        return None, None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit=unit, desc=desc, file=sys.stderr)
+
+    def progress(done: int, total: int, *extra) -> None:
+        bar.total = total
+        bar.n = done
+        if extra:
+            best = extra[0]
+            bar.set_postfix_str("best feasible " + (f"{best:.4f} kg" if best is not None else "-"), refresh=False)
+        bar.refresh()
+
+    return bar, progress
+
+
+def actions_text(a: dict) -> str:
+    """One line of actions from their JSON form (``psi``/``theta``/``m0``/``thrust`` or ``*_deg``/``*_kg``)."""
+    psi = a.get("psi", a.get("psi_deg"))
+    return (f"psi = ({', '.join(f'{p:.1f}' for p in psi)}) deg, theta = {a.get('theta', a.get('theta_deg')):.1f} deg, "
+            f"m0 = {a.get('m0', a.get('m0_kg')):.3f} kg, F = {a.get('thrust', a.get('thrust_n')):.2f} N")

@@ -1,0 +1,123 @@
+"""``ocnet evaluate``: the robustness test — a policy against the fixed optimum and the expert, or
+one fixed action — on held-out targets."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from . import common
+
+
+def add_parser(sub) -> None:
+    ev = sub.add_parser(
+        "evaluate",
+        help="robustness test: a policy (or one fixed action) against many targets with Z noise",
+        description=(
+            "The paper's robustness test on --samples held-out targets whose Z position gets U(-5, +5) m noise "
+            "drawn from --seed (the held-out seed stream: the same targets in both modes, never a training one). "
+            "Without action flags it compares, on the same targets, a PPO policy (--policy, default the one "
+            "shipped with ocnet), the fixed Case 1 optimum and the per-target IPOPT expert: success rate, fuel "
+            "and the policy's inference time. With action flags (--psi/--theta/--m0/--thrust) it flies that one "
+            "fixed action instead. Each finished mission is appended to DIR/evaluations.jsonl at once; a killed "
+            "campaign continues with --resume. Writes result.json (policy) or summary.json (fixed action) and "
+            "the distribution figures."
+        ),
+    )
+    ev.add_argument("--policy", type=Path, metavar="PATH",
+                    help="a trained policy (policy.zip from ocnet train); default: the shipped "
+                         "ocnet/problems/policies/ppo_case1.zip")
+    common.add_action_flags(ev)
+    common.add_scenario_flags(ev, z_offset=False)
+    ev.add_argument("--samples", type=int, default=50, metavar="N", help="number of held-out targets, 1 ... 100000 (default 50)")
+    ev.add_argument("--seed", type=common.seed, default=0, metavar="S", help="seed of the target draws, >= 0 (default 0)")
+    ev.add_argument("--z-range", type=common.number, nargs=2, default=None, metavar=("MIN", "MAX"),
+                    help="fixed action only: range of the target's Z offset from its nominal position in m "
+                         "(default -5 5)")
+    common.add_run_flags(ev, "runs/evaluate-<UTC time>", "the campaign")
+    ev.add_argument("--scheduler", metavar="ADDR", help="fixed action only: run on this Dask distributed scheduler, "
+                                                        "e.g. tcp://host:8786")
+    ev.add_argument("--no-plot", action="store_true", help="skip the figures")
+    ev.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ocnet.errors import OcnetInputError
+
+    fixed = common.has_action_flags(args)
+    if args.policy is not None and fixed:
+        raise OcnetInputError("--policy", "evaluates a policy; leave out the action flags (they fly one fixed action)")
+    return _fixed(args) if fixed else _policy(args)
+
+
+def _fixed(args: argparse.Namespace) -> int:
+    from ocnet.problems.targets import TargetDistribution
+    from ocnet.solvers.robustness import check_samples, robustness_campaign
+
+    scenario = common.resolve_scenario(args)
+    actions = common.resolve_actions(args, scenario)
+    check_samples(args.samples)
+    ranges = {"z_position_m": tuple(args.z_range)} if args.z_range is not None else {}
+    distribution = TargetDistribution(ranges=ranges)
+    out_dir = common.default_out("evaluate-", args)
+    bar, progress = common.progress_bar(args, args.samples, "evaluating", "mission")
+    res = robustness_campaign(actions, samples=args.samples, seed=args.seed, scenario=scenario,
+                              distribution=distribution, out_dir=out_dir, resume=args.resume, workers=args.workers,
+                              scheduler=args.scheduler, progress=progress)
+    if bar is not None:
+        bar.close()
+    if not args.no_plot:
+        from ocnet.viz.campaign import campaign_figures
+
+        campaign_figures(res.records, res.out_dir, scenario.capture_quality.max_settled_cqi)
+    summary = {**res.summary, "run_dir": str(res.out_dir)}
+    if args.json:
+        print(json.dumps(summary))
+        return common.EXIT_OK
+    s = res.summary
+    lo, hi = distribution.offset_range("z_position_m")
+    print(f"ocnet evaluate: {s['samples']} held-out targets, Z offset U({lo:g}, {hi:g}) m, seed {args.seed}")
+    print(f"  captures            {s['successes']} / {s['samples']}  ({100 * s['success_rate']:.0f} %)")
+    fuel = s["mean_fuel_per_mu_kg"]
+    print(f"  mean fuel per MU    {fuel:.4f} kg" if fuel is not None else "  mean fuel per MU    -")
+    print(f"  diverged / errors   {s['diverged']} / {s['errors']}")
+    print(f"  campaign wall time  {s['campaign_wall_time_s']:.1f} s ({s['resumed_from']} from an earlier run)")
+    print(f"  run directory       {res.out_dir}")
+    return common.EXIT_OK
+
+
+def _policy(args: argparse.Namespace) -> int:
+    from ocnet.errors import OcnetInputError
+    from ocnet.problems import SHIPPED_POLICY_PATH
+
+    if args.z_range is not None or args.scenario or args.integrator or args.scheduler:
+        raise OcnetInputError("--policy", "the policy study runs on the default scenario with the paper's Z noise; "
+                                          "--z-range/--scenario/--integrator/--scheduler apply to fixed actions")
+    path = args.policy or SHIPPED_POLICY_PATH
+    out_dir = common.default_out("evaluate-policy-", args)
+    from ocnet.solvers.rl.evaluate import CONTENDERS, compare
+
+    bar, progress = common.progress_bar(args, len(CONTENDERS) * max(args.samples, 0), "evaluating", "mission")
+    res = compare(path, out_dir, samples=args.samples, seed=args.seed, workers=args.workers, resume=args.resume,
+                  progress=progress)
+    if bar is not None:
+        bar.close()
+    if not args.no_plot:
+        from ocnet.viz.learning import distribution_figures
+
+        distribution_figures(res, out_dir)
+    res["run_dir"] = str(out_dir)
+    if args.json:
+        print(json.dumps(res))
+        return common.EXIT_OK
+    print(f"ocnet evaluate: {args.samples} held-out targets, Z position U(-55, -45) m, seed {args.seed}; policy {path}")
+    print(f"  {'':22} {'captures':>10} {'success':>8} {'mean fuel':>11} {'mean reward':>12}")
+    for key, label in (("policy", "PPO policy"), ("fixed_optimum", "fixed Case 1 optimum"), ("expert", "IPOPT expert")):
+        r = res[key]
+        fuel = f"{r['mean_fuel_per_mu_kg']:.4f} kg" if r["mean_fuel_per_mu_kg"] is not None else "-"
+        print(f"  {label:22} {r['captures']:>5} / {r['samples']:<3} {100 * r['success_rate']:>6.0f} % {fuel:>11} "
+              f"{r['mean_reward']:>12.2f}")
+    print(f"  policy inference     {res['policy']['inference_ms']:.3f} ms per decision (paper: 41 ms)")
+    print(f"  run directory        {out_dir}")
+    return common.EXIT_OK

@@ -1,0 +1,71 @@
+"""``ocnet train``: distil a PPO policy from the IPOPT expert and fine-tune it on the full model."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from . import common
+
+
+def add_parser(sub) -> None:
+    tr = sub.add_parser(
+        "train",
+        help="distil a PPO policy from the IPOPT expert and fine-tune it on the full model",
+        description=(
+            "Train the paper's policy (PPO, MLP 2 x 64) for Case 1 (the four psi angles and theta) against targets "
+            "with Z noise U(-5, +5) m: the reduced-order IPOPT expert solves --expert-samples targets (each flown "
+            "on the full model), PPO's actor mean is pretrained on its captures and its critic on its rewards, "
+            "then PPO fine-tunes on the full model with one environment per core until --budget full-model "
+            "episodes (expert flights included) are spent. --from-scratch trains the same PPO with no expert, "
+            "the baseline. Every episode is appended to DIR/episodes.jsonl; the model is checkpointed after each "
+            "PPO update and --resume continues a killed run. Writes DIR/policy.zip, result.json and rewards.png."
+        ),
+    )
+    tr.add_argument("--budget", type=int, default=3000, metavar="EPISODES",
+                    help="full-model episodes in all, expert flights included (default 3000; the paper: 11712)")
+    tr.add_argument("--from-scratch", action="store_true", help="no expert: plain PPO, the baseline")
+    tr.add_argument("--expert-samples", type=int, default=128, metavar="N",
+                    help="targets the IPOPT expert solves (default 128)")
+    tr.add_argument("--lr-schedule", choices=("constant", "paper"), default="constant",
+                    help="constant (--learning-rate) or paper (1e-4, then 1e-3, then 5e-4, over the paper's "
+                         "1600/8000/2112 episode fractions)")
+    tr.add_argument("--learning-rate", type=common.number, default=1e-4, metavar="LR",
+                    help="PPO's learning rate, [1e-7, 1] (default 1e-4)")
+    tr.add_argument("--n-steps", type=int, default=32, metavar="N",
+                    help="episodes per environment per PPO update (default 32; with 2 cores: 64 per update)")
+    tr.add_argument("--seed", type=common.seed, default=0, metavar="S",
+                    help="seed of the training targets and PPO, >= 0 (default 0)")
+    common.add_run_flags(tr, "runs/train-<UTC time>", "the training")
+    tr.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ocnet.solvers.rl.distil import TrainOptions, train
+
+    opts = TrainOptions(budget=args.budget, from_scratch=args.from_scratch, expert_samples=args.expert_samples,
+                        seed=args.seed, n_envs=args.workers, lr_schedule=args.lr_schedule,
+                        learning_rate=args.learning_rate, n_steps=args.n_steps)
+    opts.check()
+    out_dir = common.default_out("train-", args)
+    bar, progress = common.progress_bar(args, args.budget, "training", "episode")
+    res = train(out_dir, opts, resume=args.resume, progress=progress)
+    if bar is not None:
+        bar.close()
+    from ocnet.files import read_jsonl
+    from ocnet.viz.learning import reward_curves
+
+    reward_curves({res["mode"]: read_jsonl(out_dir / "episodes.jsonl")}, out_dir / "rewards.png")
+    res["run_dir"] = str(out_dir)
+    if args.json:
+        print(json.dumps(res))
+        return common.EXIT_OK
+    print(f"ocnet train: {res['mode']} PPO, {res['full_model_episodes']} full-model episodes ({res['expert_flights']} expert "
+          f"flights) in {res['wall_time_s'] / 60:.1f} min (paper: 11712 episodes, 511 h)")
+    if res["pretrain"]:
+        print(f"  behaviour cloning: {res['pretrain']['cloned_samples']} expert captures, actor MSE "
+              f"{res['pretrain']['actor_mse']:.4f}")
+    print(f"  last 256 episodes: {100 * res['success_rate_last_256']:.0f} % captures, mean reward "
+          f"{res['mean_reward_last_256']:.2f}")
+    print(f"  policy {res['policy']}; evaluate it with: ocnet evaluate --policy {res['policy']}")
+    return common.EXIT_OK

@@ -1,0 +1,55 @@
+"""The contract between the model and the integrators: where each scalar lives in the flat vectors.
+
+The kernels see only flat numpy arrays and scalars. Constant scalars travel in one float64 vector
+``p`` whose layout is given by the ``P_*`` indices; the mutable scalars of the state (step count,
+tether payout, burn time, deepest penetration) travel in ``st`` (``S_*``). Point bodies are laid out
+as ``[net nodes | 4 MUs | chaser]``. Both :mod:`ocnet.model.system` (which fills them) and
+:mod:`ocnet.sim` (which integrates them) import this module and nothing else of each other.
+"""
+
+from __future__ import annotations
+
+# ---------------------------------------------------------------- constant parameters, p[P_*]
+P_DT = 0
+P_N_NET = 1  # number of net nodes; MUs follow, then the chaser
+P_CENTRE = 2  # centre node index (tether end)
+P_CHASER = 3  # chaser body index
+P_TETHER_EA = 4  # N
+P_TETHER_ZETA = 5
+P_WINCH_OFFSET_Z = 6  # winch attachment, chaser-relative Z (m)
+P_TARGET_MASS = 7
+P_TARGET_RADIUS = 8
+P_TARGET_HALF_LENGTH = 9
+P_CONTACT_OMEGA = 10
+P_CONTACT_ZETA = 11
+P_MU_FRICTION = 12
+P_SLIP_SPEED = 13
+P_THRUST = 14  # N: the largest thrust magnitude per MU (F)
+P_PROP_RATE = 15  # kg/s per MU at full thrust F
+P_M0 = 16  # dynamic mass of an MU at ignition (wet mass + half its corner thread)
+P_M_DRY = 17  # the same at the dry mass: the floor of the dynamic mass
+P_CLOSE_FORCE = 18
+P_LOCK_DIST = 19
+P_LOCK_EA = 20  # axial stiffness x area of a locked closing link
+P_LOCK_ZETA = 21
+P_CLOSING_DIST = 22
+P_MAX_SPEED = 23
+P_TARGET_BOUND = 24  # bounding-sphere radius of the target for the broad phase (m)
+P_MAX_RADIUS = 25  # largest contact radius of any body
+P_SIZE = 26
+
+# ---------------------------------------------------------------- mutable scalars, st[S_*]
+S_STEP = 0  # integer step count since t = 0 (stored as float)
+S_PAYOUT = 1  # paid-out tether rest length (m)
+S_BURN = 2  # time the thrusters have been on (s)
+S_MAX_PEN = 3  # deepest contact penetration so far (m)
+S_MU_BURN = 4  # S_MU_BURN + k: MU k's full-thrust-equivalent burn time, ∫|f_k|/F dt (s)
+S_SIZE = 8
+
+# ---------------------------------------------------------------- kernel return codes
+RUNNING = 0
+CLOSING_DISTANCE_REACHED = 1
+DIVERGED = 2
+
+DIVERGENCE_CHECK_EVERY = 50
+"""Steps between two divergence checks, counted from t = 0 (so chunking never moves a check)."""

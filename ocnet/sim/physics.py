@@ -1,0 +1,243 @@
+"""Physics both integrators share, as compiled helpers inlined into each kernel (numba).
+
+Only the time integration differs between :mod:`ocnet.sim.reference` and :mod:`ocnet.sim.xpbd`; the
+geometry and the rules of the model are written once, here: the target's attitude and Euler's
+equations, the capped-cylinder contact geometry, the tether's geometry and locked law, the closing
+pairs and their locks, the thrusters and their propellant, and the divergence and closing-distance
+checks. Each helper keeps the exact arithmetic of the kernel it came from, so moving it here changed
+no result by a single bit (a test compares missions with ones recorded before the move).
+
+numba's on-disk cache does not notice a change to an inlined helper in another module: after
+editing this file, delete ``ocnet/sim/__pycache__`` (a fresh checkout has none).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..model.layout import (
+    DIVERGENCE_CHECK_EVERY,
+    P_CLOSING_DIST,
+    P_LOCK_DIST,
+    P_LOCK_EA,
+    P_LOCK_ZETA,
+    P_M0,
+    P_M_DRY,
+    P_PROP_RATE,
+    P_TETHER_EA,
+    P_TETHER_ZETA,
+    P_THRUST,
+    S_BURN,
+    S_MU_BURN,
+    S_PAYOUT,
+    S_STEP,
+)
+
+
+# ---------------------------------------------------------------- the target's rigid-body motion
+@njit(cache=True, inline="always")
+def quat_to_matrix(q, R) -> None:
+    """Rotation matrix of unit quaternion ``q = (w, x, y, z)`` into ``R`` (body -> world)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    R[0, 0] = 1 - 2 * (y * y + z * z)
+    R[0, 1] = 2 * (x * y - w * z)
+    R[0, 2] = 2 * (x * z + w * y)
+    R[1, 0] = 2 * (x * y + w * z)
+    R[1, 1] = 1 - 2 * (x * x + z * z)
+    R[1, 2] = 2 * (y * z - w * x)
+    R[2, 0] = 2 * (x * z - w * y)
+    R[2, 1] = 2 * (y * z + w * x)
+    R[2, 2] = 1 - 2 * (x * x + y * y)
+
+
+@njit(cache=True, inline="always")
+def world_rate(R, w_body, w_world) -> None:
+    """The body-frame angular velocity ``w_body`` expressed in the world frame."""
+    for a in range(3):
+        w_world[a] = R[a, 0] * w_body[0] + R[a, 1] * w_body[1] + R[a, 2] * w_body[2]
+
+
+@njit(cache=True, inline="always")
+def advance_attitude(tq, tw, dt) -> None:
+    """One explicit step of q̇ = ½ q ⊗ (0, ω_body), then renormalise."""
+    qw, qx, qy, qz = tq[0], tq[1], tq[2], tq[3]
+    h = 0.5 * dt
+    tq[0] = qw + h * (-qx * tw[0] - qy * tw[1] - qz * tw[2])
+    tq[1] = qx + h * (qw * tw[0] + qy * tw[2] - qz * tw[1])
+    tq[2] = qy + h * (qw * tw[1] + qz * tw[0] - qx * tw[2])
+    tq[3] = qz + h * (qw * tw[2] + qx * tw[1] - qy * tw[0])
+    qn = math.sqrt(tq[0] * tq[0] + tq[1] * tq[1] + tq[2] * tq[2] + tq[3] * tq[3])
+    for a in range(4):
+        tq[a] /= qn
+
+
+@njit(cache=True, inline="always")
+def euler_update(tw, R, ang, inertia, a, b) -> None:
+    """Euler's equations about the principal axes: ``ω += a·(τ_body − b·(I_k − I_j) ω_j ω_k) / I_i``.
+
+    ``ang`` is a world-frame torque (then ``a = dt``, ``b = 1``) or angular impulse (``a = 1``,
+    ``b = dt``), turned into the body frame by ``R``; the gyroscopic term uses ω before the update."""
+    tb0 = R[0, 0] * ang[0] + R[1, 0] * ang[1] + R[2, 0] * ang[2]
+    tb1 = R[0, 1] * ang[0] + R[1, 1] * ang[1] + R[2, 1] * ang[2]
+    tb2 = R[0, 2] * ang[0] + R[1, 2] * ang[1] + R[2, 2] * ang[2]
+    I0, I1, I2 = inertia[0], inertia[1], inertia[2]
+    w0, w1, w2 = tw[0], tw[1], tw[2]
+    tw[0] += a * (tb0 - b * (I2 - I1) * w1 * w2) / I0
+    tw[1] += a * (tb1 - b * (I0 - I2) * w2 * w0) / I1
+    tw[2] += a * (tb2 - b * (I1 - I0) * w0 * w1) / I2
+
+
+# ---------------------------------------------------------------- contact geometry
+@njit(cache=True, inline="always")
+def cylinder_distance(lx: float, ly: float, lz: float, Rc: float, H: float):
+    """Signed distance from a body-frame point to a capped cylinder (axis y, radius Rc, half-length H)
+    and the outward unit normal of the nearest surface point: ``(dist, nx, ny, nz)``."""
+    rho = math.sqrt(lx * lx + lz * lz)
+    d_r = rho - Rc
+    d_a = abs(ly) - H
+    sa = 1.0 if ly >= 0.0 else -1.0
+    if rho > 1e-12:
+        ux = lx / rho
+        uz = lz / rho
+    else:
+        ux = 1.0
+        uz = 0.0
+    if d_r <= 0.0 and d_a <= 0.0:  # inside the solid: out through the nearer face
+        if d_r > d_a:
+            return d_r, ux, 0.0, uz
+        return d_a, 0.0, sa, 0.0
+    if d_a <= 0.0:  # beside the curved surface
+        return d_r, ux, 0.0, uz
+    if d_r <= 0.0:  # beyond an end cap
+        return d_a, 0.0, sa, 0.0
+    dist = math.sqrt(d_r * d_r + d_a * d_a)  # near a rim
+    return dist, d_r * ux / dist, d_a * sa / dist, d_r * uz / dist
+
+
+@njit(cache=True, inline="always")
+def sphere_penetration(R, rx, ry, rz, r, Rc, H):
+    """Penetration of a sphere of radius ``r`` at offset ``(rx, ry, rz)`` from the target's centre
+    (world frame) into the capped cylinder of rotation ``R``, and the world-frame outward normal:
+    ``(pen, wx, wy, wz)``; ``pen <= 0`` means no contact."""
+    lx = R[0, 0] * rx + R[1, 0] * ry + R[2, 0] * rz  # body frame (cylinder axis = body y)
+    ly = R[0, 1] * rx + R[1, 1] * ry + R[2, 1] * rz
+    lz = R[0, 2] * rx + R[1, 2] * ry + R[2, 2] * rz
+    dist, nx, ny, nz = cylinder_distance(lx, ly, lz, Rc, H)
+    wx = R[0, 0] * nx + R[0, 1] * ny + R[0, 2] * nz
+    wy = R[1, 0] * nx + R[1, 1] * ny + R[1, 2] * nz
+    wz = R[2, 0] * nx + R[2, 1] * ny + R[2, 2] * nz
+    return r - dist, wx, wy, wz
+
+
+# ---------------------------------------------------------------- tether, closing pairs
+@njit(cache=True, inline="always")
+def pair_gap(pos, a, b):
+    """``(dx, dy, dz, l)``: the vector from body ``a`` to body ``b`` and its length."""
+    dx = pos[b, 0] - pos[a, 0]
+    dy = pos[b, 1] - pos[a, 1]
+    dz = pos[b, 2] - pos[a, 2]
+    return dx, dy, dz, math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@njit(cache=True, inline="always")
+def tether_gap(pos, centre, chaser, winch_z):
+    """``(dx, dy, dz, l)``: from the winch on the chaser's −Z face to the net's centre node."""
+    dx = pos[centre, 0] - pos[chaser, 0]
+    dy = pos[centre, 1] - pos[chaser, 1]
+    dz = pos[centre, 2] - (pos[chaser, 2] + winch_z)
+    return dx, dy, dz, math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@njit(cache=True, inline="always")
+def locked_tether_law(s, mass, centre, chaser, p):
+    """``(k, c)`` of the locked tether of rest length ``s``: ``k = EA/max(s, 1 m)`` (below 1 m the real
+    stiffness would outrun the explicit step; a real mission locks at ~38 m) and ``c = 2ζ√(k·m_red)``."""
+    k = p[P_TETHER_EA] / max(s, 1.0)
+    mred = mass[centre] * mass[chaser] / (mass[centre] + mass[chaser])
+    return k, 2.0 * p[P_TETHER_ZETA] * math.sqrt(k * mred)
+
+
+@njit(cache=True, inline="always")
+def spool_freely(st, l_t) -> None:
+    """The unlocked winch pays out whatever is pulled, with no tension."""
+    if l_t > st[S_PAYOUT]:
+        st[S_PAYOUT] = l_t
+
+
+@njit(cache=True)
+def lock_pair(q, a, b, l, mass, locked, lock_len, lock_k, lock_c, lock_step, p, step_index) -> None:
+    """Lock closing pair ``q`` (bodies ``a``, ``b`` at distance ``l``): from now on a tension-only link
+    of rest length ``l``, with the stiffness of a closing thread as long as the lock distance whatever
+    the gap (a link locked at a few mm would otherwise be too stiff for the step)."""
+    locked[q] = 1
+    lock_len[q] = l
+    lock_k[q] = p[P_LOCK_EA] / p[P_LOCK_DIST]
+    mred = mass[a] * mass[b] / (mass[a] + mass[b])
+    lock_c[q] = 2.0 * p[P_LOCK_ZETA] * math.sqrt(lock_k[q] * mred)
+    lock_step[q] = step_index
+
+
+@njit(cache=True, inline="always")
+def lock_if_close(q, a, b, l, mass, locked, lock_len, lock_k, lock_c, lock_step, p, step_index) -> bool:
+    """The closing rule: an open pair closer than the lock distance locks (returns True)."""
+    if l < p[P_LOCK_DIST]:
+        lock_pair(q, a, b, l, mass, locked, lock_len, lock_k, lock_c, lock_step, p, step_index)
+        return True
+    return False
+
+
+# ---------------------------------------------------------------- thrusters and propellant
+@njit(cache=True, inline="always")
+def burn_propellant(mass, st, thrust_mag, p, dt, n_net) -> None:
+    """One step of burn: each MU's full-thrust-equivalent burn time grows by ``dt·|f_k|/F`` and its
+    dynamic mass falls with it, floored at the dry mass (the reported fuel is not floored)."""
+    st[S_BURN] += dt
+    for k in range(4):
+        st[S_MU_BURN + k] += dt * (thrust_mag[k] / p[P_THRUST])
+        m_now = p[P_M0] - p[P_PROP_RATE] * st[S_MU_BURN + k]
+        if m_now < p[P_M_DRY]:
+            m_now = p[P_M_DRY]
+        mass[n_net + k] = m_now
+
+
+# ---------------------------------------------------------------- checks that end a kernel call
+@njit(cache=True, inline="always")
+def divergence_due(st, step) -> bool:
+    """Whether step ``step`` of this call is a divergence-check step (every 50th since t = 0)."""
+    return (int(st[S_STEP]) + step) % DIVERGENCE_CHECK_EVERY == DIVERGENCE_CHECK_EVERY - 1
+
+
+@njit(cache=True, inline="always")
+def too_fast(vel, vmax2) -> bool:
+    """Any body faster than the divergence speed, or a non-finite velocity."""
+    for i in range(vel.shape[0]):
+        v2 = vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1] + vel[i, 2] * vel[i, 2]
+        if not (v2 <= vmax2):  # also catches NaN
+            return True
+    return False
+
+
+@njit(cache=True)
+def net_com_distance(pos, mass, n_bodies, tx) -> float:
+    """Distance between the net's centre of mass (nodes and MUs) and the target's centre."""
+    cx = 0.0
+    cy = 0.0
+    cz = 0.0
+    mt = 0.0
+    for i in range(n_bodies):
+        m = mass[i]
+        cx += m * pos[i, 0]
+        cy += m * pos[i, 1]
+        cz += m * pos[i, 2]
+        mt += m
+    dx = cx / mt - tx[0]
+    dy = cy / mt - tx[1]
+    dz = cz / mt - tx[2]
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@njit(cache=True, inline="always")
+def closing_distance_reached(pos, mass, n_mu_end, tx, p) -> bool:
+    return net_com_distance(pos, mass, n_mu_end, tx) <= p[P_CLOSING_DIST]

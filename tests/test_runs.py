@@ -1,0 +1,95 @@
+"""Run directories: one set of rules for every command — create, refuse, resume — and nothing existing
+is ever changed by a refused run."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from ocnet.cli import main
+from ocnet.errors import OcnetInputError
+from ocnet.runs import RunDir
+
+
+def snapshot(folder: Path) -> dict[str, tuple[bytes, int]]:
+    return {str(p.relative_to(folder)): (p.read_bytes(), p.stat().st_mtime_ns)
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_a_new_run_records_its_command_settings_seed_and_provenance(tmp_path):
+    run = RunDir.open(tmp_path / "r", "evaluate", {"samples": 3, "pair": (1, 2)}, seed=5, details={"workers": 2})
+    m = json.loads((tmp_path / "r" / "manifest.json").read_text())
+    assert m["command"] == "evaluate" and m["settings"] == {"samples": 3, "pair": [1, 2]} and m["seed"] == 5
+    assert m["details"] == {"workers": 2} and m["versions"]["numpy"] and "git_commit" in m and m["resumes"] == []
+    assert not run.resumed and run.records("log.jsonl") == []
+    run.append("log.jsonl", {"i": 0})
+    again = RunDir.open(tmp_path / "r", "evaluate", {"samples": 3, "pair": [1, 2]}, resume=True, details={"workers": 1})
+    assert again.resumed and again.records("log.jsonl") == [{"i": 0}]
+    m = json.loads((tmp_path / "r" / "manifest.json").read_text())
+    assert m["created_utc"] and [r["details"] for r in m["resumes"]] == [{"workers": 1}]
+
+
+@pytest.mark.parametrize("setup, kwargs, message", [
+    ("run", {}, "already holds a run of `ocnet evaluate`"),
+    ("run", {"command": "train", "resume": True}, "made by `ocnet evaluate`, not `ocnet train`"),
+    ("run", {"settings": {"samples": 4}, "resume": True}, "--resume (samples): the run in"),
+    ("foreign", {}, "already holds files that are not an ocnet run"),
+    ("foreign", {"resume": True}, "holds no ocnet run to resume"),
+    ("broken", {"resume": True}, "is not a readable ocnet manifest"),
+    ("file", {}, "is a file, not a run directory"),
+])
+def test_refusals_name_what_is_wrong_and_change_nothing(tmp_path, setup, kwargs, message):
+    target = tmp_path / "r"
+    if setup == "run":
+        RunDir.open(target, "evaluate", {"samples": 3}).append("log.jsonl", {"i": 0})
+    elif setup == "foreign":
+        target.mkdir()
+        (target / "notes.txt").write_text("mine")
+    elif setup == "broken":
+        target.mkdir()
+        (target / "manifest.json").write_text("{not json")
+    else:
+        target.write_text("a file")
+    before = snapshot(tmp_path)
+    args = {"command": "evaluate", "settings": {"samples": 3}} | kwargs
+    with pytest.raises(OcnetInputError) as exc:
+        RunDir.open(target, args.pop("command"), args.pop("settings"), **args)
+    assert message in str(exc.value) and "\n" not in str(exc.value)
+    assert snapshot(tmp_path) == before
+
+
+ACTION = ["--psi", "60", "80", "-80", "-60", "--theta", "45"]
+COMMANDS = {
+    "simulate": ["simulate", "--json"],
+    "evaluate (fixed action)": ["evaluate", *ACTION, "--samples", "2", "--workers", "1", "--json"],
+    "evaluate --policy": ["evaluate", "--samples", "2", "--workers", "1", "--json"],
+    "train": ["train", "--budget", "44", "--expert-samples", "4", "--workers", "1", "--n-steps", "8", "--json"],
+    "train --from-scratch": ["train", "--from-scratch", "--budget", "16", "--workers", "1", "--n-steps", "8", "--json"],
+    "solve --method pipeline": ["solve", "--case", "1", "--init-points", "4", "--seed-points", "2", "--budget", "0", "--json"],
+    "solve --method ipopt": ["solve", "--case", "1", "--method", "ipopt", "--json"],
+    "solve --method bo": ["solve", "--case", "1", "--method", "bo", "--init-points", "4", "--budget", "0", "--json"],
+}
+
+
+@pytest.fixture
+def other_run(tmp_path):
+    """A directory holding another command's run (made here as `ocnet simulate` would)."""
+    run = RunDir.open(tmp_path / "run", "simulate", {"actions": "known-good"})
+    run.write_json("outcome.json", {"success": True})
+    return run.path
+
+
+@pytest.mark.parametrize("name", list(COMMANDS))
+def test_every_command_refuses_another_commands_directory(name, other_run, capsys):
+    before = snapshot(other_run)
+    for resume in ([], ["--resume"]) if name != "simulate" else ([],):
+        assert main([*COMMANDS[name], "--out", str(other_run), *resume]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1
+        if resume:
+            assert "`ocnet simulate`" in err[0] and f"`ocnet {name.split(' (')[0]}" in err[0], err[0]
+        else:
+            assert "already holds a run of `ocnet simulate`" in err[0], err[0]
+    assert snapshot(other_run) == before
