@@ -67,6 +67,12 @@ def capture_quality(points: np.ndarray, net_com: np.ndarray, target_com: np.ndar
     return CQI(j, v, s, q)
 
 
+def mean_over_mus(values) -> float:
+    """The mean of four per-MU values, summed pairwise: exact when all four are equal (a constant
+    decision's fuel is then the fuel of each MU, to the bit)."""
+    return 0.25 * ((float(values[0]) + float(values[1])) + (float(values[2]) + float(values[3])))
+
+
 def violations(cqi_settled: float, locked_pairs: int, final_mu_mass_kg: float, scenario: Scenario) -> list[str]:
     """Which of the three success constraints a run breaks (SPEC §2), as readable reasons.
 

@@ -8,7 +8,11 @@ comes within the closing distance of the target's. What it keeps, and why:
   summed mass, the mass-weighted position and the momentum of its cell. Mass, centre of mass and
   linear momentum of the full state at ignition are therefore kept *exactly*.
 * **Four MUs** with their mass falling at the propellant rate, pushed by the thrust along
-  ``(sin θ cos ψᵢ, sin θ sin ψᵢ, −cos θ)``; each is tied to its corner coarse node.
+  ``(sin θ cos ψᵢ, sin θ sin ψᵢ, −cos θ)``; each is tied to its corner coarse node. A constant
+  decision (:class:`~ocnet.Actions`, what the case studies' NLPs optimise) has its own right-hand
+  side, :meth:`ReducedModel.rhs`; a :class:`~ocnet.ThrustPlan` flies interval by interval through
+  :meth:`ReducedModel.plan_rhs` (each MU's thrust vector, and its mass falling with its own
+  magnitude), so a time-varying decision can be posed on the reduced model as on the full one.
 * **Smooth tension-only threads** between coarse neighbours and from each MU to its corner cell: a
   softplus ``T = k·ε·log(1 + exp((l − l₀)/ε))`` plus damping gated by the same smooth switch, with
   ``l₀`` the distance the two lumps have in the flat, fully open net (the most they can separate). The
@@ -37,8 +41,9 @@ from typing import Any
 
 import numpy as np
 
-from ocnet.actions import Actions
+from ocnet.actions import Actions, Plan, ThrustPlan
 from ocnet.errors import OcnetInputError
+from ocnet.metrics import mean_over_mus
 from ocnet.scenario import Scenario
 
 
@@ -129,7 +134,8 @@ class ReducedModel:
         self.closing_distance_m = th.closing_distance_m
         self.cap_s = th.closing_cap_s
         self._rhs = None
-        self._flights: dict[tuple[float, int], Any] = {}
+        self._plan_rhs = None
+        self._flights: dict[tuple[str, float, int], Any] = {}
 
     # ---------------------------------------------------------------- coarse-graining
     def _lumping(self, model) -> None:
@@ -211,25 +217,52 @@ class ReducedModel:
 
     def rhs(self):
         """CasADi function ``f(x, t, u) -> dx/dt`` with ``x = [pos (B×3), vel (B×3)]`` flattened, ``t`` the
-        time since ignition (s) and ``u = [ψ₁..ψ₄ (rad), θ (rad), m₀ (kg), F (N)]``."""
+        time since ignition (s) and ``u = [ψ₁..ψ₄ (rad), θ (rad), m₀ (kg), F (N)]``: a constant decision."""
         if self._rhs is not None:
             return self._rhs
         import casadi as ca
 
         B, C = self.n_bodies, self.C
-        o = self.options
         x = ca.SX.sym("x", 6 * B)
         t = ca.SX.sym("t")
         u = ca.SX.sym("u", 7)
-        pos = ca.reshape(x[: 3 * B], 3, B)
-        vel = ca.reshape(x[3 * B:], 3, B)
         psi, theta, m0, thrust = u[0:4], u[4], u[5], u[6]
         m_mu = m0 + self.mu_extra_mass_kg - self.rate_per_n * thrust * t
-        masses = [float(m) for m in self.coarse_mass_kg] + [m_mu] * 4
         force = [ca.SX.zeros(3, 1) for _ in range(B)]
         for q in range(4):
             d = ca.vertcat(ca.sin(theta) * ca.cos(psi[q]), ca.sin(theta) * ca.sin(psi[q]), -ca.cos(theta))
             force[C + q] = force[C + q] + thrust * d
+        xdot = self._with_threads(x, force, [m_mu] * 4)
+        self._rhs = ca.Function("reduced_rhs", [x, t, u], [xdot], ["x", "t", "u"], ["xdot"])
+        return self._rhs
+
+    def plan_rhs(self):
+        """CasADi function ``g(x, t, v) -> dx/dt`` for one interval of a plan: ``t`` the time since the
+        interval began and ``v = [f (4×3, N), m_start (4, kg), ṁ (4, kg/s)]``, each MU pushed by its
+        thrust vector ``f_q`` and weighing ``m_start_q − ṁ_q·t``."""
+        if self._plan_rhs is not None:
+            return self._plan_rhs
+        import casadi as ca
+
+        B, C = self.n_bodies, self.C
+        x = ca.SX.sym("x", 6 * B)
+        t = ca.SX.sym("t")
+        v = ca.SX.sym("v", 20)
+        force = [ca.SX.zeros(3, 1) for _ in range(C)] + [v[3 * q: 3 * q + 3] for q in range(4)]
+        xdot = self._with_threads(x, force, [v[12 + q] - v[16 + q] * t for q in range(4)])
+        self._plan_rhs = ca.Function("reduced_plan_rhs", [x, t, v], [xdot], ["x", "t", "v"], ["xdot"])
+        return self._plan_rhs
+
+    def _with_threads(self, x, force: list, mu_masses: list):
+        """dx/dt of state ``x`` given the external ``force`` on each body (SX, added to in place) and the
+        MUs' masses: the coarse threads' smooth tension-only law, then a = F/m."""
+        import casadi as ca
+
+        B, C = self.n_bodies, self.C
+        o = self.options
+        pos = ca.reshape(x[: 3 * B], 3, B)
+        vel = ca.reshape(x[3 * B:], 3, B)
+        masses = [float(m) for m in self.coarse_mass_kg] + list(mu_masses)
         eps = o.smoothing_m
         l0s = self.rest_lengths()
         for (i, j), l0 in zip(self.pairs, l0s):
@@ -247,9 +280,7 @@ class ReducedModel:
             force[i] = force[i] + tension * e
             force[j] = force[j] - tension * e
         acc = ca.horzcat(*[force[b] / masses[b] for b in range(B)])
-        xdot = ca.vertcat(ca.reshape(vel, 3 * B, 1), ca.reshape(acc, 3 * B, 1))
-        self._rhs = ca.Function("reduced_rhs", [x, t, u], [xdot], ["x", "t", "u"], ["xdot"])
-        return self._rhs
+        return ca.vertcat(ca.reshape(vel, 3 * B, 1), ca.reshape(acc, 3 * B, 1))
 
     def control_vector(self, actions: Actions) -> np.ndarray:
         return np.array([math.radians(p) for p in actions.psi_deg] + [math.radians(actions.theta_deg),
@@ -260,43 +291,55 @@ class ReducedModel:
         return np.concatenate([pos.ravel(), vel.ravel()])
 
     def com(self, x: np.ndarray, t: float, m0_kg: float, thrust_n: float) -> np.ndarray:
-        """Centre of mass (net and MUs) of a reduced state ``x`` at time ``t`` after ignition."""
+        """Centre of mass (net and MUs) of a reduced state ``x`` at time ``t`` after ignition of a
+        constant decision."""
+        return self._com(x, np.full(4, m0_kg + self.mu_extra_mass_kg - self.rate_per_n * thrust_n * t))
+
+    def _com(self, x: np.ndarray, mu_masses: np.ndarray) -> np.ndarray:
         B = self.n_bodies
         pos = np.asarray(x[: 3 * B]).reshape(B, 3)
-        m_mu = m0_kg + self.mu_extra_mass_kg - self.rate_per_n * thrust_n * t
-        w = np.concatenate([self.coarse_mass_kg, np.full(4, m_mu)])
+        w = np.concatenate([self.coarse_mass_kg, mu_masses])
         return (w[:, None] * pos).sum(axis=0) / w.sum()
 
-    def _flight_function(self, h: float, n: int):
-        """``n`` RK4 steps of ``h`` as one CasADi function (built once per step size)."""
-        if (h, n) not in self._flights:
+    def _flight_function(self, kind: str, h: float, n: int):
+        """``n`` RK4 steps of ``h`` of :meth:`rhs` (``kind="actions"``) or :meth:`plan_rhs` (``"plan"``)
+        as one CasADi function (built once per step size and count)."""
+        if (kind, h, n) not in self._flights:
             import casadi as ca
 
-            f = self.rhs()
+            f, nu = (self.rhs(), 7) if kind == "actions" else (self.plan_rhs(), 20)
             x = ca.SX.sym("x", self.n_states)
             t = ca.SX.sym("t")
-            u = ca.SX.sym("u", 7)
+            u = ca.SX.sym("u", nu)
             k1 = f(x, t, u)
             k2 = f(x + 0.5 * h * k1, t + 0.5 * h, u)
             k3 = f(x + 0.5 * h * k2, t + 0.5 * h, u)
             k4 = f(x + h * k3, t + h, u)
             step = ca.Function("rk4", [x, t, u], [x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)])
-            self._flights[(h, n)] = step.mapaccum(n)
-        return self._flights[(h, n)]
+            self._flights[(kind, h, n)] = step.mapaccum(n)
+        return self._flights[(kind, h, n)]
 
-    def simulate(self, actions: Actions, target_m: np.ndarray | None = None, dt_s: float = 0.01) -> "ReducedFlight":
-        """Fly the burn forward (RK4, ``dt_s``) until the closing distance or the cap (an initial guess,
-        and the reduced model's own prediction of a decision)."""
+    def simulate(self, plan: Plan, target_m: np.ndarray | None = None, dt_s: float = 0.01) -> "ReducedFlight":
+        """Fly the burn forward (RK4, ``dt_s``) until the closing distance or the cap: the reduced
+        model's own prediction of a decision (and the NLPs' initial guess). :class:`~ocnet.Actions` fly
+        on :meth:`rhs`; a :class:`~ocnet.ThrustPlan` interval by interval on :meth:`plan_rhs`, its
+        switches on whole steps of ``dt_s``."""
         h = dt_s
         n = int(math.ceil(self.cap_s / h))
-        run = self._flight_function(h, n)
-        uvec = self.control_vector(actions)
-        times = np.arange(n) * h
-        traj = np.asarray(run(self.state_vector(actions.m0_kg), times[None, :], uvec))
-        traj = np.hstack([self.state_vector(actions.m0_kg)[:, None], traj])  # (nx, n+1)
+        x0 = self.state_vector(plan.m0_kg)
+        if isinstance(plan, Actions):
+            times = np.arange(n) * h
+            traj = np.asarray(self._flight_function("actions", h, n)(x0, times[None, :], self.control_vector(plan)))
+            times = np.arange(n + 1) * h
+            mu_mass = np.array([np.full(4, plan.m0_kg + self.mu_extra_mass_kg - self.rate_per_n * plan.thrust_n * t)
+                                for t in times])
+            fuel_by_mu = lambda T: np.full(4, self.rate_per_n * plan.thrust_n * T)  # noqa: E731
+        else:
+            traj, mu_mass, fuel_by_mu = self._fly_plan(plan, x0, h, n)
+        traj = np.hstack([x0[:, None], traj])  # (nx, n+1)
         times = np.arange(n + 1) * h
         target = np.asarray(self.scenario.target.centre_m if target_m is None else target_m, float)
-        coms = np.array([self.com(traj[:, k], times[k], actions.m0_kg, actions.thrust_n) for k in range(n + 1)])
+        coms = np.array([self._com(traj[:, k], mu_mass[k]) for k in range(n + 1)])
         dist = np.linalg.norm(coms - target, axis=1)
         hit = np.flatnonzero(dist <= self.closing_distance_m)
         if len(hit) and hit[0] > 0:
@@ -307,8 +350,39 @@ class ReducedModel:
             reached = True
         else:
             k = n
+            w = 1.0
             t_close, x_close, reached = times[-1], traj[:, -1], False
-        return ReducedFlight(self, actions, times[: k + 1], traj[:, : k + 1], float(t_close), x_close, reached, target)
+        m_close = mu_mass[k - 1] + w * (mu_mass[k] - mu_mass[k - 1])
+        return ReducedFlight(self, plan, times[: k + 1], traj[:, : k + 1], float(t_close), x_close, reached, target,
+                             fuel_by_mu(float(t_close)), m_close)
+
+    def _fly_plan(self, plan: ThrustPlan, x0: np.ndarray, h: float, n: int):
+        """The states after each of ``n`` steps of a plan, the MUs' masses at every sample (n + 1) and the
+        per-MU fuel burnt by a time T."""
+        starts = [min(n, int(round(s / h))) for s in plan.start_times_s()] + [n]
+        rate_per_n = self.rate_per_n
+        m = np.full(4, plan.m0_kg + self.mu_extra_mass_kg)
+        x, parts, masses = x0, [], [m.copy()]
+        segments = []  # (t0, t1, per-MU mass flow) of each flown interval
+        for j in range(plan.n_intervals):
+            k0, k1 = starts[j], starts[j + 1]
+            if k1 <= k0:
+                continue
+            f = plan.magnitudes_n(j)[:, None] * plan.directions(j)
+            mdot = rate_per_n * plan.magnitudes_n(j)
+            v = np.concatenate([f.ravel(), m, mdot])
+            local = np.arange(k1 - k0) * h
+            seg = np.asarray(self._flight_function("plan", h, k1 - k0)(x, local[None, :], v))
+            parts.append(seg)
+            x = seg[:, -1]
+            masses += [m - mdot * (i + 1) * h for i in range(k1 - k0)]
+            segments.append((k0 * h, k1 * h, mdot))
+            m = m - mdot * (k1 - k0) * h
+
+        def fuel_by_mu(T: float) -> np.ndarray:
+            return sum((mdot * max(0.0, min(T, t1) - t0) for t0, t1, mdot in segments), np.zeros(4))
+
+        return np.hstack(parts), np.array(masses), fuel_by_mu
 
 
 @dataclass
@@ -316,21 +390,23 @@ class ReducedFlight:
     """A burn flown in the reduced model: the trajectory and the state at the closing instant."""
 
     model: ReducedModel
-    actions: Actions
+    plan: Plan
     time_s: np.ndarray
     states: np.ndarray
     burn_time_s: float
     closing_state: np.ndarray
     closing_reached: bool
     target_m: np.ndarray
+    fuel_by_mu_kg: np.ndarray
+    mu_mass_at_closing_kg: np.ndarray
 
     @property
     def fuel_per_mu_kg(self) -> float:
-        return self.model.rate_per_n * self.actions.thrust_n * self.burn_time_s
+        return mean_over_mus(self.fuel_by_mu_kg)
 
     @property
     def com_at_closing_m(self) -> np.ndarray:
-        return self.model.com(self.closing_state, self.burn_time_s, self.actions.m0_kg, self.actions.thrust_n)
+        return self.model._com(self.closing_state, self.mu_mass_at_closing_kg)
 
     @property
     def mu_at_closing_m(self) -> np.ndarray:

@@ -99,6 +99,29 @@ def test_reduced_flight_matches_the_full_model_on_the_approach(scenario, model):
     assert mu_err.max() < 4.0
 
 
+def test_a_thrust_plan_flies_alike_in_both_models(scenario, model):
+    """A schedule that switches direction and throttle twice (per MU): the reduced model flies it interval
+    by interval, and burn time, per-MU fuel and the centre of mass at closing agree with the full model's
+    flight of the same plan; the constant plan's own path gives the Actions' answer."""
+    from ocnet import ThrustPlan
+
+    plan = ThrustPlan(durations_s=(1.5, 1.5, 5.0),
+                      psi_deg=((60, 80, -80, -60), (50, 70, -70, -50), (65, 85, -85, -65)),
+                      theta_deg=((45, 45, 45, 45), (40, 50, 50, 40), (45, 45, 45, 45)),
+                      throttle=((1, 1, 1, 1), (0.6, 1, 1, 0.6), (1, 0.8, 0.8, 1)))
+    full = simulate(scenario, plan)
+    red = model.simulate(plan)
+    assert red.closing_reached and full.closing_triggered and red.burn_time_s > 3.5  # all three intervals flown
+    assert red.burn_time_s == pytest.approx(full.burn_time_s, abs=2e-3)
+    np.testing.assert_allclose(red.fuel_by_mu_kg, full.fuel_by_mu_kg, rtol=1e-3)
+    assert red.fuel_by_mu_kg[0] < red.fuel_by_mu_kg[1]  # MU 1 throttled in interval 2, MU 2 in interval 3
+    np.testing.assert_allclose(red.com_at_closing_m - scenario.target.centre_m, full.com_offset_at_closing_m, atol=0.02)
+    a = known_good_actions()
+    as_plan, as_actions = model.simulate(a.to_plan()), model.simulate(a)
+    assert as_plan.burn_time_s == pytest.approx(as_actions.burn_time_s, abs=1e-9)
+    np.testing.assert_allclose(as_plan.closing_state, as_actions.closing_state, atol=1e-9)
+
+
 def test_m0_interpolation_between_two_deployments_is_close_to_a_real_one(scenario):
     rm = ReducedModel(scenario, (2.0, 2.5))
     full, state = full_ignition_state(scenario, 2.25)

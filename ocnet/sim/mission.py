@@ -27,7 +27,7 @@ import numpy as np
 from ..actions import Plan, ThrustPlan
 from ..controller import Command, Controller, OpenLoop
 from ..errors import ControllerError, OcnetInputError
-from ..metrics import capture_quality, is_success, violations
+from ..metrics import capture_quality, is_success, mean_over_mus, violations
 from ..model import layout as L
 from ..model.frames import quat_matrix
 from ..model.system import SystemModel, SystemState, build_model
@@ -371,7 +371,7 @@ class _Mission:
 
         rate = float(runner.model.params[L.P_PROP_RATE])
         fuel_by_mu = [rate * float(s.scalars[L.S_MU_BURN + k]) for k in range(4)]
-        fuel = 0.25 * ((fuel_by_mu[0] + fuel_by_mu[1]) + (fuel_by_mu[2] + fuel_by_mu[3]))  # exact if all equal
+        fuel = mean_over_mus(fuel_by_mu)
         m_final = plan.m0_kg - max(fuel_by_mu)
         n_locked = int(s.locked.sum())
         if diverged or not np.all(np.isfinite(runner.net_points())):

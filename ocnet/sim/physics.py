@@ -18,6 +18,8 @@ import math
 from numba import njit
 
 from ..model.layout import (
+    CLOSING_DISTANCE_REACHED,
+    DIVERGED,
     DIVERGENCE_CHECK_EVERY,
     P_CLOSING_DIST,
     P_LOCK_DIST,
@@ -29,6 +31,7 @@ from ..model.layout import (
     P_TETHER_EA,
     P_TETHER_ZETA,
     P_THRUST,
+    RUNNING,
     S_BURN,
     S_MU_BURN,
     S_PAYOUT,
@@ -89,6 +92,22 @@ def euler_update(tw, R, ang, inertia, a, b) -> None:
     tw[2] += a * (tb2 - b * (I1 - I0) * w0 * w1) / I2
 
 
+# ---------------------------------------------------------------- threads
+@njit(cache=True, inline="always")
+def taut_thread(pos, a, b, rest):
+    """``(taut, l, ex, ey, ez)`` of a thread from ``a`` to ``b``: whether it is longer than ``rest``,
+    and then its length and unit direction (a slack thread carries nothing)."""
+    dx = pos[b, 0] - pos[a, 0]
+    dy = pos[b, 1] - pos[a, 1]
+    dz = pos[b, 2] - pos[a, 2]
+    l2 = dx * dx + dy * dy + dz * dz
+    if l2 <= rest * rest:
+        return False, 0.0, 0.0, 0.0, 0.0
+    l = math.sqrt(l2)
+    il = 1.0 / l
+    return True, l, dx * il, dy * il, dz * il
+
+
 # ---------------------------------------------------------------- contact geometry
 @njit(cache=True, inline="always")
 def cylinder_distance(lx: float, ly: float, lz: float, Rc: float, H: float):
@@ -129,6 +148,23 @@ def sphere_penetration(R, rx, ry, rz, r, Rc, H):
     wy = R[1, 0] * nx + R[1, 1] * ny + R[1, 2] * nz
     wz = R[2, 0] * nx + R[2, 1] * ny + R[2, 2] * nz
     return r - dist, wx, wy, wz
+
+
+@njit(cache=True, inline="always")
+def contact_candidate(pos, i, radius, tx, bound2, R, Rc, H):
+    """Body ``i`` against the target (broad phase, then the exact test): ``(pen, wx, wy, wz, rx, ry,
+    rz)``, its penetration (≤ 0: no contact), the world-frame outward normal and its offset from the
+    target's centre."""
+    r = radius[i]
+    if r <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    rx = pos[i, 0] - tx[0]
+    ry = pos[i, 1] - tx[1]
+    rz = pos[i, 2] - tx[2]
+    if rx * rx + ry * ry + rz * rz > bound2:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    pen, wx, wy, wz = sphere_penetration(R, rx, ry, rz, r, Rc, H)
+    return pen, wx, wy, wz, rx, ry, rz
 
 
 # ---------------------------------------------------------------- tether, closing pairs
@@ -239,5 +275,11 @@ def net_com_distance(pos, mass, n_bodies, tx) -> float:
 
 
 @njit(cache=True, inline="always")
-def closing_distance_reached(pos, mass, n_mu_end, tx, p) -> bool:
-    return net_com_distance(pos, mass, n_mu_end, tx) <= p[P_CLOSING_DIST]
+def step_status(st, step, vel, vmax2, burning, stop_at_closing_distance, pos, mass, n_mu_end, tx, p) -> int:
+    """What ends a kernel call after step ``step``: divergence (checked every 50 steps from t = 0), the
+    closing distance reached during a burn (when asked to stop there), or nothing (``RUNNING``)."""
+    if divergence_due(st, step) and too_fast(vel, vmax2):
+        return DIVERGED
+    if burning and stop_at_closing_distance and net_com_distance(pos, mass, n_mu_end, tx) <= p[P_CLOSING_DIST]:
+        return CLOSING_DISTANCE_REACHED
+    return RUNNING

@@ -17,8 +17,6 @@ import numpy as np
 from numba import njit
 
 from ..model.layout import (
-    CLOSING_DISTANCE_REACHED,
-    DIVERGED,
     P_CENTRE,
     P_CHASER,
     P_CLOSE_FORCE,
@@ -43,17 +41,16 @@ from ..model.layout import (
 from .physics import (
     advance_attitude,
     burn_propellant,
-    closing_distance_reached,
-    divergence_due,
+    contact_candidate,
     euler_update,
     lock_if_close,
     locked_tether_law,
     pair_gap,
     quat_to_matrix,
-    sphere_penetration,
     spool_freely,
+    step_status,
+    taut_thread,
     tether_gap,
-    too_fast,
     world_rate,
 )
 
@@ -64,17 +61,9 @@ def thread_forces(pos, vel, force, ti, tj, l0, kk, cc) -> None:
     for e in range(ti.shape[0]):
         a = ti[e]
         b = tj[e]
-        dx = pos[b, 0] - pos[a, 0]
-        dy = pos[b, 1] - pos[a, 1]
-        dz = pos[b, 2] - pos[a, 2]
-        l2 = dx * dx + dy * dy + dz * dz
-        if l2 <= l0[e] * l0[e]:
+        taut, l, ex, ey, ez = taut_thread(pos, a, b, l0[e])
+        if not taut:
             continue
-        l = math.sqrt(l2)
-        il = 1.0 / l
-        ex = dx * il
-        ey = dy * il
-        ez = dz * il
         vr = (vel[b, 0] - vel[a, 0]) * ex + (vel[b, 1] - vel[a, 1]) * ey + (vel[b, 2] - vel[a, 2]) * ez
         t = kk[e] * (l - l0[e]) + cc[e] * vr
         if t <= 0.0:
@@ -129,15 +118,7 @@ def contact_forces(pos, vel, mass, radius, force, tx, tv, R, w_world, p, t_force
     bound2 = bound * bound
     deepest = 0.0
     for i in range(pos.shape[0]):
-        r = radius[i]
-        if r <= 0.0:
-            continue
-        rx = pos[i, 0] - tx[0]
-        ry = pos[i, 1] - tx[1]
-        rz = pos[i, 2] - tx[2]
-        if rx * rx + ry * ry + rz * rz > bound2:
-            continue
-        pen, wx, wy, wz = sphere_penetration(R, rx, ry, rz, r, Rc, H)
+        pen, wx, wy, wz, rx, ry, rz = contact_candidate(pos, i, radius, tx, bound2, R, Rc, H)
         if pen <= 0.0:
             continue
         if pen > deepest:
@@ -298,11 +279,9 @@ def advance_reference(
         if burning:
             burn_propellant(mass, st, thrust_mag, p, dt, n_net)
 
-        if divergence_due(st, step) and too_fast(vel, vmax2):
+        status = step_status(st, step, vel, vmax2, burning, stop_at_closing_distance, pos, mass, n_mu_end, tx, p)
+        if status != RUNNING:
             st[S_STEP] += step + 1
-            return DIVERGED, step + 1
-        if burning and stop_at_closing_distance and closing_distance_reached(pos, mass, n_mu_end, tx, p):
-            st[S_STEP] += step + 1
-            return CLOSING_DISTANCE_REACHED, step + 1
+            return status, step + 1
     st[S_STEP] += n_steps
     return RUNNING, n_steps

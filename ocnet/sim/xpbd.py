@@ -29,8 +29,6 @@ import numpy as np
 from numba import njit
 
 from ..model.layout import (
-    CLOSING_DISTANCE_REACHED,
-    DIVERGED,
     P_CENTRE,
     P_CHASER,
     P_CLOSE_FORCE,
@@ -55,17 +53,16 @@ from ..model.layout import (
 from .physics import (
     advance_attitude,
     burn_propellant,
-    closing_distance_reached,
-    divergence_due,
+    contact_candidate,
     euler_update,
     lock_if_close,
     locked_tether_law,
     pair_gap,
     quat_to_matrix,
-    sphere_penetration,
     spool_freely,
+    step_status,
+    taut_thread,
     tether_gap,
-    too_fast,
     world_rate,
 )
 
@@ -124,18 +121,10 @@ def solve_threads(pos, prev, inv_mass, ti, tj, l0, gamma, inv_den) -> None:
     for e in range(ti.shape[0]):
         a = ti[e]
         b = tj[e]
-        dx = pos[b, 0] - pos[a, 0]
-        dy = pos[b, 1] - pos[a, 1]
-        dz = pos[b, 2] - pos[a, 2]
-        l2 = dx * dx + dy * dy + dz * dz
         rest = l0[e]
-        if l2 <= rest * rest:
+        taut, l, ex, ey, ez = taut_thread(pos, a, b, rest)
+        if not taut:
             continue
-        l = math.sqrt(l2)
-        il = 1.0 / l
-        ex = dx * il
-        ey = dy * il
-        ez = dz * il
         rel = ((pos[b, 0] - prev[b, 0]) - (pos[a, 0] - prev[a, 0])) * ex \
             + ((pos[b, 1] - prev[b, 1]) - (pos[a, 1] - prev[a, 1])) * ey \
             + ((pos[b, 2] - prev[b, 2]) - (pos[a, 2] - prev[a, 2])) * ez
@@ -170,15 +159,7 @@ def project_contacts(pos, prev, mass, inv_mass, radius, tx, tv, Rn, w_world, p, 
     bound2 = bound * bound
     deepest = 0.0
     for i in range(pos.shape[0]):
-        r = radius[i]
-        if r <= 0.0:
-            continue
-        rx = pos[i, 0] - tx[0]
-        ry = pos[i, 1] - tx[1]
-        rz = pos[i, 2] - tx[2]
-        if rx * rx + ry * ry + rz * rz > bound2:
-            continue
-        pen, wx, wy, wz = sphere_penetration(Rn, rx, ry, rz, r, Rc, H)
+        pen, wx, wy, wz, rx, ry, rz = contact_candidate(pos, i, radius, tx, bound2, Rn, Rc, H)
         if pen <= 0.0:
             continue
         # this step's motion of the body relative to the target's material point
@@ -353,11 +334,9 @@ def advance_fast(
         if burning:
             burn_propellant(mass, st, thrust_mag, p, h, n_net)
 
-        if divergence_due(st, step) and too_fast(vel, vmax2):
+        status = step_status(st, step, vel, vmax2, burning, stop_at_closing_distance, pos, mass, n_mu_end, tx, p)
+        if status != RUNNING:
             st[S_STEP] += step + 1
-            return DIVERGED, step + 1
-        if burning and stop_at_closing_distance and closing_distance_reached(pos, mass, n_mu_end, tx, p):
-            st[S_STEP] += step + 1
-            return CLOSING_DISTANCE_REACHED, step + 1
+            return status, step + 1
     st[S_STEP] += n_steps
     return RUNNING, n_steps
