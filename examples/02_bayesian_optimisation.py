@@ -50,10 +50,10 @@ def main(argv: list[str] | None = None) -> None:
     a, v = result.best_actions, result.verified
     print(f"best: psi = {tuple(round(p, 1) for p in a.psi_deg)} deg, theta = {a.theta_deg:.1f} deg")
     print(f"fuel per MU {result.best_fuel_per_mu_kg:.4f} kg (paper's Case 1 optimum, its own model: 0.079 kg)")
-    print(f"verified: success {v.success}, CQI {v.cqi_settled:.2f}, N_L {v.locked_pairs}")
+    print(f"verified: success {v.success}, CQI {v.cqi_settled:.2f}, N_L {v.locked_pairs} -> answer {result.answer}")
     print("figure:", convergence_figure({case.number: result.history_best_fuel}, out / "convergence.png",
                                         init_points=options.init_points))
-    if not v.success:
+    if result.answer != "verified":
         raise SystemExit("the best point did not verify")
 
 

@@ -52,10 +52,10 @@ def main(argv: list[str] | None = None) -> None:
     print(f"fuel per MU {result.bo.best_fuel_per_mu_kg:.5f} kg (IPOPT predicted {ip['fuel_per_mu_kg']:.5f} kg; "
           f"paper 0.058 kg); first verified capture at evaluation {result.bo.first_feasible_evaluation}")
     print(f"structure: m0 - 2.0 kg - fuel = {a.m0_kg - 2.0 - result.bo.best_fuel_per_mu_kg:+.4f} kg, F = {a.thrust_n:.2f} N")
-    print(f"verified: success {v.success}, CQI {v.cqi_settled:.2f}, N_L {v.locked_pairs}")
+    print(f"verified: success {v.success}, CQI {v.cqi_settled:.2f}, N_L {v.locked_pairs} -> answer {result.bo.answer}")
     print("figure:", convergence_figure({3: result.bo.history_best_fuel}, result.bo.out_dir / "convergence.png",
                                         init_points=bo.init_points))
-    if not v.success:
+    if result.bo.answer != "verified":
         raise SystemExit("the best point did not verify")
 
 

@@ -334,6 +334,8 @@ class Scenario:
             text = p.read_text(encoding="utf-8")
         except OSError as exc:
             raise OcnetInputError("scenario", f"cannot read {p}: {exc.strerror or exc}") from None
+        except UnicodeDecodeError:
+            raise OcnetInputError("scenario", f"{p} is not a text (UTF-8) TOML file") from None
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
@@ -387,7 +389,7 @@ def _coerce_value(name: str, f: dataclasses.Field, value: Any) -> Any:
         return tuple(_number(f"{name}[{i}]", v) for i, v in enumerate(value))
     if isinstance(f.default, int) and not isinstance(f.default, bool):
         v = _number(name, value)
-        if v != int(v):
+        if not math.isfinite(v) or v != int(v):
             raise OcnetInputError(name, f"must be an integer, got {value!r}")
         return int(v)
     return _number(name, value)

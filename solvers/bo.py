@@ -26,11 +26,17 @@ What it does, step by step:
    evaluated on ``candidates`` random points plus local perturbations of the best feasible ones, with
    the posterior computed from the Cholesky factor directly (skopt's own ``predict(return_std=True)``
    forms a dense product that cost 0.55 s per call at 500 points here).
-6. **Log and resume**: every finished evaluation is appended to ``evaluations.jsonl`` at once, in
-   a run directory (:class:`~ocnet.runs.RunDir`) whose manifest holds the settings. A run resumed
-   with ``resume=True`` rereads it, flies the initial-design points that are missing and goes on; the
-   random candidates of each round are seeded by (seed, number of evaluations), so nothing is
-   repeated or lost. The budget and the workers may change on resume; nothing else may.
+6. **Log and resume**: each round's proposals are appended to ``proposals.jsonl`` before they are
+   flown, and every finished evaluation to ``evaluations.jsonl`` at once (missions finish in any
+   order on several workers), in a run directory (:class:`~ocnet.runs.RunDir`) whose manifest holds
+   the settings. A run resumed with ``resume=True`` rereads both, flies exactly the initial-design
+   points and proposals that have no evaluation yet, then goes on from the next index; the random
+   candidates of each round are seeded by (seed, index of its first point) and every round sees all
+   the evaluations before it, so the resumed run is the uninterrupted run: nothing is repeated, lost
+   or chosen differently. The budget may grow on resume and the workers may change (a different
+   number of workers proposes different rounds from there on).
+7. **Verification**: the best feasible evaluation is flown again; the answer is ``verified`` only if
+   that flight captures with the logged fuel, else it is reported ``unverified``, never as the optimum.
 
 The caller draws the figures (:func:`ocnet.viz.optimisation.convergence_figure` of
 ``BOResult.history_best_fuel``).
@@ -55,6 +61,7 @@ from ocnet.problems.cases import CaseStudy
 from ocnet.runs import RunDir
 
 LOG_NAME = "evaluations.jsonl"
+PROPOSALS = "proposals.jsonl"
 FUEL_SCALE_KG = 0.1
 COMMAND = "solve --method bo"
 
@@ -180,6 +187,9 @@ class BOResult:
     """How many evaluations (in design order, 1-based) it took to reach the first verified capture."""
     init_points: int = 0
     """Size of the initial design (where the figures mark the start of the search)."""
+    answer: str = "none"
+    """``verified`` (the best point flown again captured, with the logged fuel), ``unverified`` (it
+    did not: the point is reported, not offered as the optimum) or ``none`` (nothing feasible)."""
 
     def to_dict(self) -> dict[str, Any]:
         a = self.best_actions
@@ -198,6 +208,7 @@ class BOResult:
             "first_feasible_evaluation": self.first_feasible_evaluation,
             "history_best_fuel": self.history_best_fuel,
             "init_points": self.init_points,
+            "answer": self.answer,
             "run_dir": str(self.out_dir),
         }
 
@@ -293,6 +304,7 @@ class BayesianOptimisation:
         if not isinstance(run, RunDir):
             run = self.open(run, resume)
         records = {int(r["index"]): r for r in run.records(LOG_NAME)}
+        proposed = {i: np.asarray(u, float) for r in run.records(PROPOSALS) for i, u in zip(r["indices"], r["u"])}
         data = _Data()
         for rec in records.values():
             data.add(rec)
@@ -321,12 +333,15 @@ class BayesianOptimisation:
         missing = [i for i in range(opts.init_points) if i not in records]
         if missing:
             fly(missing, [design[i] for i in missing], "init")
+        pending = sorted(i for i in proposed if i not in records)  # a round a kill interrupted
+        if pending:
+            fly(pending, [proposed[i] for i in pending], "bo")
 
         f_gp, c_gp = _Surrogate(case.dim, opts.seed), _Surrogate(case.dim, opts.seed + 1)
         refit_at = None
         workers = opts.workers or _cores()
-        while len(records) < total:
-            n = len(records)
+        n = max([opts.init_points - 1, *proposed]) + 1  # every index below n is proposed and flown
+        while n < total:
             t0 = time.perf_counter()
             n_refit = max(opts.init_points, (n // opts.refit_every) * opts.refit_every)
             if refit_at != n_refit:
@@ -337,7 +352,10 @@ class BayesianOptimisation:
             q = min(workers, total - n)
             proposals = self._propose(data, f_gp, c_gp, q, n, overexploits)
             surrogate_times.append((time.perf_counter() - t0) / q)
-            fly(list(range(n, n + q)), proposals, "bo")
+            indices = list(range(n, n + q))
+            run.append(PROPOSALS, {"indices": indices, "u": [[float(v) for v in u] for u in proposals]})
+            fly(indices, proposals, "bo")
+            n += q
 
         return self._finish(run, data, records, t_start, surrogate_times, overexploits[0], simulate)
 
@@ -406,10 +424,13 @@ class BayesianOptimisation:
         first = next((k + 1 for k, i in enumerate(order) if records[i].get("feasible")), None)
         best_rec = min(feasible, key=lambda r: (r["fuel_per_mu_kg"], r["index"])) if feasible else None
         verified = actions = x = None
+        answer = "none"
         if best_rec is not None:
             x = best_rec["x"]
             actions = case.to_actions([x[nm] for nm in case.names])
             verified = simulate(case.scenario, actions)
+            same = verified.fuel_per_mu_kg == best_rec["fuel_per_mu_kg"]
+            answer = "verified" if verified.success and same and case.is_feasible(verified) else "unverified"
         st = np.array(surrogate_times) if surrogate_times else np.array([0.0])
         result = BOResult(
             case=case.number, best_x=x, best_actions=actions,
@@ -419,7 +440,7 @@ class BayesianOptimisation:
             surrogate_time_s={"median_per_point": float(np.median(st)), "max_per_point": float(st.max()),
                               "median_last_50_rounds": float(np.median(st[-50:])), "rounds": len(surrogate_times)},
             overexploit_events=overexploits, out_dir=run.path, first_feasible_evaluation=first,
-            init_points=self.options.init_points,
+            init_points=self.options.init_points, answer=answer,
         )
         run.write_json("result.json", result.to_dict())
         return result

@@ -45,8 +45,11 @@ differentiated by CasADi's AD) and IPOPT runs with an L-BFGS Hessian. (A Radau c
 problem, 6 246 variables, was tried first: its KKT systems were so badly conditioned that IPOPT needed
 ~100 s.) The initial state is the full model's state at ignition, reduced (affine in m₀ when m₀
 varies). The initial guess of T is the reduced model flown forward from the start decision. The
-starts are tried in order until one succeeds (the later ones are fallbacks). IPOPT's return status is
-checked: a failure is returned as a failure, never as an answer.
+starts are tried in order until one succeeds (the later ones are fallbacks). An answer is IPOPT's
+``Solve_Succeeded`` with every constraint met to ``max_violation`` (``Solved_To_Acceptable_Level`` only
+when ``accept_acceptable`` asks for it, and the result then says so); anything else — a
+``Feasible_Point_Found``, an iteration limit, a restoration failure — is returned as a failure, never
+as an answer.
 
 Examples
 --------
@@ -73,6 +76,8 @@ from ocnet.problems.cases import CaseStudy
 from ocnet.solvers.reduced import ReducedModel, ReducedOptions
 
 FUEL_SCALE_KG = 0.05
+SOLVED = "Solve_Succeeded"
+ACCEPTABLE = "Solved_To_Acceptable_Level"
 ROW_SCALE = {"final_mu_mass_kg": 0.01}
 """Scale of the NLP row of each quantity the reduced model computes and a constraint bounds."""
 DEFAULT_STARTS = ((60.0, 80.0, -80.0, -60.0, 45.0), (40.0, 70.0, -70.0, -40.0, 35.0))
@@ -104,6 +109,12 @@ class IpoptOptions:
     """``fuel`` (the case's objective) or ``closing_speed`` (the slowest arrival the stand-ins allow)."""
     max_iter: int = 500
     tol: float = 1e-6
+    accept_acceptable: bool = False
+    """Also take IPOPT's ``Solved_To_Acceptable_Level`` as an answer (the result then says so, in
+    ``acceptable``); by default only ``Solve_Succeeded`` is one."""
+    max_violation: float = 1e-4
+    """Largest constraint violation (over the NLP's rows, as posed) an answer may have: IPOPT's own
+    default ``constr_viol_tol``. A solve that ends further outside is a failure whatever its status."""
     print_level: int = 0
     """IPOPT's print level (0 silent … 12)."""
     starts: tuple[tuple[float, ...], ...] = DEFAULT_STARTS
@@ -120,7 +131,8 @@ class IpoptOptions:
             if not isinstance(v, int) or not lo <= v <= hi:
                 raise OcnetInputError(name, f"{v!r} is out of range; allowed [{lo}, {hi}]")
         for name, lo, hi in (("lateral_offset_m", 0.0, 10.0), ("mu_depth_m", -10.0, 10.0),
-                             ("mouth_margin_axial_m", -10.0, 20.0), ("mouth_margin_across_m", -10.0, 20.0), ("tol", 1e-12, 1.0)):
+                             ("mouth_margin_axial_m", -10.0, 20.0), ("mouth_margin_across_m", -10.0, 20.0), ("tol", 1e-12, 1.0),
+                             ("max_violation", 0.0, 1.0)):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
                 raise OcnetInputError(name, f"{v!r} is out of range; allowed [{lo:g}, {hi:g}]")
@@ -149,6 +161,8 @@ class IpoptResult:
     starts: list[dict[str, Any]]
     closing_speed_m_s: float | None = None
     """Predicted speed of the net's centre of mass at closing, m/s."""
+    acceptable: bool = False
+    """True when the answer is IPOPT's ``Solved_To_Acceptable_Level`` (only with ``accept_acceptable``)."""
 
     def to_dict(self) -> dict[str, Any]:
         a = self.actions
@@ -161,7 +175,7 @@ class IpoptResult:
             "fuel_per_mu_kg": self.fuel_per_mu_kg, "burn_time_s": self.burn_time_s,
             "com_at_closing_m": self.com_at_closing_m, "mu_at_closing_m": self.mu_at_closing_m,
             "constraint_violation": self.constraint_violation, "starts": self.starts,
-            "closing_speed_m_s": self.closing_speed_m_s,
+            "closing_speed_m_s": self.closing_speed_m_s, "acceptable": self.acceptable,
         }
 
 
@@ -345,20 +359,23 @@ class ReducedProblem:
             gv = np.asarray(sol["g"]).ravel()
             viol = float(np.max(np.concatenate([self._lbg - gv, gv - self._ubg, [0.0]])))
             fuel = float(self._outputs(wv, target)[0])
-            ok = bool(stats["success"])
-            tries.append({"start": case.to_actions(case.denormalise(u0)).to_dict(), "status": stats["return_status"],
+            ok = self.is_answer(stats["return_status"], viol)
+            status = stats["return_status"]
+            if status in (SOLVED, ACCEPTABLE) and viol > self.options.max_violation:
+                status += f", constraint violation {viol:.1e} > {self.options.max_violation:g}"
+            tries.append({"start": case.to_actions(case.denormalise(u0)).to_dict(), "status": status,
                           "success": ok, "iterations": int(stats["iter_count"]), "fuel_per_mu_kg": fuel,
                           "constraint_violation": viol})
             if ok:
                 best = (fuel, wv, stats)
                 break
             if failure is None:
-                failure = (dict(stats), viol)
+                failure = (status, viol)
         solve_time = time.perf_counter() - t0
         iters = sum(t["iterations"] for t in tries)
         if best is None:
-            stats, viol = failure
-            return IpoptResult(case.number, stats["return_status"], False, iters, self.build_time_s, solve_time,
+            status, viol = failure
+            return IpoptResult(case.number, status, False, iters, self.build_time_s, solve_time,
                                None, None, None, None, None, None, viol, tries)
         fuel, wv, stats = best
         u = np.clip(wv[: self.dim], 0.0, 1.0)
@@ -368,8 +385,16 @@ class ReducedProblem:
             case.number, stats["return_status"], True, iters, self.build_time_s, solve_time,
             case.named(x), case.to_actions(x), fuel, float(T),
             np.asarray(com_T).ravel().tolist(), np.asarray(mus).T.tolist(),
-            tries[-1]["constraint_violation"], tries, float(speed),
+            tries[-1]["constraint_violation"], tries, float(speed), stats["return_status"] != SOLVED,
         )
+
+    def is_answer(self, status: str, violation: float) -> bool:
+        """Whether IPOPT's return is an answer: ``Solve_Succeeded`` (or, if accepted, the acceptable
+        level) with the constraints met to ``max_violation``. CasADi's own ``success`` flag is also true
+        for a mere ``Feasible_Point_Found``, so it is not read."""
+        o = self.options
+        accepted = status == SOLVED or (o.accept_acceptable and status == ACCEPTABLE)
+        return accepted and violation <= o.max_violation
 
 
 def _silhouette_axes(axis: Sequence[float]) -> tuple[np.ndarray, np.ndarray, bool]:

@@ -215,12 +215,13 @@ class Pipeline:
             on_ipopt(ip)
         d = ip.to_dict()
         out = {"case": case.number, "method": "ipopt", "actions": d["actions"], "fuel_per_mu_kg": None,
-               "verified": None, "ipopt": d, "run_dir": str(run.path)}
+               "verified": None, "answer": "none", "ipopt": d, "run_dir": str(run.path)}
         if ip.success:
             outcome = simulate(case.scenario, ip.actions)
             d["full_model"] = outcome.to_dict()
             d["gap"] = reduced_full_gap(ip, d["full_model"], case.scenario.target.centre_m)
-            out.update(fuel_per_mu_kg=outcome.fuel_per_mu_kg, verified=d["full_model"])
+            out.update(fuel_per_mu_kg=outcome.fuel_per_mu_kg, verified=d["full_model"],
+                       answer="verified" if case.is_feasible(outcome) else "unverified")
         run.write_json("result.json", out)
         return out
 

@@ -75,45 +75,64 @@ def test_over_exploitation_is_detected(tmp_path):
     assert res.overexploit_events > 0
 
 
-def _solve(*args):
-    return [sys.executable, "-m", "ocnet.cli", "solve", "--case", "1", "--method", "bo", "--init-points", "8", "--budget", "8",
-            "--workers", "1", "--seed", "2", "--json", *args]
+def _solve(*args, workers="2"):
+    return [sys.executable, "-m", "ocnet.cli", "solve", "--case", "1", "--method", "bo", "--init-points", "6",
+            "--budget", "6", "--workers", workers, "--seed", "2", "--json", *args]
 
 
-def test_killed_run_resumes_without_repeating_or_losing(tmp_path):
+def _kill_when(cmd, log, ready, deadline_s=300):
+    """Start ``cmd``, SIGKILL it as soon as ``ready(records)`` holds for ``log``; return the records left."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + deadline_s
+    while time.time() < deadline and proc.poll() is None and not ready(read_jsonl(log)):
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    return read_jsonl(log)
+
+
+def test_killed_runs_on_two_workers_resume_to_the_uninterrupted_answer(tmp_path):
+    """Killed (SIGKILL) twice at seeded random moments — in the initial design and in a BO round, with
+    two missions in flight — then resumed: every index once, the same points, the same answer."""
     full = tmp_path / "full"
     res = subprocess.run(_solve("--out", str(full)), capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout)
     assert {"case", "method", "actions", "fuel_per_mu_kg", "verified", "evaluations", "wall_time_s"} <= set(out)
-    assert out["case"] == 1 and out["method"] == "bo" and out["evaluations"] == 16
+    assert out["case"] == 1 and out["method"] == "bo" and out["evaluations"] == 12 and out["answer"] == "verified"
     assert set(out["actions"]) == {"psi", "theta", "m0", "thrust"} and len(out["actions"]["psi"]) == 4
     assert out["verified"]["fuel_per_mu_kg"] == out["fuel_per_mu_kg"] and out["verified"]["success"]
     assert (full / "convergence.png").stat().st_size > 10_000  # drawn by the command, not the solver
     part = tmp_path / "part"
-    proc = subprocess.Popen(_solve("--out", str(part)), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     log = part / "evaluations.jsonl"
-    deadline = time.time() + 300
-    while time.time() < deadline and not (log.exists() and len(read_jsonl(log)) >= 11):
-        time.sleep(0.05)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    before = read_jsonl(log)
-    assert 11 <= len(before) < 16, "the kill should land in the BO phase"
-    res = subprocess.run(_solve("--out", str(part), "--resume"), capture_output=True, text=True, timeout=600)
+    rng = np.random.default_rng(12)
+    first, second = int(rng.integers(1, 6)), int(rng.integers(7, 10))
+
+    def mid_round(recs):  # a BO round on its way: proposed, one of its two missions still flying
+        done = {r["index"] for r in recs}
+        flying = [i for r in read_jsonl(part / "proposals.jsonl") for i in r["indices"] if i not in done]
+        return len(recs) >= second and bool(flying)
+
+    kept = [_kill_when(_solve("--out", str(part)), log, lambda recs: len(recs) >= first)]
+    kept.append(_kill_when(_solve("--out", str(part), "--resume"), log, mid_round))
+    assert len(kept[0]) < 12 and len(kept[1]) < 12, "each kill should land before the end"
+    assert max(r["index"] for r in kept[1]) >= 6 and mid_round(kept[1]), "the second kill lands inside a BO round"
+    # (a resume that repeats or skips indices never ends: the issue-11 bug; a correct one takes seconds)
+    res = subprocess.run(_solve("--out", str(part), "--resume"), capture_output=True, text=True, timeout=180)
     assert res.returncode == 0, res.stderr
     after = read_jsonl(log)
-    assert after[: len(before)] == before
-    assert sorted(r["index"] for r in after) == list(range(16))
-    # one worker, seeded candidates, refits at fixed data sizes: the resumed run is the same run
-    xs = lambda recs: [r["u"] for r in sorted(recs, key=lambda r: r["index"])]  # noqa: E731
-    assert xs(after) == xs(read_jsonl(full / "evaluations.jsonl"))
-    assert json.loads(res.stdout)["fuel_per_mu_kg"] == json.loads((full / "result.json").read_text())["fuel_per_mu_kg"]
+    assert after[: len(kept[1])] == kept[1] and kept[1][: len(kept[0])] == kept[0]  # finished records untouched
+    assert sorted(r["index"] for r in after) == list(range(12))  # each index exactly once
+    by_index = lambda recs: {r["index"]: r["u"] for r in recs}  # noqa: E731
+    assert by_index(after) == by_index(read_jsonl(full / "evaluations.jsonl"))
+    again = json.loads(res.stdout)
+    assert again["actions"] == out["actions"] and again["fuel_per_mu_kg"] == out["fuel_per_mu_kg"]
+    assert again["answer"] == "verified"
 
 
 def test_resume_refuses_other_settings(tmp_path):
     out = tmp_path / "r"
-    subprocess.run(_solve("--out", str(out), "--budget", "0"), capture_output=True, text=True, timeout=600)
+    subprocess.run(_solve("--out", str(out), "--budget", "0", workers="1"), capture_output=True, text=True, timeout=600)
     res = subprocess.run([*_solve("--out", str(out), "--resume"), "--seed", "9"], capture_output=True, text=True)
     assert res.returncode == 2 and "--resume (seed)" in res.stderr
     res = subprocess.run(_solve("--out", str(out)), capture_output=True, text=True)

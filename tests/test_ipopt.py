@@ -56,15 +56,18 @@ def test_case3_has_the_papers_structure(solved):
     assert solved[3][1].fuel_per_mu_kg < solved[2][1].fuel_per_mu_kg < solved[1][1].fuel_per_mu_kg
 
 
-def test_the_reduced_answer_flies_on_the_full_model_with_the_predicted_fuel(solved):
-    problem, res = solved[1]
+@pytest.mark.parametrize("n", [1, 3])
+def test_the_reduced_answer_flies_on_the_full_model_with_the_predicted_fuel(solved, n):
+    problem, res = solved[n]
     full = simulate(problem.case.scenario, res.actions)
     assert full.closing_triggered
     assert full.fuel_per_mu_kg == pytest.approx(res.fuel_per_mu_kg, rel=1e-3)
     com_miss = np.linalg.norm(np.asarray(full.com_offset_at_closing_m)
                               - (np.asarray(res.com_at_closing_m) - problem.case.scenario.target.centre_m))
     assert com_miss < 0.05
-    assert full.final_mu_mass_kg >= 2.0 or problem.case.number == 1
+    if n == 3:  # on the dry-mass constraint, with one full-model step of propellant in hand: still >= 2.0 kg
+        step_fuel = problem.reduced.rate_per_n * res.actions.thrust_n * problem.case.scenario.time_step_s
+        assert 2.0 <= full.final_mu_mass_kg < 2.0 + 3 * step_fuel
 
 
 def test_the_target_is_a_parameter_a_closer_target_needs_a_shorter_burn(solved):
@@ -73,11 +76,29 @@ def test_the_target_is_a_parameter_a_closer_target_needs_a_shorter_burn(solved):
     assert closer.success and closer.burn_time_s < nominal.burn_time_s - 0.1
 
 
-def test_an_ipopt_failure_is_reported_not_returned_as_an_answer():
+def test_an_ipopt_failure_is_reported_not_returned_as_an_answer(solved):
     res = ReducedProblem(case_study(1), IpoptOptions(max_iter=2)).solve()
     assert not res.success and res.actions is None and res.fuel_per_mu_kg is None
     assert res.status == "Maximum_Iterations_Exceeded"
     assert all(not t["success"] for t in res.starts) and len(res.starts) == 2
+    # Solve_Succeeded outside the violation limit is no answer either, and the status says why
+    problem, ok = solved[1]
+    assert 0.0 < ok.constraint_violation
+    strict = ReducedProblem(case_study(1), IpoptOptions(max_violation=0.0)).solve()
+    assert not strict.success and strict.actions is None
+    assert strict.status.startswith("Solve_Succeeded, constraint violation")
+
+
+def test_only_solve_succeeded_is_an_answer_unless_the_acceptable_level_is_asked_for(solved):
+    problem, _ = solved[1]
+    assert problem.is_answer("Solve_Succeeded", 1e-9)
+    for status in ("Solved_To_Acceptable_Level", "Feasible_Point_Found", "Maximum_Iterations_Exceeded",
+                   "Restoration_Failed", "Infeasible_Problem_Detected"):
+        assert not problem.is_answer(status, 0.0), status
+    assert not problem.is_answer("Solve_Succeeded", 2e-4)  # IPOPT's default constr_viol_tol is 1e-4
+    lenient = ReducedProblem.__new__(ReducedProblem)
+    lenient.options = IpoptOptions(accept_acceptable=True)
+    assert lenient.is_answer("Solved_To_Acceptable_Level", 0.0) and not lenient.is_answer("Feasible_Point_Found", 0.0)
 
 
 @pytest.mark.parametrize("bad", [{"steps": 1}, {"hessian": "bfgs"}, {"lateral_offset_m": -1.0}, {"starts": ()}])

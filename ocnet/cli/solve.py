@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         convergence_figure({case.number: out["history_best_fuel"]}, out_dir / "convergence.png",
                            init_points=out["init_points"])
     verified = out.get("verified")
-    code = common.EXIT_OK if verified is not None and verified["success"] else common.EXIT_UNVERIFIED
+    code = common.EXIT_OK if out["answer"] == "verified" else common.EXIT_UNVERIFIED
     if args.json:
         print(json.dumps(out))
         return code
@@ -93,15 +93,16 @@ def run(args: argparse.Namespace) -> int:
         say(f"  {out['evaluations']} full-model evaluations ({out['feasible_evaluations']} feasible, first at "
             f"evaluation {out['first_feasible_evaluation']}) in {out['wall_time_s']:.0f} s; surrogate time per "
             f"point: median {out['surrogate_time_s']['median_per_point']:.3f} s")
-    if out["actions"] is None:
+    if out["answer"] == "none":
         say("  no answer: " + ("IPOPT failed" if args.method == "ipopt" else
                                 "no feasible point found within these bounds and budget"))
     else:
-        say(f"  final answer: {common.actions_text(out['actions'])}")
+        label = "final answer" if out["answer"] == "verified" else "UNVERIFIED (not an answer)"
+        say(f"  {label}: {common.actions_text(out['actions'])}")
         say(f"  fuel per MU {out['fuel_per_mu_kg']:.5f} kg (paper: {PAPER_OPTIMUM_KG[case.number]} kg)")
-        if verified is not None:
-            say(f"  verified on the full model: success {verified['success']}, CQI {verified['cqi_settled']:.3f}, "
-                f"N_L {verified['locked_pairs']}, m_f {verified['final_mu_mass_kg']:.4f} kg")
+        say(f"  flown again on the full model: success {verified['success']}, CQI {verified['cqi_settled']:.3f}, "
+            f"N_L {verified['locked_pairs']}, m_f {verified['final_mu_mass_kg']:.4f} kg, fuel "
+            f"{verified['fuel_per_mu_kg']:.5f} kg" + ("" if verified["success"] else f" ({verified['failure']})"))
     say(f"  run directory {out['run_dir']}")
     return code
 
