@@ -13,22 +13,26 @@ Objective and constraints
   interval boundary before (the burn ends at the *first* arrival, as on the full model);
 
 and the stand-ins for the settled CQI and N_L, which the reduced model cannot compute (it has no
-contact and no closing phase). They describe the capture geometry that the full model's captures
-share at the closing instant (measured on 300 closing states of the paper-budget BO runs):
+contact and no closing phase). They describe a capture geometry at the closing instant; their margins
+were chosen by hand (issue 5) from closing states of BO logs that no script of the repository made.
+``benchmarks/bench_stand_ins.py`` now measures what they stand for on a run anyone can repeat
+(``ocnet solve --case 1 --method bo --init-points 80 --budget 220 --seed 0``: 207 of its 300 missions
+reached the closing distance, 186 captured), and does **not** bear the margins out — a reason for
+the capture-aware planning of issue 13:
 
 * **net centred** on the target: the lateral (X–Y) offset of the centre of mass from the target's
-  centre at most ``lateral_offset_m`` (1.5 m; captures had a median 0.9 m) and the net on the
-  approach side (``z_com ≥ z_target``); the CQI weighs this distance most (0.8·q/L_c);
+  centre at most ``lateral_offset_m`` (1.5 m) and the net on the approach side
+  (``z_com ≥ z_target``); the CQI weighs this distance most (0.8·q/L_c). Measured: captures at a
+  median 1.6 m (90 % within 2.2 m), the rest at 1.7 m — the bound excludes most captures of that run;
 * **MUs carried past it**: every MU at least ``mu_depth_m`` (0 m) beyond the target's centre plane
-  (``z_MU ≤ z_target − depth``), so the drawstring closes behind the widest section (captures: the
-  highest MU at median 0.2 m below the centre plane);
+  (``z_MU ≤ z_target − depth``), so the drawstring closes behind the widest section. Measured: the
+  highest MU of a capture at a median 0.08 m below the centre plane;
 * **mouth open around it**: every MU outside the target's silhouette seen along the approach, on its
   own side, with margins to spare: along the axis ``mouth_margin_axial_m`` (3.5 m) beyond the half
-  length, across it ``mouth_margin_across_m`` (2 m) beyond the radius. These are what make N_L ≥ 8
-  possible: the 12 closing points must surround the body to lock around it. In the measured closing
-  states the capture rate rose with the mouth's opening (42 % when the MU nearest the axis was within
-  7 m of the centre along it, 73 % at 9–10 m, 90 % at 10–11 m); the margins sit where captures
-  became the rule, not the exception.
+  length, across it ``mouth_margin_across_m`` (2 m) beyond the radius, so the 12 closing points
+  surround the body. Measured: the capture rate is flat in the axial opening (89 % with the MU nearest
+  the axis within 7 m of the centre along it, 90 % at 7–9 m, 14 of 14 at 9–10 m), where the earlier,
+  unrepeatable logs had shown it rising from 42 % to 90 %.
 
 Two more knobs, for the learning task's expert (:mod:`ocnet.solvers.rl.expert`): an optional cap on the
 net's speed at closing (``max_closing_speed_m_s``, or per solve; an NLP parameter) and

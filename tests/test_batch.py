@@ -44,7 +44,8 @@ def test_process_pool_keeps_every_slot(serial):
 
 
 def test_dask_local_cluster(serial):
-    distributed = pytest.importorskip("distributed")
+    import distributed  # a declared dependency (ocnet[dask]): it must be there, and run
+
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
         results = simulate_many(_jobs(), scheduler=cluster.scheduler_address)

@@ -39,11 +39,16 @@ def test_small_run_finds_and_verifies_a_capture(small_run):
     first = min(recs, key=lambda r: r["index"])
     assert np.allclose([first["x"][n] for n in ("psi1_deg", "psi2_deg", "theta_deg")], [60, 80, 45])
     assert first["feasible"]
-    # every proposal is inside the bounds; the best-so-far history never rises
-    c = case_study(1)
-    assert all(c.contains([r["x"][n] for n in c.names]) for r in recs)
-    h = [v for v in res.history_best_fuel if v is not None]
-    assert all(b <= a for a, b in zip(h, h[1:]))
+    assert res.answer == "verified"
+    # the history is the running best feasible fuel of the log, in design order (recomputed here)
+    best, expected = None, []
+    for r in sorted(recs, key=lambda r: r["index"]):
+        if r["feasible"]:
+            best = r["fuel_per_mu_kg"] if best is None else min(best, r["fuel_per_mu_kg"])
+        expected.append(best)
+    assert res.history_best_fuel == expected and res.first_feasible_evaluation == 1
+    # feasibility in the log is the success rule applied to each logged outcome
+    assert all(r["feasible"] == r["outcome"]["success"] for r in recs)
     result = json.loads((out / "result.json").read_text())
     assert {"case", "method", "actions", "fuel_per_mu_kg", "verified", "evaluations", "wall_time_s"} <= set(result)
 

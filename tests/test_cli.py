@@ -59,10 +59,22 @@ def test_simulate_json_and_run_directory(tmp_path):
 
 
 def test_simulate_table_and_flags_reach_the_model():
-    res = run("simulate", "--psi", "180", "180", "180", "180", "--theta", "120", "--z-offset", "2")
+    """Every flag reaches the mission: the command's JSON is the in-process mission of the same
+    scenario and actions, bit for bit; and the table prints that miss as one."""
+    from ocnet import Actions, simulate
+    from ocnet.problems import default_scenario
+
+    flags = ["--psi", "180", "180", "180", "180", "--theta", "120", "--m0", "2.4", "--thrust", "7.5", "--z-offset", "2"]
+    res = run("simulate", *flags, "--json")
     assert res.returncode == 0, res.stderr
-    assert "success" in res.stdout and "no (" in res.stdout
-    assert "miss cap" in res.stdout
+    data = json.loads(res.stdout)
+    mine = simulate(default_scenario().with_changes(target={"z_offset_m": 2.0}),
+                    Actions(psi_deg=(180, 180, 180, 180), theta_deg=120, m0_kg=2.4, thrust_n=7.5)).mission_dict()
+    assert {k: data[k] for k in mine} == mine and data["z_offset_m"] == 2.0
+    assert data["fuel_per_mu_kg"] == pytest.approx(0.0121 * 7.5 / 8.9 * 30.0, rel=1e-9)  # the 30 s miss cap at 7.5 N
+    table = run("simulate", *flags)
+    assert table.returncode == 0, table.stderr
+    assert f"no (settled CQI {data['cqi_settled']:.2f} > 2.5" in table.stdout and "miss cap at t = 45.00 s" in table.stdout
 
 
 @pytest.mark.parametrize(

@@ -66,20 +66,38 @@ def _ball(pos, vel, p, t_end, push=(0.0, 0.0, 0.0), dt=1e-5, mass=0.01):
     return hist, deepest
 
 
+def clipped_kelvin_voigt_impact(speed: float, omega: float, zeta: float) -> tuple[float, float]:
+    """(deepest penetration, rebound speed) of a body hitting f = m(ω² x + 2ζω ẋ), f ≥ 0, at ``speed``:
+    x(t) = (v/ω_d) e^{−ζωt} sin(ω_d t) until the force reaches zero (the contact never pulls), at
+    tan(ω_d t) = −2ζω ω_d / (ω² − 2ζ²ω²); the deepest point at ω_d t = arccos ζ."""
+    a, b = zeta * omega, omega * math.sqrt(1.0 - zeta * zeta)
+    amp = speed / b
+    t_max = math.acos(zeta) / b
+    t_sep = (math.pi - math.atan(2.0 * a * b / (omega * omega - 2.0 * a * a))) / b
+    x_max = amp * math.exp(-a * t_max) * math.sin(b * t_max)
+    v_out = amp * math.exp(-a * t_sep) * abs(b * math.cos(b * t_sep) - a * math.sin(b * t_sep))
+    return x_max, v_out
+
+
+SPEED, OMEGA, ZETA = 10.0, 2000.0, 0.5
+X_MAX, V_OUT = clipped_kelvin_voigt_impact(SPEED, OMEGA, ZETA)  # 2.73 mm and 2.98 m/s (restitution 0.30)
+
+
 def test_impact_penetration_and_rebound():
-    speed = 10.0
+    """The reference's contact law against its analytic solution. The contact begins inside a step, so
+    the error is of order v·dt over the compression: 4 % at dt = 1e-5 s, 1 % at 2.5e-6 s."""
     p = _params(friction=0.0)
-    hist, deepest = _ball((0.0, 0.0, -(R_CYL + 0.06)), (0.0, 0.0, speed), p, 0.01)
-    w, z = 2000.0, 0.5
-    # linear spring-dashpot: peak compression below v/w, rebound with restitution near exp(-z pi / sqrt(1-z^2))
-    assert 0.3 * speed / w < deepest < speed / w
-    assert deepest < 0.5 * 0.05, "penetration must stay well under the node radius"
-    v_out = -hist[-1][1][2]
-    e_linear = math.exp(-z * math.pi / math.sqrt(1 - z * z))
-    assert 0.5 * e_linear < v_out / speed < 2.0 * e_linear
-    # the reaction on the target is equal and opposite at every step
-    for _, _, tf, fb in hist[::50]:
-        assert np.allclose(tf, -fb)
+    errors = []
+    for dt in (1e-5, 2.5e-6):
+        hist, deepest = _ball((0.0, 0.0, -(R_CYL + 0.06)), (0.0, 0.0, SPEED), p, 0.01, dt=dt)
+        v_out = -hist[-1][1][2]
+        errors.append(max(abs(deepest / X_MAX - 1.0), abs(v_out / V_OUT - 1.0)))
+        assert errors[-1] < SPEED * dt / X_MAX
+        # the reaction on the target is equal and opposite at every step
+        for _, _, tf, fb in hist[::50]:
+            assert np.allclose(tf, -fb)
+    assert errors[1] < errors[0]
+    assert X_MAX < 0.5 * 0.05, "penetration must stay well under the node radius"
 
 
 def test_coulomb_friction_decelerates_sliding_at_mu_g():
@@ -125,14 +143,21 @@ def _ball_xpbd(pos, vel, p, t_end, push=(0.0, 0.0, 0.0), h=1e-3, mass=0.01):
     return hist, deepest
 
 
-def test_fast_contact_impact_and_reaction():
-    speed = 10.0
-    hist, deepest = _ball_xpbd((0.0, 0.0, -(R_CYL + 0.06)), (0.0, 0.0, speed), _params(friction=0.0), 0.05)
-    assert deepest < 0.5 * 0.05
-    v_out = -hist[-1][1][2]
-    assert 0.0 < v_out < 0.5 * speed  # a damped bounce, not a reflection
-    for _, _, imp, dp in hist:  # the target gets exactly the opposite impulse
-        assert np.allclose(imp, -dp, atol=1e-12)
+def test_fast_contact_converges_to_the_analytic_impact():
+    """XPBD's compliant contact approaches the same analytic impact as its step shrinks (within 1 % at
+    1 µs). At the default 1 ms (ω·h = 2) it is far from it: 0.3 mm deep and a restitution of 0.013
+    against 2.7 mm and 0.30, a nearly inelastic contact (measured here, reported in BENCHMARKS.md)."""
+    p = _params(friction=0.0)
+    errors = []
+    for h in (1e-4, 1e-5, 1e-6):
+        hist, deepest = _ball_xpbd((0.0, 0.0, -(R_CYL + 0.06)), (0.0, 0.0, SPEED), p, 0.01, h=h)
+        v_out = -hist[-1][1][2]
+        errors.append(max(abs(deepest / X_MAX - 1.0), abs(v_out / V_OUT - 1.0)))
+        for _, _, imp, dp in hist:  # the target gets the opposite impulse (to the round-off of dp = m·Δx/h)
+            assert np.allclose(imp, -dp, rtol=0.0, atol=0.01 * 1e-15 * 2.0 / h)
+    assert errors[0] > errors[1] > errors[2] and errors[2] < 0.01
+    hist, deepest = _ball_xpbd((0.0, 0.0, -(R_CYL + 0.06)), (0.0, 0.0, SPEED), p, 0.05, h=1e-3)
+    assert deepest < 0.5 * 0.05 and 0.0 < -hist[-1][1][2] < 0.05 * SPEED
 
 
 def test_fast_contact_friction_decelerates_sliding_at_mu_g():

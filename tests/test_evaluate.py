@@ -10,10 +10,13 @@ import sys
 import time
 
 import numpy as np
+import pytest
 
+from ocnet import Actions, Scenario, simulate
 from ocnet.files import read_jsonl
+from ocnet.metrics import mission_reward
 from ocnet.outcome import VOLATILE_FIELDS
-from ocnet.problems.targets import HELD_OUT, TargetDistribution
+from ocnet.problems.targets import HELD_OUT, TargetDistribution, scenario_for
 
 OCNET = [sys.executable, "-m", "ocnet.cli", "evaluate", "--psi", "60", "80", "-80", "-60", "--theta", "45"]
 
@@ -35,10 +38,17 @@ def test_campaign_json_files_and_noise(tmp_path):
     out = tmp_path / "ev"
     res = _run("--samples", "6", "--seed", "3", "--workers", "2", "--json", "--out", str(out))
     summary = json.loads(res.stdout)
-    assert summary["samples"] == 6 and 0 <= summary["successes"] <= 6
-    assert summary["success_rate"] == summary["successes"] / 6
-    assert summary["mean_fuel_per_mu_kg"] > 0
     recs = read_jsonl(out / "evaluations.jsonl")
+    # the summary is the log's, and the log's missions are the ones flown here independently
+    outs = [r["outcome"] for r in sorted(recs, key=lambda r: r["index"])]
+    assert summary["samples"] == 6 and summary["successes"] == sum(o["success"] for o in outs)
+    assert summary["success_rate"] == summary["successes"] / 6
+    assert summary["mean_fuel_per_mu_kg"] == pytest.approx(np.mean([o["fuel_per_mu_kg"] for o in outs]), rel=1e-12)
+    kg = Actions(psi_deg=(60, 80, -80, -60), theta_deg=45)
+    for r in sorted(recs, key=lambda r: r["index"])[:2]:
+        mine = simulate(scenario_for(Scenario(), r["params"]), kg)
+        assert {k: r["outcome"][k] for k in mine.mission_dict()} == mine.mission_dict()
+        assert r["reward"] == pytest.approx(mission_reward(mine, kg, Scenario()), rel=1e-12)
     assert sorted(r["index"] for r in recs) == list(range(6))
     zs = {r["index"]: r["z_offset_m"] for r in recs}
     # the held-out stream: the very targets a policy evaluation with --seed 3 flies

@@ -33,15 +33,17 @@ def test_fast_agrees_with_reference(pairs, name):
     Its distribution is compared in the next test.)"""
     fast, ref = pairs[name]
     assert not fast.diverged and not ref.diverged
-    assert fast.burn_time_s == pytest.approx(ref.burn_time_s, rel=0.01)
-    assert fast.fuel_per_mu_kg == pytest.approx(ref.fuel_per_mu_kg, rel=0.01)
+    # (measured: at most 0.006 % apart; 0.1 %, a burn-time error of 5 ms, still separates the integrators
+    # from a mistake in the thrust or the closing-distance test)
+    assert fast.burn_time_s == pytest.approx(ref.burn_time_s, rel=1e-3)
+    assert fast.fuel_per_mu_kg == pytest.approx(ref.fuel_per_mu_kg, rel=1e-3)
     assert fast.closing_triggered == ref.closing_triggered
     if name == "miss":
         assert not fast.success and not ref.success
         assert fast.cqi_settled > 20 and ref.cqi_settled > 20
-    else:
-        assert fast.locked_pairs >= 8 and ref.locked_pairs >= 8
-        assert fast.cqi_settled < 2.5 * 1.5 and ref.cqi_settled < 2.5 * 1.5
+    else:  # each is a capture on both (BENCHMARKS.md's agreement table), not merely near one
+        assert fast.success and ref.success
+        assert fast.locked_pairs >= 8 and ref.locked_pairs >= 8 and fast.cqi_settled <= 2.5 and ref.cqi_settled <= 2.5
 
 
 def test_fast_and_reference_capture_statistics_agree():

@@ -126,3 +126,67 @@ def test_target_spin_and_z_offset_reach_the_model():
     w, x, y, z = st.s.target_quat
     assert 2 * np.arctan2(np.linalg.norm([x, y, z]), w) == pytest.approx(0.1, rel=1e-4)
 
+
+
+def test_the_settled_cqi_is_the_papers_formula_on_the_recorded_final_state(capture):
+    """Recomputed here from the last recorded sample alone: the hull's volume and area summed facet by
+    facet, the centre of mass from the model's masses (MUs at their recorded final mass), the paper's
+    formula. The recording is float32, hence the 1e-5."""
+    from scipy.spatial import ConvexHull
+
+    from ocnet.model.system import build_model
+    from ocnet.problems import default_scenario
+
+    tr = capture.trajectory
+    pts = np.concatenate([tr.net_pos[-1], tr.mu_pos[-1]]).astype(float)
+    hull = ConvexHull(pts)
+    inside = pts[hull.vertices].mean(axis=0)
+    tri = pts[hull.simplices]  # (facets, 3, 3)
+    volume = np.abs(np.einsum("ij,ij->i", tri[:, 0] - inside, np.cross(tri[:, 1] - inside, tri[:, 2] - inside))).sum() / 6
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
+    model = build_model(default_scenario(), m0_kg=2.5, thrust_n=8.9)
+    mass = model.initial.mass[: model.n_net + 4].copy()
+    mass[model.n_net:] = tr.mu_mass_kg[-1]
+    com = (mass[:, None] * pts).sum(axis=0) / mass.sum()
+    q = np.linalg.norm(com - tr.target_pos[-1])
+    cqi = 0.1 * abs(volume - 125.3) / 125.3 + 0.1 * abs(area - 159.9) / 159.9 + 0.8 * q / 1.95
+    assert tr.time_s[-1] == pytest.approx(capture.sim_time_s)
+    assert capture.hull_volume_m3 == pytest.approx(volume, rel=1e-5) and capture.hull_area_m2 == pytest.approx(area, rel=1e-5)
+    assert capture.com_distance_m == pytest.approx(q, rel=1e-5, abs=1e-6)
+    assert capture.cqi_settled == pytest.approx(cqi, rel=1e-5)
+
+
+@pytest.mark.parametrize("integrator", ["reference", "fast"])
+def test_a_closing_pair_locks_below_the_lock_distance_and_not_above(integrator):
+    """Two closing pairs set 1.9999 m and 2.01 m apart, everything else far apart and every thread slack:
+    after one step of closing only the first is locked, at its own length, on that step."""
+    sc = Scenario().with_changes(net={"side_length_m": 6.0, "stowed_side_length_m": 0.6},
+                                 target={"position_m": (0.0, 0.0, -500.0)}, mission={"integrator": integrator})
+    st = Stepper.holding(sc, Actions(psi_deg=(45, 135, -135, -45), theta_deg=30))
+    st.model.thread_l0[:] = 1e3  # every thread slack: only the closing pull acts
+    ring = st.model.ring
+    angle = np.arange(12) * 2 * np.pi / 12
+    st.s.pos[ring] = np.stack([40 * np.cos(angle), 40 * np.sin(angle), np.zeros(12)], axis=1)  # 21 m apart
+    st.s.pos[ring[1]] = st.s.pos[ring[0]] + [1.9999, 0.0, 0.0]
+    st.s.pos[ring[6]] = st.s.pos[ring[5]] + [0.0, 2.01, 0.0]
+    st.s.vel[:] = 0.0
+    st.advance(1, burning=False, closing=True, tether_locked=False, stop=False)
+    assert st.s.locked.tolist() == [1] + [0] * 11
+    # locked at its length when the rule was checked (before the step's motion on the reference, after it
+    # on the fast integrator); one step of the 5 N pull moves a 10 g node by F/m·dt² ≤ 0.5 mm
+    assert 1.9999 - 1e-3 < st.s.lock_len[0] <= 1.9999 + 1e-12
+    assert st.s.lock_step[0] == 0.0 and np.linalg.norm(st.s.pos[ring[6]] - st.s.pos[ring[5]]) > 2.0
+
+
+def test_a_capture_that_burns_below_the_dry_mass_fails_for_that_alone_and_is_scored_so():
+    from ocnet.metrics import mission_reward
+
+    a = Actions(psi_deg=(60, 80, -80, -60), theta_deg=45, m0_kg=2.03)
+    sc = Scenario()
+    out = simulate(sc, a)
+    assert out.cqi_settled <= 2.5 and out.locked_pairs >= 8  # the capture itself holds
+    assert out.final_mu_mass_kg == pytest.approx(2.03 - 0.0121 * out.burn_time_s, rel=1e-12)
+    assert out.final_mu_mass_kg < 2.0
+    assert not out.success and out.failure == f"final MU mass {out.final_mu_mass_kg:.3f} kg < dry mass 2 kg"
+    expected = 2.03 - 1.2 * 0.0121 * out.burn_time_s - np.log((out.final_mu_mass_kg - 2.0) ** 2 + 1.0)
+    assert mission_reward(out, a, sc) == pytest.approx(expected, rel=1e-12)  # no +10, no other penalty

@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
 
+from ocnet import simulate
 from ocnet.files import read_jsonl
 from ocnet.problems.cases import case_study
 from ocnet.solvers.pipeline import seed_cloud
@@ -40,29 +44,54 @@ def test_pipeline_reports_both_stages_and_ends_on_a_verified_capture(pipeline_ru
     assert out["verified"]["success"] and out["verified"]["fuel_per_mu_kg"] == out["fuel_per_mu_kg"]
     recs = read_jsonl(run / "bo" / "evaluations.jsonl")
     assert out["fuel_per_mu_kg"] == min(r["fuel_per_mu_kg"] for r in recs if r["feasible"])
-    # IPOPT's answer is the first full-model evaluation, and its outcome is what the gap compares with
+    # IPOPT's answer is the first full-model evaluation: fly it here, independently, and compare
     first = next(r for r in recs if r["index"] == 0)
-    assert first["x"] == ip["x"] and first["outcome"] == ip["full_model"]
+    assert first["x"] == ip["x"]
+    case = case_study(1)
+    mine = simulate(case.scenario, case.to_actions([ip["x"][n] for n in case.names])).mission_dict()
+    assert {k: first["outcome"][k] for k in mine} == mine
     gap = ip["gap"]
-    assert gap["fuel_per_mu_kg"]["full"] == first["outcome"]["fuel_per_mu_kg"]
+    assert gap["fuel_per_mu_kg"]["full"] == mine["fuel_per_mu_kg"] and gap["fuel_per_mu_kg"]["reduced"] == ip["fuel_per_mu_kg"]
+    assert gap["burn_time_s"]["difference"] == pytest.approx(mine["burn_time_s"] - ip["burn_time_s"], abs=1e-12)
     assert abs(gap["fuel_per_mu_kg"]["relative"]) < 1e-3 and abs(gap["burn_time_s"]["difference"]) < 0.01
+    assert gap["com_miss_at_closing_m"] == pytest.approx(
+        np.linalg.norm(np.asarray(mine["com_offset_at_closing_m"]) - (np.asarray(ip["com_at_closing_m"])
+                                                                      - case.scenario.target.centre_m)), abs=1e-12)
     assert gap["com_miss_at_closing_m"] < 0.05
     # the seed points surround IPOPT's answer; the rest of the design covers the box
     u = np.array([r["u"] for r in sorted(recs, key=lambda r: r["index"])])
     assert np.abs(u[1:4] - u[0]).max() < 0.3 and (json.loads((run / "ipopt.json").read_text())["x"] == ip["x"])
 
 
-def test_pipeline_resume_reuses_ipopt_and_repeats_nothing(pipeline_run):
+def test_a_killed_pipeline_resumes_to_the_uninterrupted_answer(pipeline_run, tmp_path):
+    """SIGKILL once IPOPT's answer and three full-model evaluations are on disk, resume: IPOPT is not
+    solved again, every evaluation is there once with the uninterrupted run's point, and the answer is
+    the uninterrupted run's."""
     out, run = pipeline_run
-    before = (run / "ipopt.json").read_text(), read_jsonl(run / "bo" / "evaluations.jsonl")
-    res = _solve("--case", "1", "--out", str(run), "--resume", *SMALL)
+    part = tmp_path / "part"
+    log = part / "bo" / "evaluations.jsonl"
+    proc = subprocess.Popen([sys.executable, "-m", "ocnet.cli", "solve", "--case", "1", "--out", str(part), *SMALL],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None and not (log.exists() and len(read_jsonl(log)) >= 3):
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    kept = read_jsonl(log)
+    assert 3 <= len(kept) < 12, "the kill should land in the BO stage"
+    ipopt_before = (part / "ipopt.json").read_text()
+    res = _solve("--case", "1", "--out", str(part), "--resume", *SMALL)
     assert res.returncode == 0, res.stderr
     again = json.loads(res.stdout)
-    assert (run / "ipopt.json").read_text() == before[0]
-    assert read_jsonl(run / "bo" / "evaluations.jsonl") == before[1]
-    assert again["fuel_per_mu_kg"] == out["fuel_per_mu_kg"] and again["actions"] == out["actions"]
-    res = _solve("--case", "1", "--out", str(run), *SMALL)  # no --resume: refused, nothing touched
-    assert res.returncode == 2 and "--resume" in res.stderr
+    assert (part / "ipopt.json").read_text() == ipopt_before  # reused, not solved again
+    after = read_jsonl(log)
+    assert after[: len(kept)] == kept and sorted(r["index"] for r in after) == list(range(12))
+    points = lambda recs: {r["index"]: r["u"] for r in recs}  # noqa: E731
+    assert points(after) == points(read_jsonl(run / "bo" / "evaluations.jsonl"))
+    assert again["actions"] == out["actions"] and again["fuel_per_mu_kg"] == out["fuel_per_mu_kg"]
+    assert again["answer"] == out["answer"] == "verified"
+    res = _solve("--case", "1", "--out", str(part), *SMALL)  # no --resume: refused, nothing touched
+    assert res.returncode == 2 and "--resume" in res.stderr and read_jsonl(log) == after
 
 
 def test_method_ipopt_returns_ipopts_answer_and_its_full_model_outcome(tmp_path):

@@ -109,60 +109,122 @@ def _train_cmd(out, *extra):
             "--n-steps", "8", "--out", str(out), "--json", *extra]
 
 
-@pytest.fixture(scope="module")
-def trained(tmp_path_factory):
-    """A tiny distilled run, killed in its PPO phase and resumed."""
-    out = tmp_path_factory.mktemp("train") / "run"
-    proc = subprocess.Popen(_train_cmd(out), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    log = out / "episodes.jsonl"
-    deadline = time.time() + 400
-    while time.time() < deadline and not (log.exists() and sum(r["phase"] == "ppo" for r in read_jsonl(log)) >= 12):
-        time.sleep(0.1)
+def _kill_when(cmd, ready, deadline_s=400):
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + deadline_s
+    while time.time() < deadline and proc.poll() is None and not ready():
+        time.sleep(0.05)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
-    killed_at = sum(r["phase"] == "ppo" for r in read_jsonl(log))
-    res = subprocess.run(_train_cmd(out, "--resume"), capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A tiny distilled run flown straight through, and the same run killed (SIGKILL) in its expert
+    phase and again in its PPO phase, each time resumed."""
+    base = tmp_path_factory.mktemp("train")
+    full = base / "full"
+    res = subprocess.run(_train_cmd(full), capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr
-    return json.loads(res.stdout), out, killed_at
+    out = base / "run"
+    log = out / "episodes.jsonl"
+    _kill_when(_train_cmd(out), lambda: len(read_jsonl(out / "expert.jsonl")) >= 2)
+    expert_kept = len(read_jsonl(out / "expert.jsonl"))
+    _kill_when(_train_cmd(out, "--resume"), lambda: sum(r["phase"] == "ppo" for r in read_jsonl(log)) >= 12)
+    killed_at = sum(r["phase"] == "ppo" for r in read_jsonl(log))
+    res = subprocess.run(_train_cmd(out, "--resume"), capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr
+    return json.loads(res.stdout), out, (expert_kept, killed_at), full
 
 
-def test_killed_training_resumes_from_its_checkpoint(trained):
-    result, out, killed_at = trained
-    assert 12 <= killed_at < result["ppo_episodes"]
+def test_killed_training_resumes_to_the_uninterrupted_policy(trained):
+    from stable_baselines3 import PPO
+
+    result, out, (expert_kept, killed_at), full = trained
+    assert 2 <= expert_kept < 4, "the first kill lands in the expert phase"
+    assert 12 <= killed_at < result["ppo_episodes"], "the second kill lands in the PPO phase"
     eps = read_jsonl(out / "episodes.jsonl")
     ppo = [e["episode"] for e in eps if e["phase"] == "ppo"]
     assert ppo == list(range(1, result["ppo_episodes"] + 1))  # none lost, none twice
-    assert sum(e["phase"] == "expert" for e in eps) == 4
+    assert sum(e["phase"] == "expert" for e in eps) == 4 and len(read_jsonl(out / "expert.jsonl")) == 4
     assert result["full_model_episodes"] == result["expert_flights"] + result["ppo_episodes"] <= 44
-    assert (out / "policy.zip").stat().st_size > 1000 and (out / "manifest.json").exists()
+    # the same run: every episode (target, action, reward) and the final policy, to the bit
+    assert eps == read_jsonl(full / "episodes.jsonl")
+    a = PPO.load(out / "policy.zip", device="cpu").policy.state_dict()
+    b = PPO.load(full / "policy.zip", device="cpu").policy.state_dict()
+    assert a.keys() == b.keys() and all(bool((a[k] == b[k]).all()) for k in a)
+    assert (out / "manifest.json").exists() and len(json.loads((out / "manifest.json").read_text())["resumes"]) == 2
 
 
 def test_pretraining_clones_the_expert_and_sets_the_noise(trained):
     from stable_baselines3 import PPO
 
-    result, out, _ = trained
+    result, out, _, _ = trained
     assert result["pretrain"]["actor_mse"] < 1e-3 and result["pretrain"]["cloned_samples"] >= 1
-    model = PPO.load(out / "checkpoint.zip", device="cpu")
+    model = PPO.load(out / "policy.zip", device="cpu")
     assert model.policy.log_std.detach().numpy().max() < -1.5  # still near the set −3 after a few updates
 
 
+def _evaluate(policy, out, *extra, seed="7"):
+    return [sys.executable, "-m", "ocnet.cli", "evaluate", "--policy", str(policy), "--samples", "2", "--seed", seed,
+            "--workers", "1", "--out", str(out), "--json", *extra]
+
+
 def test_policy_comparison_reports_the_three_side_by_side(trained, tmp_path):
-    _, out, _ = trained
-    res = subprocess.run([sys.executable, "-m", "ocnet.cli", "evaluate", "--policy", str(out / "policy.zip"),
-                          "--samples", "2", "--seed", "7", "--workers", "1", "--out", str(tmp_path / "ev"), "--json"],
-                         capture_output=True, text=True, timeout=600)
+    """Each contender's figures are its log's, the policy's actions are the policy's, the targets are the
+    held-out ones a fixed-action campaign with the same seed flies, and a killed evaluation resumes to
+    the uninterrupted one."""
+    from ocnet.problems import case1_optimum_actions
+    from ocnet.solvers.rl.evaluate import Policy
+
+    _, out, _, _ = trained
+    policy_zip = out / "policy.zip"
+    res = subprocess.run(_evaluate(policy_zip, tmp_path / "ev"), capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     d = json.loads(res.stdout)
-    for who in ("policy", "fixed_optimum", "expert"):
-        assert {"success_rate", "mean_fuel_per_mu_kg", "captures"} <= set(d[who]) and d[who]["samples"] == 2
-        assert 0.0 <= d[who]["success_rate"] <= 1.0
-    assert d["policy"]["inference_ms"] > 0
     recs = read_jsonl(tmp_path / "ev" / "evaluations.jsonl")
     assert sorted(r["who"] for r in recs) == ["expert"] * 2 + ["fixed_optimum"] * 2 + ["policy"] * 2
-    # held-out targets differ from the training ones (separate seed streams)
+    for who in ("policy", "fixed_optimum", "expert"):
+        mine = [r for r in recs if r["who"] == who]
+        assert d[who]["samples"] == 2 and d[who]["captures"] == sum(r["success"] for r in mine)
+        assert d[who]["mean_fuel_per_mu_kg"] == pytest.approx(np.mean([r["fuel_per_mu_kg"] for r in mine]), rel=1e-12)
+        assert d[who]["mean_reward"] == pytest.approx(np.mean([r["reward"] for r in mine]), rel=1e-12)
+    policy = Policy(policy_zip)
+    for r in recs:
+        if r["who"] == "policy":
+            assert r["actions"] == policy.actions(r["params"]).to_dict()
+        elif r["who"] == "fixed_optimum":
+            assert r["actions"] == case1_optimum_actions().to_dict()
+    assert 0.0 < d["policy"]["inference_ms"] < 41.0  # the paper's policy took 41 ms per decision
+    # held-out targets: not the training ones, and the very targets of a fixed-action campaign
     train_z = {round(e["params"]["z_position_m"], 9) for e in read_jsonl(out / "episodes.jsonl")}
     assert not ({round(r["params"]["z_position_m"], 9) for r in recs} & train_z)
+    fixed = subprocess.run([sys.executable, "-m", "ocnet.cli", "evaluate", "--psi", "60", "80", "-80", "-60",
+                            "--theta", "45", "--samples", "2", "--seed", "7", "--workers", "1", "--no-plot",
+                            "--out", str(tmp_path / "fixed"), "--json"], capture_output=True, text=True, timeout=600)
+    assert fixed.returncode == 0, fixed.stderr
+    assert [r["params"] for r in sorted(read_jsonl(tmp_path / "fixed" / "evaluations.jsonl"), key=lambda r: r["index"])] \
+        == [r["params"] for r in recs if r["who"] == "policy"]
     assert (tmp_path / "ev" / "captures_vs_z.png").stat().st_size > 10_000
+    # killed after its first mission, resumed: the same records and figures as the uninterrupted run
+    part = tmp_path / "part"
+    _kill_when(_evaluate(policy_zip, part, "--no-plot"), lambda: len(read_jsonl(part / "evaluations.jsonl")) >= 1)
+    kept = read_jsonl(part / "evaluations.jsonl")
+    assert 1 <= len(kept) < 6
+    res = subprocess.run(_evaluate(policy_zip, part, "--no-plot", "--resume"), capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr
+    after = read_jsonl(part / "evaluations.jsonl")
+    key = lambda r: (r["who"], r["key"])  # noqa: E731
+    assert after[: len(kept)] == kept and sorted(map(key, after)) == sorted(map(key, recs))
+    assert {key(r): r for r in after} == {key(r): r for r in recs}
+    again = json.loads(res.stdout)
+    for who in ("policy", "fixed_optimum", "expert"):
+        assert {k: v for k, v in again[who].items() if k != "inference_ms"} == \
+            {k: v for k, v in d[who].items() if k != "inference_ms"}
+    # another seed on --resume is another evaluation: refused
+    res = subprocess.run(_evaluate(policy_zip, part, "--resume", seed="8"), capture_output=True, text=True, timeout=600)
+    assert res.returncode == 2 and "--resume (seed)" in res.stderr
 
 
 def test_shipped_policy_loads_and_its_record_says_how_it_was_made():

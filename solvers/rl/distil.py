@@ -19,9 +19,13 @@ from-scratch baseline at the same simulator budget.
    initialisation (log_std 0).
 
 Every episode is appended to ``episodes.jsonl`` as its rollout finishes; the model is checkpointed
-after every PPO update (``checkpoint.zip`` + ``checkpoint.json``). ``resume=True`` restarts from the
-last checkpoint: the episodes flown after it (at most one rollout) are dropped from the log and flown
-again, so the log always matches the policy.
+after every PPO update (``checkpoint-<episodes>.zip``, named by ``checkpoint.json``, which also holds
+every random state the training draws from: torch's, numpy's, Python's, each environment's target
+generator and pending target, and PPO's last observation). ``resume=True`` restarts from the last
+checkpoint with those states restored: the episodes flown after it (at most one rollout) are dropped
+from the log and flown again, and the resumed training is the uninterrupted one, update for update
+(a test kills one in its expert and its PPO phases and compares the policies). A kill during the
+expert phase loses nothing either: its records are a cache keyed by target.
 """
 
 from __future__ import annotations
@@ -194,11 +198,53 @@ class EpisodeLog(BaseCallback):
             _checkpoint(self.model, self.run, self.offset + self.count)
 
 
+def _random_state(model) -> dict[str, Any]:
+    """Every random state the next update draws from, as JSON."""
+    import random
+
+    import torch
+
+    name, keys, pos, has_gauss, gauss = np.random.get_state()
+    last = model._last_obs
+    return {"torch": torch.get_rng_state().tolist(), "numpy": [name, keys.tolist(), pos, has_gauss, gauss],
+            "python": [random.getstate()[0], list(random.getstate()[1]), random.getstate()[2]],
+            "envs": model.get_env().env_method("get_state"),
+            "last_obs": None if last is None else np.asarray(last).tolist(),
+            "last_episode_starts": None if model._last_episode_starts is None else
+            np.asarray(model._last_episode_starts).tolist()}
+
+
+def _restore_random_state(model, state: dict[str, Any]) -> None:
+    import random
+
+    import torch
+
+    torch.set_rng_state(torch.tensor(state["torch"], dtype=torch.uint8))
+    name, keys, pos, has_gauss, gauss = state["numpy"]
+    np.random.set_state((name, np.array(keys, dtype=np.uint32), pos, has_gauss, gauss))
+    version, internal, gauss_next = state["python"]
+    random.setstate((version, tuple(internal), gauss_next))
+    env = model.get_env()
+    for k, s in enumerate(state["envs"]):
+        env.env_method("set_state", s, indices=[k])
+    if state["last_obs"] is not None:
+        model._last_obs = np.array(state["last_obs"], dtype=np.float32)
+        model._last_episode_starts = np.array(state["last_episode_starts"], dtype=bool)
+
+
 def _checkpoint(model, run: RunDir, episodes: int) -> None:
+    """The policy, its optimiser and every random state after ``episodes`` PPO episodes: the zip first
+    (under its own name), then ``checkpoint.json`` naming it, so a kill between the two leaves the
+    previous pair intact."""
+    name = f"checkpoint-{episodes:07d}.zip"
     tmp = run.file(".checkpoint.tmp.zip")
     model.save(tmp)
-    os.replace(tmp, run.file("checkpoint.zip"))
-    run.write_json("checkpoint.json", {"episodes": episodes, "num_timesteps": int(model.num_timesteps)})
+    os.replace(tmp, run.file(name))
+    run.write_json("checkpoint.json", {"episodes": episodes, "num_timesteps": int(model.num_timesteps), "zip": name,
+                                       "random_state": _random_state(model)})
+    for old in run.path.glob("checkpoint-*.zip"):
+        if old.name != name:
+            old.unlink()  # superseded: the json names the new one
 
 
 def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: bool = False,
@@ -225,9 +271,10 @@ def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: b
     env = _vec_env(n_envs, options.seed, cache_dir)
     try:
         done = 0
-        if run.resumed and run.exists("checkpoint.zip"):
+        if run.resumed and run.exists("checkpoint.json"):
             ck = run.read_json("checkpoint.json")
-            model = PPO.load(run.file("checkpoint.zip"), env=env, device="cpu")
+            model = PPO.load(run.file(ck["zip"]), env=env, device="cpu")
+            _restore_random_state(model, ck["random_state"])
             done = int(ck["episodes"])
             if run.exists("pretrain.json"):
                 bc = run.read_json("pretrain.json")

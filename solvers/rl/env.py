@@ -84,6 +84,15 @@ class TetherNetEnv(gym.Env):
         self.params = dict(nominal_params(self.base), **given) if given else self.sample_params()
         return observe(self.params), {"params": dict(self.params)}
 
+    def get_state(self) -> dict[str, Any]:
+        """What the next episodes depend on: the target generator's state and the pending target (so a
+        training checkpoint can resume exactly)."""
+        return {"rng": self.np_random.bit_generator.state, "params": self.params}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        self.np_random.bit_generator.state = state["rng"]
+        self.params = None if state["params"] is None else dict(state["params"])
+
     def actions_for(self, action) -> Actions:
         """The normalised action as physical :class:`~ocnet.Actions` (refused if non-finite or out of range)."""
         a = np.asarray(action, dtype=float).reshape(-1)
