@@ -53,6 +53,29 @@ def test_small_run_finds_and_verifies_a_capture(small_run):
     assert {"case", "method", "actions", "fuel_per_mu_kg", "verified", "evaluations", "wall_time_s"} <= set(result)
 
 
+def test_a_best_point_whose_re_flight_disagrees_is_reported_unverified(small_run):
+    """The final answer is the re-flight's: logged as feasible at a fuel its re-flight does not give,
+    or not captured on the re-flight, the best point is 'unverified', never the optimum."""
+    from ocnet.runs import RunDir
+
+    res, out = small_run
+    run = RunDir.open(out, "solve --method bo", json.loads((out / "manifest.json").read_text())["settings"],
+                      resume=True)
+    records = {r["index"]: r for r in run.records("evaluations.jsonl")}
+    best = min((r for r in records.values() if r["feasible"]), key=lambda r: (r["fuel_per_mu_kg"], r["index"]))
+    bo = BayesianOptimisation(case_study(1), BOOptions(budget=8, init_points=12, workers=2, seed=3),
+                              warm_start=[known_good_actions()])
+    from ocnet.sim.mission import simulate
+
+    tampered = dict(records)
+    tampered[best["index"]] = dict(best, fuel_per_mu_kg=best["fuel_per_mu_kg"] * (1 - 1e-6))
+    again = bo._finish(run, None, tampered, 0.0, [], 0, simulate)
+    assert again.answer == "unverified" and again.verified.success
+    assert json.loads((out / "result.json").read_text())["answer"] == "unverified"
+    restored = bo._finish(run, None, records, 0.0, [], 0, simulate)
+    assert restored.answer == "verified"
+
+
 def test_ei_plus_widening_raises_the_posterior_spread_between_points():
     rng = np.random.default_rng(0)
     X = rng.random((30, 2))

@@ -4,7 +4,6 @@ robustness comparison and the shipped policy."""
 from __future__ import annotations
 
 import json
-import math
 import os
 import signal
 import subprocess
@@ -228,14 +227,22 @@ def test_policy_comparison_reports_the_three_side_by_side(trained, tmp_path):
 
 
 def test_shipped_policy_loads_and_its_record_says_how_it_was_made():
-    from ocnet.solvers.rl.evaluate import Policy
+    """The record names a clean commit and the commands that made and evaluated exactly this file; the
+    policy's decision at the nominal target is a capture on the full model."""
+    from ocnet import Scenario, simulate
+    from ocnet.solvers.rl.evaluate import Policy, file_sha256
 
     assert SHIPPED_POLICY_PATH.stat().st_size < 1_000_000
     record = json.loads(SHIPPED_POLICY_PATH.with_suffix(".json").read_text())
-    assert record["command"].startswith("ocnet train") and record["episodes"] > 0 and "git_commit" in record
+    assert record["command"].startswith("ocnet train") and record["result"]["full_model_episodes"] > 0
+    assert len(record["git_commit"]) == 40 and not record["git_commit"].endswith("+dirty")
+    assert record["policy_sha256"] == file_sha256(SHIPPED_POLICY_PATH)
+    ev = record["held_out_evaluation"]
+    assert ev["command"].startswith("ocnet evaluate") and not ev["git_commit"].endswith("+dirty")
+    assert ev["policy"]["captures"] == round(50 * ev["policy"]["success_rate"])
     p = Policy(SHIPPED_POLICY_PATH)
-    a = p.actions(nominal_params())
-    assert all(math.isfinite(v) for v in a.psi_deg) and case_study(1).contains(case_study(1).from_actions(a))
+    out = simulate(Scenario(), p.actions(nominal_params()))
+    assert out.success
 
 
 @pytest.mark.parametrize("args,field", [(["train", "--budget", "0"], "--budget"),
@@ -256,3 +263,13 @@ def test_evaluate_without_flags_uses_the_shipped_policy(tmp_path):
     assert res.returncode == 0, res.stderr
     d = json.loads(res.stdout)
     assert d["policy_path"] == str(SHIPPED_POLICY_PATH) and d["policy"]["samples"] == 1
+
+
+def test_a_file_that_is_not_a_policy_is_refused_before_anything_is_written(tmp_path):
+    bogus = tmp_path / "policy.zip"
+    bogus.write_bytes(b"PK\x03\x04 not really a zip")
+    res = subprocess.run([sys.executable, "-m", "ocnet.cli", "evaluate", "--policy", str(bogus), "--samples", "1",
+                          "--out", str(tmp_path / "ev")], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
+    assert "--policy" in res.stderr and "not a PPO policy" in res.stderr
+    assert not (tmp_path / "ev").exists()
