@@ -93,3 +93,26 @@ def test_every_command_refuses_another_commands_directory(name, other_run, capsy
         else:
             assert "already holds a run of `ocnet simulate`" in err[0], err[0]
     assert snapshot(other_run) == before
+
+
+def test_solve_refuses_to_resume_another_cases_run_and_changes_nothing(tmp_path, capsys):
+    out = tmp_path / "ip"
+    assert main(["solve", "--case", "1", "--method", "ipopt", "--out", str(out), "--json"]) == 0
+    capsys.readouterr()
+    before = snapshot(out)
+    assert main(["solve", "--case", "2", "--method", "ipopt", "--out", str(out), "--resume"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--resume (case." in err[0]
+    assert main(["solve", "--case", "1", "--method", "bo", "--out", str(out), "--resume"]) == 2
+    assert "made by `ocnet solve --method ipopt`, not `ocnet solve --method bo`" in capsys.readouterr().err
+    assert snapshot(out) == before
+
+
+def test_an_out_that_is_a_file_is_refused_before_the_mission_flies(tmp_path, capsys):
+    f = tmp_path / "results.txt"
+    f.write_text("mine")
+    assert main(["simulate", "--plot", "--json", "--out", str(f)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""  # no outcome: refused before the mission, not after it
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and "is a file, not a run directory" in err[0] and f.read_text() == "mine"
