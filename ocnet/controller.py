@@ -35,8 +35,6 @@ from .errors import ControllerError
 from .scenario import Scenario
 from .sensing import Observation
 
-DEFAULT_CONTROL_RATE_HZ = 10.0
-"""The control rate of closed-loop controllers unless they say otherwise (SPEC §7)."""
 MAGNITUDE_TOLERANCE = 1e-9
 """Relative slack on the thrust limit F when a command is checked (round-off, not a real excess)."""
 
