@@ -154,7 +154,7 @@ class Pipeline:
     def settings(self, method: str = "pipeline") -> dict[str, Any]:
         """What defines a run of ``method`` (a resumed run must match it)."""
         o = self.options
-        out: dict[str, Any] = {"case": self.case.describe(), "ipopt": _jsonable(asdict(o.ipopt)),
+        out: dict[str, Any] = {"case": self.case.describe(), "ipopt": asdict(o.ipopt),
                                "scenario": self.case.scenario.to_dict()}
         if method == "pipeline":
             out.update(seed_points=o.seed_points, seed_spread=o.seed_spread, bo=o.bo.settings())
@@ -256,11 +256,3 @@ def _ipopt_from_dict(case: CaseStudy, d: dict[str, Any]) -> IpoptResult:
                        float(d["solve_time_s"]), x, actions, d.get("fuel_per_mu_kg"), d.get("burn_time_s"),
                        d.get("com_at_closing_m"), d.get("mu_at_closing_m"), d.get("constraint_violation"),
                        d.get("starts", []), d.get("closing_speed_m_s"))
-
-
-def _jsonable(v):
-    if isinstance(v, tuple):
-        return [_jsonable(x) for x in v]
-    if isinstance(v, dict):
-        return {k: _jsonable(x) for k, x in v.items()}
-    return v

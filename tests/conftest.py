@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import functools
+import os
+import signal
+import subprocess
+import time
 
 import numpy as np
 import pytest
@@ -36,6 +40,16 @@ def capture(request):
 @pytest.fixture(scope="session", params=["fast", "reference"])
 def miss(request):
     return flight("miss", request.param)
+
+
+def kill_when(cmd: list[str], ready, deadline_s: float = 400.0) -> None:
+    """Start ``cmd`` and SIGKILL it as soon as ``ready()`` holds (or it ends, or the deadline passes)."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + deadline_s
+    while time.time() < deadline and proc.poll() is None and not ready():
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
 
 
 def small_scenario(**changes) -> Scenario:

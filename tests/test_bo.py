@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import json
-import os
-import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
 
+from conftest import kill_when
 from ocnet.files import read_jsonl
 from ocnet.problems import known_good_actions
 from ocnet.problems.cases import case_study
@@ -108,14 +106,9 @@ def _solve(*args, workers="2"):
             "--budget", "6", "--workers", workers, "--seed", "2", "--json", *args]
 
 
-def _kill_when(cmd, log, ready, deadline_s=300):
-    """Start ``cmd``, SIGKILL it as soon as ``ready(records)`` holds for ``log``; return the records left."""
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + deadline_s
-    while time.time() < deadline and proc.poll() is None and not ready(read_jsonl(log)):
-        time.sleep(0.02)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
+def _kill_when(cmd, log, ready):
+    """SIGKILL ``cmd`` as soon as ``ready(records)`` holds for ``log``; return the records left."""
+    kill_when(cmd, lambda: ready(read_jsonl(log)))
     return read_jsonl(log)
 
 

@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import json
-import os
-import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
 
+from conftest import kill_when
 from ocnet import Actions, Scenario, simulate
 from ocnet.files import read_jsonl
 from ocnet.metrics import mission_reward
@@ -64,16 +62,9 @@ def test_killed_campaign_resumes_without_repeating_or_losing(tmp_path):
     full = tmp_path / "full"
     _run("--samples", "8", "--seed", "5", "--workers", "1", "--no-plot", "--out", str(full))
     part = tmp_path / "part"
-    proc = subprocess.Popen([*OCNET, "--samples", "8", "--seed", "5", "--workers", "1", "--no-plot",
-                             "--out", str(part)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     log = part / "evaluations.jsonl"
-    deadline = time.time() + 300
-    while time.time() < deadline:
-        if log.exists() and len(read_jsonl(log)) >= 3:
-            break
-        time.sleep(0.05)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
+    kill_when([*OCNET, "--samples", "8", "--seed", "5", "--workers", "1", "--no-plot", "--out", str(part)],
+              lambda: len(read_jsonl(log)) >= 3)
     before = read_jsonl(log)
     assert 3 <= len(before) < 8, "the kill should land mid-campaign"
     res = _run("--samples", "8", "--seed", "5", "--workers", "1", "--no-plot", "--out", str(part), "--resume", "--json")

@@ -121,7 +121,6 @@ def test_hostile_flags_are_refused_in_one_line(case, where, resume, existing, tm
 
 
 DEFAULT_TOML = DEFAULT_SCENARIO_PATH.read_text(encoding="utf-8")
-FIELDS = [(m.group(1), m.group(2)) for m in re.finditer(r"^\[(\w+)\]|^(\w+) = ", DEFAULT_TOML, re.M)]
 TOML_BAD_VALUES = ["nan", "inf", "-inf", "1e308", "-1e308", '"text"', "[1.0, 2.0]", "true", "{}", "[]",
                    '"fast "', "[nan, 0.0, 0.0]"]
 

@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import json
-import os
-import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
 
+from conftest import kill_when
 from ocnet import simulate
 from ocnet.files import read_jsonl
 from ocnet.problems.cases import case_study
@@ -70,13 +68,8 @@ def test_a_killed_pipeline_resumes_to_the_uninterrupted_answer(pipeline_run, tmp
     out, run = pipeline_run
     part = tmp_path / "part"
     log = part / "bo" / "evaluations.jsonl"
-    proc = subprocess.Popen([sys.executable, "-m", "ocnet.cli", "solve", "--case", "1", "--out", str(part), *SMALL],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 300
-    while time.time() < deadline and proc.poll() is None and not (log.exists() and len(read_jsonl(log)) >= 3):
-        time.sleep(0.02)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
+    kill_when([sys.executable, "-m", "ocnet.cli", "solve", "--case", "1", "--out", str(part), *SMALL],
+              lambda: len(read_jsonl(log)) >= 3)
     kept = read_jsonl(log)
     assert 3 <= len(kept) < 12, "the kill should land in the BO stage"
     ipopt_before = (part / "ipopt.json").read_text()

@@ -4,8 +4,6 @@ robustness comparison and the shipped policy."""
 from __future__ import annotations
 
 import json
-import os
-import signal
 import subprocess
 import sys
 import time
@@ -13,6 +11,7 @@ import time
 import numpy as np
 import pytest
 
+from conftest import kill_when
 from ocnet.errors import OcnetInputError
 from ocnet.files import read_jsonl
 from ocnet.metrics import paper_reward
@@ -108,15 +107,6 @@ def _train_cmd(out, *extra):
             "--n-steps", "8", "--out", str(out), "--json", *extra]
 
 
-def _kill_when(cmd, ready, deadline_s=400):
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + deadline_s
-    while time.time() < deadline and proc.poll() is None and not ready():
-        time.sleep(0.05)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-
-
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     """A tiny distilled run flown straight through, and the same run killed (SIGKILL) in its expert
@@ -127,9 +117,9 @@ def trained(tmp_path_factory):
     assert res.returncode == 0, res.stderr
     out = base / "run"
     log = out / "episodes.jsonl"
-    _kill_when(_train_cmd(out), lambda: len(read_jsonl(out / "expert.jsonl")) >= 2)
+    kill_when(_train_cmd(out), lambda: len(read_jsonl(out / "expert.jsonl")) >= 2)
     expert_kept = len(read_jsonl(out / "expert.jsonl"))
-    _kill_when(_train_cmd(out, "--resume"), lambda: sum(r["phase"] == "ppo" for r in read_jsonl(log)) >= 12)
+    kill_when(_train_cmd(out, "--resume"), lambda: sum(r["phase"] == "ppo" for r in read_jsonl(log)) >= 12)
     killed_at = sum(r["phase"] == "ppo" for r in read_jsonl(log))
     res = subprocess.run(_train_cmd(out, "--resume"), capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr
@@ -207,7 +197,7 @@ def test_policy_comparison_reports_the_three_side_by_side(trained, tmp_path):
     assert (tmp_path / "ev" / "captures_vs_z.png").stat().st_size > 10_000
     # killed after its first mission, resumed: the same records and figures as the uninterrupted run
     part = tmp_path / "part"
-    _kill_when(_evaluate(policy_zip, part, "--no-plot"), lambda: len(read_jsonl(part / "evaluations.jsonl")) >= 1)
+    kill_when(_evaluate(policy_zip, part, "--no-plot"), lambda: len(read_jsonl(part / "evaluations.jsonl")) >= 1)
     kept = read_jsonl(part / "evaluations.jsonl")
     assert 1 <= len(kept) < 6
     res = subprocess.run(_evaluate(policy_zip, part, "--no-plot", "--resume"), capture_output=True, text=True,

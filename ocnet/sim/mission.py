@@ -125,7 +125,7 @@ class Stepper:
             target_position_m=s.target_pos.copy(), target_velocity_m_s=s.target_vel.copy(),
             target_attitude=s.target_quat.copy(), target_rate_rad_s=quat_matrix(s.target_quat) @ s.target_omega,
             mu_position_m=s.pos[mu].copy(), mu_velocity_m_s=s.vel[mu].copy(), mu_mass_kg=s.mass[mu].copy(),
-            net_com_m=(w[:, None] * s.pos[:n]).sum(axis=0) / w.sum(),
+            net_com_m=self.net_com(),
             net_com_velocity_m_s=(w[:, None] * s.vel[:n]).sum(axis=0) / w.sum(),
             net_mass_kg=float(w.sum()),
         )
