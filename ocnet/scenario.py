@@ -195,6 +195,31 @@ class MissionParams:
                                   "of the net reaches ~200 m/s on a miss at full burn, a blow-up far more)")
 
 
+@dataclass(frozen=True)
+class SensingParams:
+    """What a closed-loop controller measures and how well (ocnet defaults; SPEC §7).
+
+    Each measured quantity gets independent zero-mean Gaussian noise of the given standard deviation
+    per axis, times ``noise_scale``; every measurement is ``latency_s`` old and refreshed at ``rate_hz``
+    (held in between). The defaults follow published relative-navigation performance: vision/lidar
+    pose estimation of an uncooperative target at tens of metres reaches centimetre-to-decimetre
+    position and about 1° attitude accuracy (Opromolla et al. 2017, Prog. Aerosp. Sci. 93); carrier-
+    phase differential GNSS between cooperating spacecraft reaches about 2 cm and 1 mm/s (PRISMA:
+    D'Amico et al. 2013, J. Guid. Control Dyn. 36(6)), here taken at 2 cm and 5 mm/s for the MUs' own
+    navigation. Open-loop missions ignore this section; ``--sensing none`` switches it off.
+    """
+
+    target_position_sigma_m: float = _p(0.10, 0.0, 10.0, "m", doc="target centre, per axis")
+    target_velocity_sigma_m_s: float = _p(0.02, 0.0, 10.0, "m/s", doc="target velocity, per axis")
+    target_attitude_sigma_deg: float = _p(1.0, 0.0, 180.0, "deg", doc="target attitude, per axis of a small rotation")
+    target_rate_sigma_deg_s: float = _p(0.1, 0.0, 100.0, "deg/s", doc="target angular velocity, per axis")
+    mu_position_sigma_m: float = _p(0.02, 0.0, 10.0, "m", doc="each MU's own position, per axis")
+    mu_velocity_sigma_m_s: float = _p(0.005, 0.0, 10.0, "m/s", doc="each MU's own velocity, per axis")
+    latency_s: float = _p(0.1, 0.0, 5.0, "s", doc="age of every measurement when the controller gets it")
+    rate_hz: float = _p(10.0, 0.0, 1e4, "Hz", lo_open=True, doc="how often the measurements are refreshed")
+    noise_scale: float = _p(1.0, 0.0, 100.0, "", doc="multiplies every standard deviation (0: noise-free)")
+
+
 _SECTIONS: dict[str, type] = {
     "net": NetParams,
     "mu": MUParams,
@@ -206,7 +231,10 @@ _SECTIONS: dict[str, type] = {
     "closing": ClosingParams,
     "capture_quality": CaptureQualityParams,
     "mission": MissionParams,
+    "sensing": SensingParams,
 }
+_OPTIONAL_SECTIONS = ("sensing",)
+"""Sections a scenario file may leave out (their defaults apply); every other one must be present."""
 
 
 @dataclass(frozen=True)
@@ -223,6 +251,7 @@ class Scenario:
     closing: ClosingParams = field(default_factory=ClosingParams)
     capture_quality: CaptureQualityParams = field(default_factory=CaptureQualityParams)
     mission: MissionParams = field(default_factory=MissionParams)
+    sensing: SensingParams = field(default_factory=SensingParams)
 
     def __post_init__(self) -> None:
         self.validate()
@@ -309,6 +338,9 @@ class Scenario:
             raise OcnetInputError(sorted(unknown)[0], f"unknown section in {source}; known: {', '.join(_SECTIONS)}")
         sections = {}
         for name, scls in _SECTIONS.items():
+            if name not in data and name in _OPTIONAL_SECTIONS:
+                sections[name] = scls()
+                continue
             if name not in data:
                 raise OcnetInputError(name, f"section missing from {source}")
             table = data[name]
@@ -355,6 +387,30 @@ class Scenario:
         return "# ocnet scenario (SI units; angles in degrees where the name says _deg)\n" + tomli_w.dumps(
             self.to_dict()
         )
+
+
+def load_sensing(path: str | Path) -> SensingParams:
+    """A ``[sensing]`` table from a TOML file (a sensing file or a whole scenario); fields it leaves out
+    keep their defaults, unknown ones are refused by name."""
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise OcnetInputError("--sensing", f"cannot read {p}: {exc.strerror or exc}") from None
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise OcnetInputError("--sensing", f"{p} is not valid TOML: {exc}") from None
+    table = data.get("sensing")
+    if not isinstance(table, dict):
+        raise OcnetInputError("--sensing", f"{p} holds no [sensing] table")
+    fields = {f.name: f for f in dataclasses.fields(SensingParams)}
+    for key in table:
+        if key not in fields:
+            raise OcnetInputError(f"sensing.{key}", f"unknown field in {p}; known: {', '.join(fields)}")
+    values = {k: _coerce_value(f"sensing.{k}", fields[k], v) for k, v in table.items()}
+    params = SensingParams(**values)
+    for f in dataclasses.fields(SensingParams):
+        _check_field(f"sensing.{f.name}", f, getattr(params, f.name))
+    return params
 
 
 def _plain(v: Any) -> Any:

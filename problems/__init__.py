@@ -5,6 +5,8 @@
   action flags are given. How it was found is recorded in that file.
 * ``scenarios/case1_optimum.toml`` — ocnet's Case 1 optimum (fixed angles), the baseline of the
   robustness study; how it was found is recorded in that file.
+* ``scenarios/guidance_nominal.toml`` — the nominal plan the closed-loop controllers follow (a
+  burn-then-coast :class:`~ocnet.ThrustPlan`); how it was chosen is recorded in that file.
 * ``policies/ppo_case1.zip`` — the shipped PPO policy (``ocnet evaluate``'s default), with
   ``policies/ppo_case1.json`` recording how it was made.
 * :mod:`ocnet.problems.cases` — the three optimisation case studies (SPEC §3).
@@ -16,13 +18,14 @@ import tomllib
 from importlib.resources import files
 from pathlib import Path
 
-from ocnet.actions import Actions
+from ocnet.actions import Actions, ThrustPlan
 from ocnet.scenario import Scenario
 
 SCENARIO_DIR = Path(str(files(__name__).joinpath("scenarios")))
 DEFAULT_SCENARIO_PATH = SCENARIO_DIR / "default.toml"
 KNOWN_GOOD_PATH = SCENARIO_DIR / "known_good.toml"
 CASE1_OPTIMUM_PATH = SCENARIO_DIR / "case1_optimum.toml"
+GUIDANCE_NOMINAL_PATH = SCENARIO_DIR / "guidance_nominal.toml"
 POLICY_DIR = Path(str(files(__name__).joinpath("policies")))
 SHIPPED_POLICY_PATH = POLICY_DIR / "ppo_case1.zip"
 
@@ -42,3 +45,9 @@ def case1_optimum_actions() -> Actions:
     """ocnet's fixed Case 1 optimum (``scenarios/case1_optimum.toml``)."""
     data = tomllib.loads(CASE1_OPTIMUM_PATH.read_text(encoding="utf-8"))
     return Actions.from_dict(data["actions"], source=str(CASE1_OPTIMUM_PATH))
+
+
+def guidance_nominal_plan() -> ThrustPlan:
+    """The nominal plan of the closed-loop controllers (``scenarios/guidance_nominal.toml``)."""
+    data = tomllib.loads(GUIDANCE_NOMINAL_PATH.read_text(encoding="utf-8"))
+    return ThrustPlan.from_dict(data["plan"], source=str(GUIDANCE_NOMINAL_PATH))

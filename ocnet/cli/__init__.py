@@ -15,7 +15,7 @@ from __future__ import annotations
 import sys
 from typing import Sequence
 
-from . import common, evaluate, simulate, solve, train
+from . import common, evaluate, simulate, solve, study, train
 
 EXIT_BAD_INPUT = common.EXIT_BAD_INPUT
 
@@ -32,7 +32,7 @@ def build_parser() -> common.Parser:
     )
     parser.add_argument("--version", action="store_true", help="print ocnet's version and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=common.Parser)
-    for command in (simulate, evaluate, train, solve):
+    for command in (simulate, evaluate, train, solve, study):
         command.add_parser(sub)
     return parser
 

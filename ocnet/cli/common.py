@@ -89,6 +89,53 @@ def add_scenario_flags(p: argparse.ArgumentParser, z_offset: bool = True) -> Non
                           "mission.reference_time_step_s (1e-4 s), the ground truth; default: the scenario's (fast)")
 
 
+CONTROLLER_NAMES = ("open-loop", "pid", "lqr")  # ocnet.solvers.control.CONTROLLERS, kept import-free here
+
+
+def add_control_flags(p: argparse.ArgumentParser, *, many: bool) -> None:
+    """``--controller`` (one, or several to compare) and ``--sensing``."""
+    ctl = p.add_argument_group("closed loop")
+    if many:
+        ctl.add_argument("--controller", nargs="+", choices=CONTROLLER_NAMES, metavar="NAME",
+                         help="fly the nominal plan under these controllers on the same targets: open-loop (the plan "
+                              "as it is), pid (decentralised PID per MU), lqr (gain-scheduled LQR with a Kalman "
+                              "filter, designed on the linearised reduced model)")
+    else:
+        ctl.add_argument("--controller", choices=CONTROLLER_NAMES, metavar="NAME",
+                         help="who steers the burn: open-loop (default: the plan as it is), pid (decentralised PID "
+                              "per MU), lqr (gain-scheduled LQR with a Kalman filter, designed on the linearised "
+                              "reduced model); pid and lqr follow the shipped guidance nominal plan unless action "
+                              "flags give another")
+    ctl.add_argument("--sensing", metavar="none|default|FILE", default=None,
+                     help="what a closed-loop controller measures: none (the truth), default (the scenario's [sensing] "
+                          "section: seeded noise, 0.1 s latency, 10 Hz; see SPEC 7) or a TOML file with a [sensing] "
+                          "table (fields left out keep their defaults); default: default")
+
+
+def resolve_sensing(args: argparse.Namespace, scenario):
+    """``SensingParams`` for ``--sensing`` (``None`` for none: the controller sees the truth)."""
+    choice = args.sensing or "default"
+    if choice == "none":
+        return None
+    if choice == "default":
+        return scenario.sensing
+    from ocnet.scenario import load_sensing
+
+    return load_sensing(choice)
+
+
+def resolve_nominal(args: argparse.Namespace, scenario):
+    """The plan a closed-loop controller follows: the action flags if any, else the shipped guidance
+    nominal plan."""
+    if has_action_flags(args):
+        return resolve_actions(args, scenario)
+    from ocnet.problems import guidance_nominal_plan
+
+    plan = guidance_nominal_plan()
+    plan.check_for(scenario.mu.dry_mass_kg)
+    return plan
+
+
 def has_action_flags(args: argparse.Namespace) -> bool:
     return any(getattr(args, f, None) is not None for f in ("psi", "theta", "m0", "thrust"))
 

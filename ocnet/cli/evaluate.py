@@ -22,7 +22,9 @@ def add_parser(sub) -> None:
             "and the policy's inference time. With action flags (--psi/--theta/--m0/--thrust) it flies that one "
             "fixed action instead. Each finished mission is appended to DIR/evaluations.jsonl at once; a killed "
             "campaign continues with --resume. Writes result.json (policy) or summary.json (fixed action) and "
-            "the distribution figures."
+            "the distribution figures. With --controller it flies the guidance nominal plan (or the action flags) "
+            "under each named controller on the same held-out targets of --vary, through --sensing: success rate, "
+            "mean and largest fuel per MU and the controller's time per call, one entry per controller."
         ),
     )
     ev.add_argument("--policy", type=Path, metavar="PATH",
@@ -35,6 +37,10 @@ def add_parser(sub) -> None:
     ev.add_argument("--z-range", type=common.number, nargs=2, default=None, metavar=("MIN", "MAX"),
                     help="fixed action only: range of the target's Z offset from its nominal position in m "
                          "(default -5 5)")
+    common.add_control_flags(ev, many=True)
+    ev.add_argument("--vary", default=None, metavar="LIST",
+                    help="with --controller: the target parameters drawn, comma-separated from z, x, y, spin_x, spin_z "
+                         "(the paper's table: Z -55 ... -45 m, X and Y offsets +-5 m, spins +-0.1 rad/s; default z)")
     common.add_run_flags(ev, "runs/evaluate-<UTC time>", "the campaign")
     ev.add_argument("--scheduler", metavar="ADDR", help="fixed action only: run on this Dask distributed scheduler, "
                                                         "e.g. tcp://host:8786")
@@ -46,6 +52,12 @@ def run(args: argparse.Namespace) -> int:
     from ocnet.errors import OcnetInputError
 
     fixed = common.has_action_flags(args)
+    if args.controller:
+        if args.policy is not None:
+            raise OcnetInputError("--policy", "evaluates a policy; --controller evaluates controllers on a nominal plan")
+        return _closed_loop(args)
+    if args.vary is not None or args.sensing is not None:
+        raise OcnetInputError("--vary" if args.vary is not None else "--sensing", "applies with --controller")
     if args.policy is not None and fixed:
         raise OcnetInputError("--policy", "evaluates a policy; leave out the action flags (they fly one fixed action)")
     return _fixed(args) if fixed else _policy(args)
@@ -120,4 +132,42 @@ def _policy(args: argparse.Namespace) -> int:
               f"{r['mean_reward']:>12.2f}")
     print(f"  policy inference     {res['policy']['inference_ms']:.3f} ms per decision (paper: 41 ms)")
     print(f"  run directory        {out_dir}")
+    return common.EXIT_OK
+
+
+def _closed_loop(args: argparse.Namespace) -> int:
+    from ocnet.errors import OcnetInputError
+    from ocnet.problems.targets import TargetDistribution, parse_vary
+    from ocnet.solvers.closed_loop import closed_loop_campaign
+    from ocnet.solvers.robustness import check_samples
+
+    if args.scheduler:
+        raise OcnetInputError("--scheduler", "closed-loop campaigns run on the local pool")
+    scenario = common.resolve_scenario(args)
+    plan = common.resolve_nominal(args, scenario)
+    sensing = common.resolve_sensing(args, scenario)
+    vary = parse_vary(args.vary) if args.vary is not None else ("z_position_m",)
+    ranges = {"z_position_m": tuple(args.z_range)} if args.z_range is not None else {}
+    distribution = TargetDistribution(vary=vary, ranges=ranges)
+    check_samples(args.samples)
+    out_dir = common.default_out("evaluate-", args)
+    bar, progress = common.progress_bar(args, args.samples * len(args.controller), "evaluating", "mission")
+    res = closed_loop_campaign(plan, args.controller, samples=args.samples, seed=args.seed, scenario=scenario,
+                               distribution=distribution, sensing=sensing, out_dir=out_dir, resume=args.resume,
+                               workers=args.workers, progress=progress)
+    if bar is not None:
+        bar.close()
+    if args.json:
+        print(json.dumps(res))
+        return common.EXIT_OK
+    print(f"ocnet evaluate: {args.samples} held-out targets varying {', '.join(vary)}, seed {args.seed}, "
+          f"sensing {args.sensing or 'default'}")
+    print(f"  {'controller':12} {'captures':>10} {'success':>8} {'mean fuel':>11} {'max fuel':>10} {'ms/call':>8}")
+    for name, r in res["controllers"].items():
+        fuel = f"{r['mean_fuel_per_mu_kg']:.4f} kg" if r["mean_fuel_per_mu_kg"] is not None else "-"
+        top = f"{r['max_fuel_per_mu_kg']:.4f}" if r["max_fuel_per_mu_kg"] is not None else "-"
+        ms = f"{r['controller_ms_per_call']:.3f}" if r["controller_ms_per_call"] is not None else "-"
+        print(f"  {name:12} {r['successes']:>5} / {r['samples']:<3} {100 * r['success_rate']:>6.0f} % {fuel:>11} "
+              f"{top:>10} {ms:>8}")
+    print(f"  run directory  {res['run_dir']}")
     return common.EXIT_OK

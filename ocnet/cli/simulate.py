@@ -20,11 +20,16 @@ def add_parser(sub) -> None:
             "Fly one capture mission (ejection, deployment, thruster-steered approach, contact, closing and "
             "20 s of capture) on the full lumped-mass model and report the outcome. Without action flags it "
             "flies ocnet's known-good capture of the default scenario; any action flag left out is taken from "
-            "that known-good action."
+            "that known-good action. With --controller pid|lqr a closed-loop controller steers the burn through "
+            "the control hook at 10 Hz, following the shipped guidance nominal plan (or the action flags), and "
+            "sees the target and the MUs through --sensing."
         ),
     )
     common.add_action_flags(sim)
     common.add_scenario_flags(sim)
+    common.add_control_flags(sim, many=False)
+    sim.add_argument("--seed", type=common.seed, default=0, metavar="S",
+                     help="seed of the sensing noise, >= 0 (default 0); the mission is otherwise deterministic")
     sim.add_argument("--reuse-deployment", action="store_true",
                      help="start from a cached state at ignition for this (scenario, m0) if one exists, else fly "
                           "the deployment and cache it (in $OCNET_CACHE_DIR or ~/.cache/ocnet); the JSON's "
@@ -48,7 +53,14 @@ def run(args: argparse.Namespace) -> int:
     from ocnet.errors import check_range
 
     scenario = common.resolve_scenario(args)
-    actions = common.resolve_actions(args, scenario)
+    closed = args.controller not in (None, "open-loop")
+    if args.sensing is not None and not closed:
+        from ocnet.errors import OcnetInputError
+
+        raise OcnetInputError("--sensing", "applies to a closed-loop controller (--controller pid|lqr); open loop "
+                                           "measures nothing")
+    actions = common.resolve_nominal(args, scenario) if closed else common.resolve_actions(args, scenario)
+    sensing = common.resolve_sensing(args, scenario) if closed else None
     if args.record_interval is not None:
         check_range("--record-interval", args.record_interval, scenario.time_step_s, 100.0, unit="s")
     wants_files = args.plot or args.animate
@@ -58,9 +70,11 @@ def run(args: argparse.Namespace) -> int:
         from ocnet.runs import RunDir
 
         settings = {"scenario_file": str(args.scenario) if args.scenario else "builtin:default.toml",
-                    "scenario": scenario.to_dict(), "actions": actions.to_dict()}
-        # the mission is deterministic (no random draw), so there is no seed to record
-        run_dir = RunDir.open(out_dir, COMMAND, settings, scenario=scenario, resumable=False)
+                    "scenario": scenario.to_dict(), "actions": actions.to_dict(),
+                    "controller": args.controller or "open-loop", "sensing": args.sensing}
+        # an open-loop mission is deterministic; a closed-loop one draws its sensing noise from --seed
+        run_dir = RunDir.open(out_dir, COMMAND, settings, scenario=scenario, resumable=False,
+                              seed=args.seed if closed else None)
 
     from ocnet.sim.mission import ensure_compiled, simulate
 
@@ -80,12 +94,19 @@ def run(args: argparse.Namespace) -> int:
         from ocnet.sim.cache import DeploymentCache, default_cache_dir
 
         cache = DeploymentCache(default_cache_dir())
-    outcome = simulate(scenario, actions, record=run_dir is not None, record_interval_s=args.record_interval,
-                       progress=progress, deployment_cache=cache)
+    controller = sensor = None
+    if closed:
+        from ocnet.sensing import NoisySensor, PerfectSensor
+        from ocnet.solvers.control import design_controller
+
+        controller = design_controller(args.controller, scenario, actions)
+        sensor = PerfectSensor() if sensing is None else NoisySensor(sensing, seed=[args.seed, 0, 0])
+    outcome = simulate(scenario, actions, controller=controller, sensor=sensor, record=run_dir is not None,
+                       record_interval_s=args.record_interval, progress=progress, deployment_cache=cache)
     if bar is not None:
         bar.close()
     result = {**outcome.to_dict(), "compile_time_s": compile_s, "actions": actions.to_dict(),
-              "z_offset_m": scenario.target.z_offset_m}
+              "z_offset_m": scenario.target.z_offset_m, "sensing": args.sensing if closed else None}
     if run_dir is not None:
         result["run_dir"] = str(run_dir.path)
         run_dir.write_json("outcome.json", result)
@@ -97,9 +118,15 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result))
         return common.EXIT_OK
-    psi = ", ".join(f"{p:g}" for p in actions.psi_deg)
-    print(f"ocnet simulate: psi = ({psi}) deg, theta = {actions.theta_deg:g} deg, "
-          f"m0 = {actions.m0_kg:g} kg, F = {actions.thrust_n:g} N")
+    from ocnet.actions import Actions
+
+    if isinstance(actions, Actions):
+        psi = ", ".join(f"{p:g}" for p in actions.psi_deg)
+        print(f"ocnet simulate: psi = ({psi}) deg, theta = {actions.theta_deg:g} deg, "
+              f"m0 = {actions.m0_kg:g} kg, F = {actions.thrust_n:g} N")
+    else:
+        print(f"ocnet simulate: {args.controller} guidance on the shipped nominal plan ({actions.n_intervals} "
+              f"intervals), m0 = {actions.m0_kg:g} kg, F = {actions.thrust_n:g} N, sensing {args.sensing or 'default'}")
     rows = outcome.summary_rows(scenario)
     if run_dir is not None:
         rows.append(("run directory", str(run_dir.path)))

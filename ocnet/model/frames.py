@@ -38,3 +38,25 @@ def rotation_angle(q: Sequence[float]) -> float:
     """Angle (rad, 0 … π) of the rotation ``q``."""
     w, x, y, z = (float(c) for c in q)
     return float(2.0 * np.arctan2(np.linalg.norm([x, y, z]), abs(w)))
+
+
+def quat_multiply(a: Sequence[float], b: Sequence[float]) -> np.ndarray:
+    """The Hamilton product ``a ⊗ b`` (rotate by ``b``, then by ``a``)."""
+    w1, x1, y1, z1 = (float(c) for c in a)
+    w2, x2, y2, z2 = (float(c) for c in b)
+    return np.array([
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+    ])
+
+
+def quat_from_rotation_vector(v: Sequence[float]) -> np.ndarray:
+    """Unit quaternion of the rotation by ``|v|`` radians about ``v``."""
+    r = np.asarray(v, float)
+    angle = float(np.linalg.norm(r))
+    if angle < 1e-12:
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    s = np.sin(0.5 * angle) / angle
+    return np.array([np.cos(0.5 * angle), s * r[0], s * r[1], s * r[2]])

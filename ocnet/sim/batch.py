@@ -46,7 +46,7 @@ class MissionError:
 
 
 def fly_one(scenario: Scenario, actions: Actions, reuse_deployment: bool = True,
-            cache_dir: str | None = None) -> Outcome | MissionError:
+            cache_dir: str | None = None, controller=None, sensor=None) -> Outcome | MissionError:
     """Fly one member, turning any exception into a :class:`MissionError` (runs in a worker).
 
     Each process keeps one deployment cache per ``cache_dir`` for all the members it flies."""
@@ -54,7 +54,7 @@ def fly_one(scenario: Scenario, actions: Actions, reuse_deployment: bool = True,
         from .mission import simulate
 
         cache = process_cache(cache_dir) if reuse_deployment else None
-        return simulate(scenario, actions, deployment_cache=cache)
+        return simulate(scenario, actions, controller=controller, sensor=sensor, deployment_cache=cache)
     except Exception as exc:  # noqa: BLE001 - every failure must land in its slot
         return MissionError(type(exc).__name__, str(exc), traceback.format_exc())
 
@@ -72,7 +72,8 @@ def iter_simulate(
     Parameters
     ----------
     jobs
-        ``(scenario, actions)`` pairs.
+        ``(scenario, plan)`` pairs, or ``(scenario, plan, controller, sensor)`` for a closed-loop member
+        (controller and sensor are copied into the worker that flies it).
     workers
         Local worker processes (default: all cores); 1 runs in this process. Ignored with ``scheduler``.
     scheduler
@@ -83,7 +84,7 @@ def iter_simulate(
     cache_dir
         Also keep deployments on disk there (shared by local workers).
     """
-    jobs = list(jobs)
+    jobs = [tuple(j) + (None, None) if len(j) == 2 else tuple(j) for j in jobs]
     cache_dir = None if cache_dir is None else str(cache_dir)
     if not jobs:
         return
@@ -92,12 +93,13 @@ def iter_simulate(
         return
     workers = workers or os.cpu_count() or 1
     if workers <= 1 or len(jobs) == 1:
-        for i, (sc, ac) in enumerate(jobs):
-            yield i, fly_one(sc, ac, reuse_deployment, cache_dir)
+        for i, (sc, ac, co, se) in enumerate(jobs):
+            yield i, fly_one(sc, ac, reuse_deployment, cache_dir, co, se)
         return
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
     with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
-        pending = {pool.submit(fly_one, sc, ac, reuse_deployment, cache_dir): i for i, (sc, ac) in enumerate(jobs)}
+        pending = {pool.submit(fly_one, sc, ac, reuse_deployment, cache_dir, co, se): i
+                   for i, (sc, ac, co, se) in enumerate(jobs)}
         while pending:
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for fut in done:
@@ -113,8 +115,8 @@ def _iter_dask(jobs, scheduler, reuse_deployment, cache_dir):
 
     client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
     try:
-        futures = {client.submit(fly_one, sc, ac, reuse_deployment, cache_dir, pure=False): i
-                   for i, (sc, ac) in enumerate(jobs)}
+        futures = {client.submit(fly_one, sc, ac, reuse_deployment, cache_dir, co, se, pure=False): i
+                   for i, (sc, ac, co, se) in enumerate(jobs)}
         for fut in as_completed(futures):
             i = futures[fut]
             try:

@@ -38,7 +38,8 @@ def default_cache_dir() -> Path:
 def deployment_keys(scenario: Scenario, m0_kg: float) -> tuple[str, str]:
     """(target-free key, full key) of the deployment of ``scenario`` with MUs of mass ``m0_kg``."""
     d = scenario.to_dict()
-    d.pop("capture_quality")  # never enters the dynamics
+    d.pop("capture_quality")  # these never enter the dynamics
+    d.pop("sensing")
     full = {"format": CACHE_FORMAT, "scenario": d, "m0_kg": float(m0_kg)}
     free = json.loads(json.dumps(full))
     free["scenario"]["target"].pop("position_m")

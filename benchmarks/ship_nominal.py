@@ -1,0 +1,83 @@
+"""Choose and write the nominal plan of the closed-loop controllers (problems/scenarios/guidance_nominal.toml).
+
+A burn-then-coast plan: the known-good capture's angles (and one with a narrower first MU pair) at
+full thrust for T1 seconds, then coasting; the guidance adds what each target needs. Every candidate
+is flown by the LQR guidance with the default sensing on training-stream targets (all five of the
+paper's target parameters varying, seed 0) — never the held-out targets the results are measured
+on. The candidate with the most captures wins, the lower mean fuel breaking ties.
+
+    python benchmarks/ship_nominal.py [--samples 30] [--write]
+
+prints the JSON of every candidate; ``--write`` writes the winner with this provenance.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+
+import numpy as np
+
+from ocnet import Scenario, ThrustPlan
+from ocnet.problems import GUIDANCE_NOMINAL_PATH
+from ocnet.problems.targets import NAMES, TRAIN, TargetDistribution, scenario_for
+from ocnet.runs import git_commit
+from ocnet.sensing import NoisySensor
+from ocnet.sim.batch import iter_simulate
+from ocnet.solvers.control import design_controller
+
+ANGLES = {"known-good": (60.0, 80.0, -80.0, -60.0), "narrow": (50.0, 80.0, -80.0, -50.0)}
+BURNS_S = (2.5, 3.0, 3.5, 4.0)
+THETA_DEG = 45.0
+
+
+def candidate(psi: tuple[float, ...], burn_s: float) -> ThrustPlan:
+    return ThrustPlan(durations_s=(burn_s, 100.0), psi_deg=(psi, psi), theta_deg=((THETA_DEG,) * 4,) * 2,
+                      throttle=((1.0,) * 4, (0.0,) * 4))
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--samples", type=int, default=30)
+    ap.add_argument("--write", action="store_true")
+    args = ap.parse_args()
+    base = Scenario()
+    targets = TargetDistribution(vary=NAMES).sample(args.samples, 0, TRAIN, base)
+    rows = []
+    for name, psi in ANGLES.items():
+        for burn in BURNS_S:
+            plan = candidate(psi, burn)
+            lqr = design_controller("lqr", base, plan)
+            jobs = [(scenario_for(base, t), plan, lqr, NoisySensor(seed=[0, 0, i])) for i, t in enumerate(targets)]
+            t0 = time.perf_counter()
+            outs = [o for _, o in iter_simulate(jobs)]
+            rows.append({"angles": name, "psi_deg": list(psi), "burn_s": burn,
+                         "captures": sum(o.success for o in outs), "samples": len(outs),
+                         "mean_fuel_per_mu_kg": float(np.mean([o.fuel_per_mu_kg for o in outs])),
+                         "wall_s": time.perf_counter() - t0})
+            print(json.dumps(rows[-1]), flush=True)
+    best = max(rows, key=lambda r: (r["captures"], -r["mean_fuel_per_mu_kg"]))
+    print(json.dumps({"best": best, "machine": platform.platform(), "commit": git_commit()}))
+    if args.write:
+        import tomli_w
+
+        plan = candidate(tuple(best["psi_deg"]), best["burn_s"])
+        head = (
+            "# The nominal plan of ocnet's closed-loop controllers (`--controller pid|lqr`): full thrust along the\n"
+            f"# angles below for {best['burn_s']:g} s, then coasting; the guidance adds what each target needs.\n"
+            f"# Chosen by `python benchmarks/ship_nominal.py --samples {args.samples} --write` on commit {git_commit()}:\n"
+            f"# {len(rows)} candidates (angles {', '.join(ANGLES)}; burns {', '.join(f'{b:g}' for b in BURNS_S)} s), each\n"
+            f"# flown by the LQR guidance with the default sensing on {args.samples} training-stream targets (all five\n"
+            "# target parameters varying, seed 0); the most captures win, then the lower mean fuel. This one:\n"
+            f"# {best['captures']}/{best['samples']} captures, mean fuel {best['mean_fuel_per_mu_kg']:.4f} kg per MU.\n"
+        )
+        GUIDANCE_NOMINAL_PATH.write_text(head + tomli_w.dumps({"plan": plan.to_dict()}), encoding="utf-8")
+        print(f"wrote {GUIDANCE_NOMINAL_PATH}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

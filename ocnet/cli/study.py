@@ -1,0 +1,115 @@
+"""``ocnet study``: the closed-loop studies — ``tumbling`` (success over tumbling axis × rate) and
+``sensing`` (success against the sensing noise level) for open loop, PID and LQR."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from . import common
+
+AXES = ("x", "y", "z", "xz", "xy", "yz")  # ocnet.solvers.closed_loop.AXES, kept import-free here
+
+
+def add_parser(sub) -> None:
+    st = sub.add_parser("study", help="closed-loop studies: tumbling targets, sensing noise",
+                        description="Studies of the closed-loop controllers on held-out targets; each is resumable "
+                                    "(--resume) and writes summary.json and its figure in --out.")
+    kinds = st.add_subparsers(dest="study", metavar="STUDY", parser_class=common.Parser, required=True)
+    tu = kinds.add_parser(
+        "tumbling", help="success over tumbling axis x rate for each controller",
+        description="Fly the guidance nominal plan (or the action flags) under each --controller against targets "
+                    "tumbling about each of --axes (x: across the approach and the body; y: along the body; z: along "
+                    "the approach; xz, xy, yz: between) at each of --rates, --samples held-out targets per cell (their "
+                    "Z position drawn with the paper's noise). Writes summary.json (map: controller -> axis -> success "
+                    "rate per rate) and tumbling_map.png.")
+    tu.add_argument("--axes", nargs="+", choices=AXES, default=["x", "xz", "z", "y"], metavar="AXIS",
+                    help="tumbling axes (default x xz z y)")
+    tu.add_argument("--rates", nargs="+", type=common.number, default=[0.0, 1.0, 2.0, 5.0, 10.0], metavar="DEG_S",
+                    help="tumbling rates in deg/s, each in [0, 573] (the scenario's 10 rad/s; default 0 1 2 5 10)")
+    _shared(tu, samples=10)
+    tu.set_defaults(func=_tumbling)
+    se = kinds.add_parser(
+        "sensing", help="success against the sensing noise level for each controller",
+        description="Fly the guidance nominal plan under each --controller against the same held-out targets "
+                    "(--vary) with every standard deviation of the scenario's [sensing] multiplied by each of "
+                    "--scales (the controllers stay designed for the default noise). Writes summary.json (curve: "
+                    "controller -> success rate per scale) and sensing_curve.png.")
+    se.add_argument("--scales", nargs="+", type=common.number, default=[0.0, 0.5, 1.0, 2.0, 4.0], metavar="K",
+                    help="noise multiples, each in [0, 100] (default 0 0.5 1 2 4)")
+    se.add_argument("--vary", default="z,x,y,spin_x,spin_z", metavar="LIST",
+                    help="the target parameters drawn (default z,x,y,spin_x,spin_z: the paper's whole table)")
+    _shared(se, samples=20)
+    se.set_defaults(func=_sensing)
+
+
+def _shared(p: argparse.ArgumentParser, samples: int) -> None:
+    p.add_argument("--controller", nargs="+", choices=common.CONTROLLER_NAMES, default=list(common.CONTROLLER_NAMES),
+                   metavar="NAME", help="controllers to compare: open-loop, pid, lqr (default all three)")
+    common.add_action_flags(p)
+    common.add_scenario_flags(p, z_offset=False)
+    p.add_argument("--samples", type=int, default=samples, metavar="N",
+                   help=f"held-out targets per cell, 1 ... 100000 (default {samples})")
+    p.add_argument("--seed", type=common.seed, default=0, metavar="S", help="seed of the targets and the noise (default 0)")
+    common.add_run_flags(p, "runs/study-<UTC time>", "the study")
+    p.add_argument("--no-plot", action="store_true", help="skip the figure")
+
+
+def _tumbling(args: argparse.Namespace) -> int:
+    from ocnet.solvers.closed_loop import tumbling_study
+
+    scenario = common.resolve_scenario(args)
+    plan = common.resolve_nominal(args, scenario)
+    out_dir = common.default_out("study-tumbling-", args)
+    n = len(args.axes) * len(args.rates) * max(args.samples, 0) * len(args.controller)
+    bar, progress = common.progress_bar(args, n, "tumbling study", "mission")
+    res = tumbling_study(plan, args.controller, axes=args.axes, rates_deg_s=args.rates, samples=args.samples,
+                         seed=args.seed, scenario=scenario, sensing=scenario.sensing, out_dir=out_dir,
+                         resume=args.resume, workers=args.workers, progress=progress)
+    if bar is not None:
+        bar.close()
+    if not args.no_plot:
+        from ocnet.viz.closed_loop import tumbling_map
+
+        tumbling_map(res, res["run_dir"])
+    if args.json:
+        print(json.dumps(res))
+        return common.EXIT_OK
+    print(f"ocnet study tumbling: {args.samples} held-out targets per cell, seed {args.seed}; captures in %")
+    head = " ".join(f"{r:>6g}" for r in res["rates_deg_s"])
+    for name, rows in res["map"].items():
+        print(f"  {name:10} axis \\ deg/s {head}")
+        for axis, row in rows.items():
+            print(f"  {'':10} {axis:>12} " + " ".join(f"{100 * v:>6.0f}" for v in row))
+    print(f"  run directory {res['run_dir']}")
+    return common.EXIT_OK
+
+
+def _sensing(args: argparse.Namespace) -> int:
+    from ocnet.problems.targets import TargetDistribution, parse_vary
+    from ocnet.solvers.closed_loop import sensing_study
+
+    scenario = common.resolve_scenario(args)
+    plan = common.resolve_nominal(args, scenario)
+    distribution = TargetDistribution(vary=parse_vary(args.vary))
+    out_dir = common.default_out("study-sensing-", args)
+    bar, progress = common.progress_bar(args, len(args.scales) * max(args.samples, 0) * len(args.controller),
+                                        "sensing study", "mission")
+    res = sensing_study(plan, args.controller, scales=args.scales, samples=args.samples, seed=args.seed,
+                        scenario=scenario, distribution=distribution, out_dir=out_dir, resume=args.resume,
+                        workers=args.workers, progress=progress)
+    if bar is not None:
+        bar.close()
+    if not args.no_plot:
+        from ocnet.viz.closed_loop import sensing_curve
+
+        sensing_curve(res, res["run_dir"])
+    if args.json:
+        print(json.dumps(res))
+        return common.EXIT_OK
+    print(f"ocnet study sensing: {args.samples} held-out targets, seed {args.seed}; captures in % per noise multiple")
+    print("  " + f"{'':10}" + " ".join(f"{k:>6g}" for k in res["scales"]))
+    for name, rates in res["curve"].items():
+        print(f"  {name:10}" + " ".join(f"{100 * v:>6.0f}" for v in rates))
+    print(f"  run directory {res['run_dir']}")
+    return common.EXIT_OK

@@ -1,0 +1,310 @@
+"""Closed-loop campaigns: one nominal plan flown by several controllers against the same targets, with
+the same sensor noise, written to disk as each mission finishes and resumable after a kill.
+
+* :func:`closed_loop_campaign` — held-out targets of a :class:`~ocnet.problems.targets.TargetDistribution`
+  (``ocnet evaluate --controller …``).
+* :func:`tumbling_study` — a map over tumbling axis × rate (``ocnet study tumbling``): each cell's
+  targets are held-out Z draws (the paper's noise) spinning about that axis at that rate.
+* :func:`sensing_study` — success against the sensing noise level (``ocnet study sensing``): the same
+  held-out targets at each multiple of the default noise.
+
+Every controller is designed once, before the first mission, from the base scenario and the nominal
+plan (:func:`ocnet.solvers.control.design_controller`: the nominal target only). Mission ``i`` of a
+campaign with seed ``S`` senses with ``NoisySensor(seed=[S, cell, i])`` whatever the controller, so
+controllers are compared on identical measurements' noise. Records land in ``evaluations.jsonl``
+(one line per controller and mission); ``summary.json`` holds, per controller (and cell), the
+success rate, the mean and largest fuel per MU, the lightest final MU and the controller's time per
+call.
+
+Examples
+--------
+>>> from ocnet.problems import guidance_nominal_plan
+>>> from ocnet.solvers.closed_loop import closed_loop_campaign
+>>> res = closed_loop_campaign(guidance_nominal_plan(), ["open-loop", "lqr"], samples=50, seed=0,
+...                            out_dir="runs/cl")  # doctest: +SKIP
+>>> res["controllers"]["lqr"]["success_rate"]  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from ocnet.actions import Plan
+from ocnet.errors import OcnetInputError
+from ocnet.problems.targets import HELD_OUT, SPIN_LIMIT_RAD_S, TargetDistribution, scenario_for
+from ocnet.runs import RunDir
+from ocnet.scenario import Scenario, SensingParams
+from ocnet.sensing import NoisySensor, PerfectSensor
+
+from .control import check_name, design_controller
+from .robustness import check_samples
+
+LOG_NAME = "evaluations.jsonl"
+AXES: dict[str, tuple[float, float, float]] = {
+    "x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0),
+    "xz": (math.sqrt(0.5), 0.0, math.sqrt(0.5)), "xy": (math.sqrt(0.5), math.sqrt(0.5), 0.0),
+    "yz": (0.0, math.sqrt(0.5), math.sqrt(0.5)),
+}
+"""Tumbling axes by name: X across the approach (and the body), Y along the body, Z along the approach,
+and the diagonals between them."""
+DEFAULT_AXES = ("x", "xz", "z", "y")
+DEFAULT_RATES_DEG_S = (0.0, 1.0, 2.0, 5.0, 10.0)
+
+
+def check_controllers(names: Sequence[str]) -> list[str]:
+    out = []
+    for n in names:
+        if check_name(n) not in out:
+            out.append(n)
+    if not out:
+        raise OcnetInputError("--controller", "name at least one controller")
+    return out
+
+
+def check_axes(names: Sequence[str]) -> list[str]:
+    for n in names:
+        if n not in AXES:
+            raise OcnetInputError("--axes", f"{n!r} is not a tumbling axis; allowed {', '.join(AXES)}")
+    if not names:
+        raise OcnetInputError("--axes", "name at least one axis")
+    return list(dict.fromkeys(names))
+
+
+def check_rates(rates_deg_s: Sequence[float]) -> list[float]:
+    limit = math.degrees(SPIN_LIMIT_RAD_S)
+    out = []
+    for r in rates_deg_s:
+        if not (isinstance(r, (int, float)) and math.isfinite(r) and 0.0 <= r <= limit):
+            raise OcnetInputError("--rates", f"{r!r} deg/s is out of range; allowed [0, {limit:g}] deg/s")
+        out.append(float(r))
+    if not out:
+        raise OcnetInputError("--rates", "give at least one rate")
+    return out
+
+
+def _plain(params: Any) -> Any:
+    return dataclasses.asdict(params) if dataclasses.is_dataclass(params) else params
+
+
+def _sensor(sensing: SensingParams | None, seed: list[int]):
+    return PerfectSensor() if sensing is None else NoisySensor(sensing, seed)
+
+
+def _summary(records: list[dict[str, Any]], dry_mass_kg: float) -> dict[str, Any]:
+    ok = [r for r in records if "outcome" in r]
+    outs = [r["outcome"] for r in ok]
+    calls = sum(o["controller_calls"] for o in outs)
+    return {
+        "samples": len(records),
+        "successes": sum(1 for o in outs if o["success"]),
+        "success_rate": sum(1 for o in outs if o["success"]) / len(records) if records else float("nan"),
+        "mean_fuel_per_mu_kg": float(np.mean([o["fuel_per_mu_kg"] for o in outs])) if outs else None,
+        "max_fuel_per_mu_kg": float(max(o["fuel_per_mu_max_kg"] for o in outs)) if outs else None,
+        "min_final_mu_mass_kg": float(min(o["final_mu_mass_kg"] for o in outs)) if outs else None,
+        "below_dry_mass": sum(1 for o in outs if o["final_mu_mass_kg"] < dry_mass_kg),
+        "diverged": sum(1 for o in outs if o["diverged"]),
+        "errors": len(records) - len(ok),
+        "controller_ms_per_call": 1e3 * sum(o["controller_time_s"] for o in outs) / calls if calls else None,
+        "mean_wall_time_s": float(np.mean([o["wall_time_s"] for o in outs])) if outs else None,
+    }
+
+
+def _fly(run: RunDir, missions: list[dict[str, Any]], plan: Plan, controllers: list[str], scenario: Scenario,
+         sensing: SensingParams | None, workers: int | None, progress: Callable[[int, int], None] | None,
+         options: dict[str, Any] | None) -> dict[tuple[str, str], dict[str, Any]]:
+    """Fly every (controller, mission) not yet in the log; return all records by (controller, key)."""
+    from ocnet.sim.batch import iter_simulate
+    from ocnet.sim.mission import ensure_compiled
+
+    done = {(r["controller"], r["key"]): r for r in run.records(LOG_NAME)}
+    total = len(missions) * len(controllers)
+    if progress is not None:
+        progress(len(done), total)
+    todo = [(c, m) for c in controllers for m in missions if (c, m["key"]) not in done]
+    if not todo:
+        return done
+    ensure_compiled()
+    designed = {c: design_controller(c, scenario, plan, (options or {}).get(c))
+                for c in controllers if any(t[0] == c for t in todo)}
+    jobs = [(m["scenario"], plan, designed[c], _sensor(m.get("sensing", sensing), m["sensor_seed"])) for c, m in todo]
+    for k, res in iter_simulate(jobs, workers=workers):
+        c, m = todo[k]
+        rec: dict[str, Any] = {"controller": c, "key": m["key"], "cell": m["cell"], "index": m["index"],
+                               "params": m["params"]}
+        if hasattr(res, "cqi_settled"):
+            rec["outcome"] = res.to_dict()
+        else:
+            rec["error"] = res.to_dict()
+        run.append(LOG_NAME, rec)
+        done[(c, m["key"])] = rec
+        if progress is not None:
+            progress(len(done), total)
+    return done
+
+
+def closed_loop_campaign(
+    plan: Plan,
+    controllers: Sequence[str],
+    *,
+    samples: int = 50,
+    seed: int = 0,
+    scenario: Scenario | None = None,
+    distribution: TargetDistribution | None = None,
+    sensing: SensingParams | None = None,
+    out_dir: str | Path,
+    resume: bool = False,
+    workers: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    options: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Fly ``plan`` under each of ``controllers`` against ``samples`` held-out targets (module docstring).
+
+    ``sensing`` ``None`` is noise-free (the truth); ``options`` maps a controller name to its options
+    (:class:`~ocnet.solvers.control.lqr.LQROptions`, :class:`~ocnet.solvers.control.pid.PIDOptions`).
+    """
+    scenario = scenario or Scenario()
+    distribution = distribution or TargetDistribution()
+    controllers = check_controllers(controllers)
+    check_samples(samples)
+    plan.check_for(scenario.mu.dry_mass_kg)
+    targets = distribution.sample(samples, seed, HELD_OUT, scenario)
+    settings = {"plan": plan.to_dict(), "controllers": controllers, "samples": samples, "seed": seed,
+                "targets": distribution.describe(), "sensing": _plain(sensing),
+                "options": {k: _plain(v) for k, v in (options or {}).items()},
+                "scenario": scenario.to_dict()}
+    run = RunDir.open(out_dir, "evaluate", settings, resume=resume, seed=seed, details={"workers": workers},
+                      scenario=scenario)
+    missions = [{"key": str(i), "cell": None, "index": i, "params": targets[i],
+                 "scenario": scenario_for(scenario, targets[i]), "sensor_seed": [seed, 0, i]} for i in range(samples)]
+    t0 = time.perf_counter()
+    done = _fly(run, missions, plan, controllers, scenario, sensing, workers, progress, options)
+    summary = {
+        "samples": samples, "seed": seed, "targets": distribution.describe(), "plan": plan.to_dict(),
+        "sensing": settings["sensing"], "campaign_wall_time_s": time.perf_counter() - t0,
+        "controllers": {c: _summary([done[(c, str(i))] for i in range(samples)], scenario.mu.dry_mass_kg)
+                        for c in controllers},
+    }
+    run.write_json("summary.json", summary)
+    summary["run_dir"] = str(run.path)
+    return summary
+
+
+def tumbling_study(
+    plan: Plan,
+    controllers: Sequence[str],
+    *,
+    axes: Sequence[str] = DEFAULT_AXES,
+    rates_deg_s: Sequence[float] = DEFAULT_RATES_DEG_S,
+    samples: int = 10,
+    seed: int = 0,
+    scenario: Scenario | None = None,
+    sensing: SensingParams | None = None,
+    out_dir: str | Path,
+    resume: bool = False,
+    workers: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, Any]:
+    """Success over tumbling axis × rate for each controller (module docstring); ``summary["map"]``
+    holds ``controller -> axis -> [success rate per rate]``."""
+    scenario = scenario or Scenario()
+    controllers = check_controllers(controllers)
+    axes = check_axes(list(axes))
+    rates = check_rates(list(rates_deg_s))
+    check_samples(samples)
+    plan.check_for(scenario.mu.dry_mass_kg)
+    zs = TargetDistribution().sample(samples, seed, HELD_OUT, scenario)
+    settings = {"plan": plan.to_dict(), "controllers": controllers, "axes": axes, "rates_deg_s": rates,
+                "samples": samples, "seed": seed, "sensing": _plain(sensing),
+                "scenario": scenario.to_dict()}
+    run = RunDir.open(out_dir, "study tumbling", settings, resume=resume, seed=seed, details={"workers": workers},
+                      scenario=scenario)
+    missions = []
+    for a, axis in enumerate(axes):
+        for r, rate in enumerate(rates):
+            omega = tuple(math.radians(rate) * c for c in AXES[axis])
+            for i, z in enumerate(zs):
+                sc = scenario_for(scenario, z).with_changes(target={"angular_velocity_rad_s": omega})
+                missions.append({"key": f"{axis}/{rate:g}/{i}", "cell": [axis, rate], "index": i,
+                                 "params": {**z, "omega_rad_s": list(omega)}, "scenario": sc,
+                                 "sensor_seed": [seed, 1 + a * len(rates) + r, i]})
+    t0 = time.perf_counter()
+    done = _fly(run, missions, plan, controllers, scenario, sensing, workers, progress, None)
+    cells: dict[str, Any] = {}
+    grid: dict[str, dict[str, list[float]]] = {}
+    for c in controllers:
+        grid[c] = {}
+        for axis in axes:
+            row = []
+            for rate in rates:
+                recs = [done[(c, f"{axis}/{rate:g}/{i}")] for i in range(samples)]
+                s = _summary(recs, scenario.mu.dry_mass_kg)
+                cells[f"{c}/{axis}/{rate:g}"] = s
+                row.append(s["success_rate"])
+            grid[c][axis] = row
+    summary = {"axes": axes, "rates_deg_s": rates, "samples": samples, "seed": seed, "plan": plan.to_dict(),
+               "sensing": settings["sensing"], "map": grid, "cells": cells,
+               "campaign_wall_time_s": time.perf_counter() - t0}
+    run.write_json("summary.json", summary)
+    summary["run_dir"] = str(run.path)
+    return summary
+
+
+DEFAULT_NOISE_SCALES = (0.0, 0.5, 1.0, 2.0, 4.0)
+
+
+def sensing_study(
+    plan: Plan,
+    controllers: Sequence[str],
+    *,
+    scales: Sequence[float] = DEFAULT_NOISE_SCALES,
+    samples: int = 20,
+    seed: int = 0,
+    scenario: Scenario | None = None,
+    distribution: TargetDistribution | None = None,
+    out_dir: str | Path,
+    resume: bool = False,
+    workers: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, Any]:
+    """Success against the sensing noise (each scale multiplies every standard deviation of the
+    scenario's ``[sensing]``; the latency and rate stay); ``summary["curve"]`` holds
+    ``controller -> [success rate per scale]``. The controllers are designed for the default noise."""
+    scenario = scenario or Scenario()
+    distribution = distribution or TargetDistribution()
+    controllers = check_controllers(controllers)
+    out_scales = []
+    for k in scales:
+        if not (isinstance(k, (int, float)) and math.isfinite(k) and 0.0 <= k <= 100.0):
+            raise OcnetInputError("--scales", f"{k!r} is out of range; allowed [0, 100]")
+        out_scales.append(float(k))
+    if not out_scales:
+        raise OcnetInputError("--scales", "give at least one noise scale")
+    check_samples(samples)
+    plan.check_for(scenario.mu.dry_mass_kg)
+    targets = distribution.sample(samples, seed, HELD_OUT, scenario)
+    settings = {"plan": plan.to_dict(), "controllers": controllers, "scales": out_scales, "samples": samples,
+                "seed": seed, "targets": distribution.describe(), "scenario": scenario.to_dict()}
+    run = RunDir.open(out_dir, "study sensing", settings, resume=resume, seed=seed, details={"workers": workers},
+                      scenario=scenario)
+    missions = []
+    for j, k in enumerate(out_scales):
+        sensing = dataclasses.replace(scenario.sensing, noise_scale=scenario.sensing.noise_scale * k)
+        for i, t in enumerate(targets):
+            missions.append({"key": f"{k:g}/{i}", "cell": k, "index": i, "params": t, "sensing": sensing,
+                             "scenario": scenario_for(scenario, t), "sensor_seed": [seed, 0, i]})
+    t0 = time.perf_counter()
+    done = _fly(run, missions, plan, controllers, scenario, scenario.sensing, workers, progress, None)
+    cells = {f"{c}/{k:g}": _summary([done[(c, f"{k:g}/{i}")] for i in range(samples)], scenario.mu.dry_mass_kg)
+             for c in controllers for k in out_scales}
+    curve = {c: [cells[f"{c}/{k:g}"]["success_rate"] for k in out_scales] for c in controllers}
+    summary = {"scales": out_scales, "samples": samples, "seed": seed, "targets": distribution.describe(),
+               "plan": plan.to_dict(), "curve": curve, "cells": cells, "campaign_wall_time_s": time.perf_counter() - t0}
+    run.write_json("summary.json", summary)
+    summary["run_dir"] = str(run.path)
+    return summary

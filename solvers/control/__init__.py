@@ -1,0 +1,51 @@
+"""Closed-loop guidance of the MUs through the mission's control hook (SPEC §7).
+
+* :mod:`.nominal` — the nominal path (the plan flown in the reduced model against the nominal target)
+  and the centre of mass's linearised dynamics (CasADi's Jacobian).
+* :mod:`.estimator` — the Kalman filter (``control.dlqe``).
+* :mod:`.lqr` — gain-scheduled LQR guidance (``control.dlqr``) with that filter.
+* :mod:`.pid` — decentralised PID guidance, the baseline.
+
+:func:`design_controller` builds any of them by name from a scenario and a nominal plan; the design
+sees the scenario's *nominal* target only, never the one a mission meets.
+
+Examples
+--------
+>>> from ocnet.solvers.control import CONTROLLERS
+>>> CONTROLLERS
+('open-loop', 'pid', 'lqr')
+"""
+
+from __future__ import annotations
+
+from ocnet.actions import Plan
+from ocnet.controller import Controller, OpenLoop
+from ocnet.errors import OcnetInputError
+from ocnet.scenario import Scenario
+
+CONTROLLERS = ("open-loop", "pid", "lqr")
+"""The names ``--controller`` takes."""
+
+
+def check_name(name: str) -> str:
+    if name not in CONTROLLERS:
+        raise OcnetInputError("--controller", f"{name!r} is not a controller; allowed {', '.join(CONTROLLERS)}")
+    return name
+
+
+def design_controller(name: str, scenario: Scenario, plan: Plan, options=None, cache=None) -> Controller:
+    """The controller ``name`` (one of :data:`CONTROLLERS`) for ``plan`` in ``scenario``: open loop
+    flies the plan as it is; PID and LQR follow its nominal path (:mod:`.nominal`)."""
+    check_name(name)
+    if name == "open-loop":
+        return OpenLoop()
+    from .nominal import design_flight
+
+    design = design_flight(scenario, plan, cache)
+    if name == "pid":
+        from .pid import PIDGuidance
+
+        return PIDGuidance(design, options)
+    from .lqr import LQRGuidance
+
+    return LQRGuidance(design, options)

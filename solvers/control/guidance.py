@@ -1,0 +1,90 @@
+"""What every path-following guidance controller shares: the nominal thrust as feed-forward, the
+lateral correction on top of it, and the limits of the MUs.
+
+A guidance controller flies the nominal plan's thrust *at the measured range* (the thrust the nominal
+burn had at that distance from the target, so a burn-then-coast plan coasts at the same distance) and
+adds a correction so that the net follows the nominal path relative to the target, wherever the
+target really is: laterally (X–Y) onto the path's offset, along the approach onto the path's speed at
+that range. Each MU's own lateral part of the nominal thrust — what spreads the mouth — stays as
+planned. When the target is farther than the nominal burn's start, the nominal common lateral push is
+withheld until the net reaches the path (it would steer the net early).
+
+:func:`shape` turns (nominal thrust, correction) into a command the MUs can fly: the lateral part is
+limited to ``max_lateral_fraction`` of F and the Z part to what is left of F, so a large lateral
+correction slows the approach rather than being cut.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ocnet.actions import ThrustPlan
+from ocnet.controller import Command
+from ocnet.errors import OcnetInputError
+from ocnet.scenario import Scenario
+from ocnet.sensing import Observation
+
+from .nominal import NominalPath
+
+
+def check_option(name: str, value, lo: float, hi: float, *, lo_open: bool = False) -> float:
+    """A controller option: a finite number in [lo, hi] (or (lo, hi])."""
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if not ok or value > hi or value < lo or (lo_open and value == lo):
+        raise OcnetInputError(name, f"{value!r} is out of range; allowed {'(' if lo_open else '['}{lo:g}, {hi:g}]")
+    return float(value)
+
+
+def shape(nominal_n: np.ndarray, correction_n: np.ndarray, thrust_n: float, max_lateral_fraction: float,
+          withhold_common: bool) -> Command:
+    """Each MU's nominal thrust (4, 3) plus a correction (4, 3), within F (see the module docstring)."""
+    f = np.array(nominal_n, float)
+    if withhold_common:
+        f[:, :2] -= f[:, :2].mean(axis=0)
+    v = f + correction_n
+    lat = v[:, :2]
+    cap = max_lateral_fraction * thrust_n
+    norm = np.linalg.norm(lat, axis=1)
+    over = norm > cap
+    lat[over] *= (cap / norm[over])[:, None]
+    room = np.sqrt(np.maximum(thrust_n ** 2 - (lat ** 2).sum(axis=1), 0.0))
+    return Command.saturated(np.column_stack([lat, np.clip(v[:, 2], -room, room)]), thrust_n)
+
+
+class PathGuidance:
+    """Shared part of :class:`~ocnet.solvers.control.lqr.LQRGuidance` and
+    :class:`~ocnet.solvers.control.pid.PIDGuidance`: the nominal path, the rate and the plan check."""
+
+    def __init__(self, path: NominalPath, plan: ThrustPlan, control_rate_hz: float, max_lateral_fraction: float):
+        self.path = path
+        self.plan = plan
+        self.control_rate_hz = check_option("control_rate_hz", control_rate_hz, 0.0, 1e4, lo_open=True)
+        self.max_lateral_fraction = check_option("max_lateral_fraction", max_lateral_fraction, 0.0, 1.0)
+        self.control_period_s: float | None = 1.0 / self.control_rate_hz
+
+    def reset(self, scenario: Scenario, plan: ThrustPlan) -> None:
+        mine = self.plan
+        if abs(plan.m0_kg - mine.m0_kg) > 1e-12 or abs(plan.thrust_n - mine.thrust_n) > 1e-12:
+            raise OcnetInputError("controller", f"designed for m0 = {mine.m0_kg:g} kg, F = {mine.thrust_n:g} N; the "
+                                                f"mission flies m0 = {plan.m0_kg:g} kg, F = {plan.thrust_n:g} N")
+        dt = scenario.time_step_s
+        if self.control_period_s < dt * (1.0 - 1e-9):
+            raise OcnetInputError("control_rate_hz", f"{self.control_rate_hz:g} Hz is above the integrator's rate; "
+                                                     f"allowed (0, {1.0 / dt:g}] Hz")
+        self.thrust_n = plan.thrust_n
+
+    def command(self, range_m: float, correction_n: np.ndarray) -> Command:
+        """The nominal thrust at ``range_m`` plus ``correction_n`` (4, 3)."""
+        path = self.path
+        return shape(path.at("thrust_n", range_m), correction_n, self.thrust_n, self.max_lateral_fraction,
+                     withhold_common=not path.started(range_m))
+
+
+def relative_measurement(obs: Observation) -> tuple[np.ndarray, np.ndarray] | None:
+    """The net's measured centre of mass relative to the target (position, velocity), or ``None`` when
+    the sensor does not measure it."""
+    if np.all(np.isfinite(obs.net_com_m)) and np.all(np.isfinite(obs.net_com_velocity_m_s)):
+        return obs.net_com_m - obs.target_position_m, obs.net_com_velocity_m_s - obs.target_velocity_m_s
+    return None

@@ -1,0 +1,179 @@
+"""LQR guidance with a Kalman filter, both designed with python-control on the linearised reduced model.
+
+What it regulates: the net's centre of mass onto the nominal path *relative to the target*, laterally
+(X and Y). The capture depends on the net arriving centred on the target with its mouth open; the
+nominal plan (a case study's optimum) already gives a mouth that opens and a burn that ends at the
+closing distance for the nominal target, so the controller keeps each MU's nominal thrust along the
+approach and its own spreading part, and moves the common lateral thrust (:mod:`.guidance`). The
+regulated state per lateral axis is the deviation ``[c − c_path, ċ − ċ_path]`` at the measured range,
+with the path's velocity scaled by the ratio of the measured to the nominal approach speed (a nearer
+or farther target is met on the same path at another pace).
+
+Design (at construction, once per nominal plan and scenario — never from the target a mission meets):
+
+* the centre of mass's ``(A, B)`` at ``schedule_points`` instants of the nominal burn from
+  :func:`~.nominal.linearise` (CasADi's Jacobian; ``B`` falls as the MUs burn), held over the control
+  period (``control.c2d``), and a gain at each instant from ``control.dlqr`` with Bryson weights: a
+  deviation of ``position_scale_m`` costs as much as ``velocity_scale_m_s`` or as a correction of
+  ``force_scale_n`` on each MU; the gain is scheduled on the time since ignition;
+* a steady-state Kalman filter (``control.dlqe``, :mod:`.estimator`) of the relative state. When the
+  sensor does not measure the centre of mass, it is measured as the MUs' centroid minus the nominal
+  path's centroid-to-centre offset at that range (whose error, ``path_sigma_m``, joins the sensor
+  noise); a measurement ``latency_s`` old is carried forward with the commanded thrust.
+
+Examples
+--------
+>>> from ocnet import Scenario, simulate
+>>> from ocnet.problems import case1_optimum_actions
+>>> from ocnet.solvers.control import design_controller
+>>> plan = case1_optimum_actions()
+>>> lqr = design_controller("lqr", Scenario(), plan)  # doctest: +SKIP
+>>> simulate(Scenario(), plan, controller=lqr).success  # doctest: +SKIP
+True
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ocnet.controller import Command
+from ocnet.scenario import Scenario
+from ocnet.sensing import Observation
+
+from .estimator import KalmanFilter, double_integrator, relative_navigation_filter
+from .guidance import PathGuidance, check_option, relative_measurement
+from .nominal import DesignFlight, linearise
+
+REGULATED = [0, 1, 3, 4, 5]
+"""Rows/columns of ``[c (3), ċ (3)]`` the LQR regulates: X, Y, their rates and the approach speed (the
+Z position is the path's independent variable, the range)."""
+
+
+@dataclass(frozen=True)
+class LQROptions:
+    """Settings of :class:`LQRGuidance` (acados style: documented, with defaults and ranges)."""
+
+    control_rate_hz: float = 10.0
+    """Calls per second during the burn, (0, the integrator's rate]."""
+    position_scale_m: float = 1.0
+    """Bryson scale of the lateral position deviation, m, (0, 100]."""
+    velocity_scale_m_s: float = 1.0
+    """Bryson scale of the lateral velocity deviation, m/s, (0, 100]."""
+    force_scale_n: float = 2.0
+    """Bryson scale of each MU's lateral correction, N, (0, 100]."""
+    schedule_points: int = 6
+    """Instants of the nominal burn with their own gain, 1 … 100."""
+    max_lateral_fraction: float = 0.9
+    """The largest lateral thrust of an MU, as a fraction of F, [0, 1]."""
+    accel_sigma_m_s2: float = 0.05
+    """Kalman filter: unmodelled acceleration of the centre of mass, m/s², (0, 10]."""
+    path_sigma_m: float = 0.2
+    """Kalman filter: error of the nominal centroid-to-centre offset, m (and m/s for its rate), [0, 10]."""
+
+    def check(self) -> "LQROptions":
+        check_option("control_rate_hz", self.control_rate_hz, 0.0, 1e4, lo_open=True)
+        for name in ("position_scale_m", "velocity_scale_m_s", "force_scale_n"):
+            check_option(name, getattr(self, name), 0.0, 100.0, lo_open=True)
+        check_option("schedule_points", self.schedule_points, 1, 100)
+        check_option("max_lateral_fraction", self.max_lateral_fraction, 0.0, 1.0)
+        check_option("accel_sigma_m_s2", self.accel_sigma_m_s2, 0.0, 10.0, lo_open=True)
+        check_option("path_sigma_m", self.path_sigma_m, 0.0, 10.0)
+        return self
+
+
+class LQRGuidance(PathGuidance):
+    """Gain-scheduled LQR + Kalman filter through the control hook (see the module docstring).
+
+    Build it with :func:`design` (or :func:`ocnet.solvers.control.design_controller`); ``gains``
+    (S, 3, 5) and ``schedule_s`` (S,) are the scheduled LQR gains: N per MU per (m, m, m/s, m/s, m/s).
+    """
+
+    def __init__(self, design: DesignFlight, options: LQROptions | None = None,
+                 sensing: "Scenario | None" = None):
+        o = (options or LQROptions()).check()
+        super().__init__(design.path, design.plan, o.control_rate_hz, o.max_lateral_fraction)
+        self.options = o
+        h = self.control_period_s
+        self.schedule_s = np.linspace(0.0, design.path.burn_time_s, int(o.schedule_points))
+        models = linearise(design, self.schedule_s)
+        self.continuous = models
+        import control
+
+        Q = np.diag([1 / o.position_scale_m ** 2] * 2 + [1 / o.velocity_scale_m_s ** 2] * 3)
+        R = np.eye(3) / o.force_scale_n ** 2
+        gains, discrete_B = [], []
+        for A_c, B_c in models:
+            Ad, Bd = double_integrator(h, A_c, B_c)
+            K, _, _ = control.dlqr(Ad[np.ix_(REGULATED, REGULATED)], Bd[np.ix_(REGULATED, [0, 1, 2])], Q, R)
+            gains.append(np.asarray(K))
+            discrete_B.append(Bd)
+        self.gains = np.array(gains)
+        self.discrete_B = np.array(discrete_B)
+        s = (sensing or design.scenario).sensing
+        k = s.noise_scale
+        mu_pos, mu_vel = k * s.mu_position_sigma_m / 2.0, k * s.mu_velocity_sigma_m_s / 2.0  # centroid of 4
+        pos_sigma = float(np.sqrt(mu_pos ** 2 + (k * s.target_position_sigma_m) ** 2 + o.path_sigma_m ** 2))
+        vel_sigma = float(np.sqrt(mu_vel ** 2 + (k * s.target_velocity_sigma_m_s) ** 2 + o.path_sigma_m ** 2))
+        A0, B0 = models[0]
+        self.filter: KalmanFilter = relative_navigation_filter(
+            h, A0, B0, accel_sigma_m_s2=o.accel_sigma_m_s2, position_sigma_m=max(pos_sigma, 1e-4),
+            velocity_sigma_m_s=max(vel_sigma, 1e-4))
+        path = self.path
+        self._offset = path.mu_m.mean(axis=1) - path.com_m  # the MUs' centroid ahead of the centre of mass
+        self._offset_v = path.mu_velocity_m_s.mean(axis=1) - path.com_velocity_m_s
+
+    def describe(self) -> dict:
+        return {"controller": "lqr", "options": asdict(self.options), "schedule_s": self.schedule_s.tolist(),
+                "gains": self.gains.tolist(), "kalman_gain": self.filter.gain.tolist()}
+
+    def reset(self, scenario: Scenario, plan) -> None:
+        super().reset(scenario, plan)
+        self._started = False
+        self._range = float(self.path.range_m[0])
+        self._last_u = np.zeros(3)
+
+    def _schedule(self, t: float) -> int:
+        return int(np.clip(np.searchsorted(self.schedule_s, t, side="right") - 1, 0, len(self.schedule_s) - 1))
+
+    def measure(self, obs: Observation) -> tuple[np.ndarray, np.ndarray]:
+        """The relative centre of mass (position, velocity) this observation gives, carried forward over
+        its latency with the last commanded thrust."""
+        direct = relative_measurement(obs)
+        if direct is not None:
+            r, v = direct
+        else:
+            k0, k1, w = self.path.index(self._range)
+            off = (1 - w) * self._offset[k0] + w * self._offset[k1]
+            off_v = (1 - w) * self._offset_v[k0] + w * self._offset_v[k1]
+            r = obs.mu_position_m.mean(axis=0) - obs.target_position_m - off
+            v = obs.mu_velocity_m_s.mean(axis=0) - obs.target_velocity_m_s - off_v
+        tau = obs.latency_s
+        if tau > 0.0:
+            a = 4.0 * self._last_u / float(self.path.mass_kg[0])
+            r = r + v * tau + 0.5 * a * tau * tau
+            v = v + a * tau
+        return r, v
+
+    def __call__(self, obs: Observation) -> Command:
+        r, v = self.measure(obs)
+        y = np.concatenate([r, v])
+        if not self._started:
+            self.filter.reset(y)
+            self._started = True
+        x = self.filter.update(y) if obs.fresh else self.filter.x
+        self._range = float(x[2])
+        path = self.path
+        ref = path.at("com_m", self._range)
+        ref_v = path.at("com_velocity_m_s", self._range)
+        if not path.started(self._range):
+            ref_v = np.array([0.0, 0.0, ref_v[2]])
+        dev = np.concatenate([x[:3] - ref, x[3:] - ref_v])[REGULATED]
+        j = self._schedule(obs.time_s)
+        correction = -(self.gains[j] @ dev)
+        cmd = self.command(self._range, np.tile(correction, (4, 1)))
+        u = cmd.vectors().mean(axis=0)
+        self.filter.predict(u, self.discrete_B[j])
+        self._last_u = u
+        return cmd
