@@ -1,0 +1,73 @@
+"""Closed-loop guidance on held-out targets: success, fuel and cost of open loop, PID and LQR.
+
+    python benchmarks/bench_control.py [--samples 50] [--seeds 0 1 2] [--vary z,x,y,spin_x,spin_z]
+
+For each seed, ``ocnet evaluate --controller open-loop pid lqr`` on the guidance nominal plan with the
+default sensing (the same targets and noise for the three), then the wall time of one mission open
+loop and under LQR (median of 5, the deployment cached, same process) and the LQR's time per call.
+Prints one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ocnet import Scenario, simulate
+from ocnet.problems import guidance_nominal_plan
+from ocnet.problems.targets import TargetDistribution, parse_vary
+from ocnet.runs import git_commit
+from ocnet.sensing import NoisySensor
+from ocnet.sim.cache import DeploymentCache
+from ocnet.solvers.closed_loop import closed_loop_campaign
+from ocnet.solvers.control import design_controller
+
+CONTROLLERS = ("open-loop", "pid", "lqr")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--samples", type=int, default=50)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--vary", default="z,x,y,spin_x,spin_z")
+    args = ap.parse_args()
+    base, plan = Scenario(), guidance_nominal_plan()
+    dist = TargetDistribution(vary=parse_vary(args.vary))
+    per_seed = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for s in args.seeds:
+            res = closed_loop_campaign(plan, CONTROLLERS, samples=args.samples, seed=s, scenario=base,
+                                       distribution=dist, sensing=base.sensing, out_dir=Path(tmp) / f"seed{s}")
+            per_seed[s] = {c: {k: r[k] for k in ("successes", "samples", "success_rate", "mean_fuel_per_mu_kg",
+                                                 "max_fuel_per_mu_kg", "min_final_mu_mass_kg", "below_dry_mass",
+                                                 "diverged", "controller_ms_per_call")}
+                           for c, r in res["controllers"].items()}
+            per_seed[s]["campaign_wall_time_s"] = res["campaign_wall_time_s"]
+    cache = DeploymentCache()
+    lqr = design_controller("lqr", base, plan)
+    simulate(base, plan, deployment_cache=cache)
+    walls = {"open-loop": [], "lqr": []}
+    for _ in range(5):
+        for name in walls:
+            t0 = time.perf_counter()
+            kw = {"controller": lqr, "sensor": NoisySensor(seed=0)} if name == "lqr" else {}
+            simulate(base, plan, deployment_cache=cache, **kw)
+            walls[name].append(time.perf_counter() - t0)
+    med = {k: float(np.median(v)) for k, v in walls.items()}
+    print(json.dumps({
+        "benchmark": "control", "vary": list(dist.vary), "samples": args.samples, "seeds": args.seeds,
+        "per_seed": per_seed,
+        "mission_wall_s_median": med, "closed_over_open_wall": med["lqr"] / med["open-loop"],
+        "machine": platform.platform(), "processor": platform.processor(), "commit": git_commit(),
+    }))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
