@@ -6,7 +6,7 @@ is flown by the LQR guidance with the default sensing on training-stream targets
 paper's target parameters varying, seed 0) — never the held-out targets the results are measured
 on. The candidate with the most captures wins, the lower mean fuel breaking ties.
 
-    python benchmarks/ship_nominal.py [--samples 30] [--write]
+    python benchmarks/ship_nominal.py [--samples 40] [--write]
 
 prints the JSON of every candidate; ``--write`` writes the winner with this provenance.
 """
@@ -29,8 +29,9 @@ from ocnet.sensing import NoisySensor
 from ocnet.sim.batch import iter_simulate
 from ocnet.solvers.control import design_controller
 
-ANGLES = {"known-good": (60.0, 80.0, -80.0, -60.0), "narrow": (50.0, 80.0, -80.0, -50.0)}
-BURNS_S = (2.5, 3.0, 3.5, 4.0)
+ANGLES = {"known-good": (60.0, 80.0, -80.0, -60.0), "narrow": (50.0, 80.0, -80.0, -50.0),
+          "narrower": (40.0, 80.0, -80.0, -40.0), "inner-narrow": (50.0, 70.0, -70.0, -50.0)}
+BURNS_S = (2.0, 2.5, 3.0, 3.5)
 THETA_DEG = 45.0
 
 
@@ -41,7 +42,7 @@ def candidate(psi: tuple[float, ...], burn_s: float) -> ThrustPlan:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--samples", type=int, default=30)
+    ap.add_argument("--samples", type=int, default=40)
     ap.add_argument("--write", action="store_true")
     args = ap.parse_args()
     base = Scenario()

@@ -4,7 +4,7 @@ fuel-optimal planning of its corner thrusters, and learnt policies.
 Public API::
 
     from ocnet import Scenario, Actions, ThrustPlan, Outcome, simulate, simulate_many
-    from ocnet import Controller, Command, OpenLoop, Observation, Sensor, PerfectSensor
+    from ocnet import Controller, Command, OpenLoop, Observation, Sensor, PerfectSensor, NoisySensor
 
 The names load on first use, so ``import ocnet`` (and ``ocnet --help``) stays light: numba is loaded
 with the simulator, and torch, Stable-Baselines3 or CasADi never here.
@@ -27,6 +27,8 @@ _EXPORTS = {
     "Observation": "ocnet.sensing",
     "Sensor": "ocnet.sensing",
     "PerfectSensor": "ocnet.sensing",
+    "NoisySensor": "ocnet.sensing",
+    "SensingParams": "ocnet.scenario",
     "Outcome": "ocnet.outcome",
     "Trajectory": "ocnet.outcome",
     "simulate": "ocnet.sim.mission",
@@ -42,7 +44,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from .errors import OcnetInputError
     from .outcome import Outcome, Trajectory
     from .scenario import Scenario
-    from .sensing import Observation, PerfectSensor, Sensor
+    from .scenario import SensingParams
+    from .sensing import NoisySensor, Observation, PerfectSensor, Sensor
     from .sim.batch import simulate_many
     from .sim.cache import DeploymentCache
     from .sim.mission import simulate

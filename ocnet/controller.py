@@ -9,6 +9,11 @@ the burn now. The burn also ends, whatever the controller says, at the closing d
 cap (SPEC §1). Fuel is the integral of each MU's thrust magnitude times its propellant rate per
 newton; the dry-mass rule applies to every MU.
 
+A controller may also help close the mouth: with an attribute ``closing_assist_s`` > 0 and a method
+``assist(observation) -> Command``, the mission keeps calling ``assist`` every control period for
+the first ``closing_assist_s`` of the capture phase (only when the burn ended at the closing
+distance) and the MUs thrust as it says while the drawstring closes; its fuel counts like the burn's.
+
 :class:`OpenLoop` flies a decision as it is — :class:`~ocnet.Actions` (the paper's constant angles)
 or a :class:`~ocnet.ThrustPlan` (a schedule) — and is what :func:`ocnet.simulate` uses when no
 controller is given. Closed-loop controllers live in ``ocnet.solvers.control``.

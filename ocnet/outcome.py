@@ -16,8 +16,8 @@ from .scenario import Scenario
 @dataclass
 class Event:
     """Something that happened at a time: ``ignition``, ``closing_distance``, ``closing_cap``,
-    ``burn_ended`` (by the controller), ``thrust_off``, ``lock`` (with the pair index), ``end`` or
-    ``diverged``."""
+    ``burn_ended`` (by the controller), ``thrust_off``, ``assist_end`` (the controller's closing assist
+    ends), ``lock`` (with the pair index), ``end`` or ``diverged``."""
 
     time_s: float
     kind: str

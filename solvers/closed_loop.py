@@ -41,9 +41,8 @@ from ocnet.problems.targets import HELD_OUT, SPIN_LIMIT_RAD_S, TargetDistributio
 from ocnet.runs import RunDir
 from ocnet.scenario import Scenario, SensingParams
 from ocnet.sensing import NoisySensor, PerfectSensor
-
-from .control import check_name, design_controller
-from .robustness import check_samples
+from ocnet.solvers.control import check_name, design_controller
+from ocnet.solvers.robustness import check_samples
 
 LOG_NAME = "evaluations.jsonl"
 AXES: dict[str, tuple[float, float, float]] = {

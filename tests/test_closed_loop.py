@@ -204,3 +204,19 @@ def test_study_cli_writes_the_map_and_refuses_bad_input(tmp_path):
         assert r.returncode == 2 and field in r.stderr and len(r.stderr.strip().splitlines()) == 1, (argv, r.stderr)
     r = subprocess.run(OCNET + ["simulate", "--controller", "mpc"], capture_output=True, text=True)
     assert r.returncode == 2
+
+
+def test_closing_assist_thrusts_after_the_closing_and_counts_its_fuel():
+    plan = guidance_nominal_plan()
+    plain = simulate(Scenario(), plan, controller=_lqr(), sensor=PerfectSensor())
+    helped = simulate(Scenario(), plan, controller=LQRGuidance(_design(), LQROptions(closing_assist_s=2.0,
+                                                                                     assist_throttle=0.5)),
+                      sensor=PerfectSensor())
+    rate = Scenario().thrusters.reference_propellant_rate_kg_s  # kg/s at F = 8.9 N
+    extra = np.array(helped.fuel_by_mu_kg) - np.array(plain.fuel_by_mu_kg)
+    # the burn is the same up to the closing; then 2 s at no more than half thrust (fading near the centroid)
+    assert helped.closing_time_s == plain.closing_time_s
+    assert np.all(extra > 0.1 * 0.5 * rate * 2.0) and np.all(extra <= 0.5 * rate * 2.0 + 1e-12)
+    assert helped.controller_calls == plain.controller_calls + 20
+    with pytest.raises(OcnetInputError, match="closing_assist_s"):
+        simulate(Scenario(), plan, controller=LQRGuidance(_design(), LQROptions(closing_assist_s=30.0)))

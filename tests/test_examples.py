@@ -49,3 +49,11 @@ def test_05_distill_ppo(tmp_path):
     assert "cloned" in res.stdout and "policy inference" in res.stdout
     assert (tmp_path / "fast" / "train" / "policy.zip").exists()
     assert (tmp_path / "fast" / "evaluate" / "result.json").exists()
+
+
+def test_06_closed_loop(tmp_path):
+    res = subprocess.run([sys.executable, str(EXAMPLES / "06_closed_loop.py"), "--fast", "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "LQR       success True" in res.stdout and "open loop success False" in res.stdout
+    assert (tmp_path / "lqr_mu_tracks.png").stat().st_size > 10_000

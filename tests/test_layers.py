@@ -17,6 +17,7 @@ PACKAGES = {"ocnet": ROOT / "ocnet", "ocnet.problems": ROOT / "problems", "ocnet
 LAYERS = [
     ("ocnet.errors", 0), ("ocnet.files", 0),
     ("ocnet.runs", 1), ("ocnet.scenario", 1), ("ocnet.actions", 1), ("ocnet.sensing", 1), ("ocnet.controller", 1),
+    ("ocnet.model.frames", 1),  # pure attitude arithmetic on numpy, no ocnet import: the sensors use it too
     ("ocnet.model", 2), ("ocnet.metrics", 2), ("ocnet.outcome", 2),
     ("ocnet.sim", 3),
     ("ocnet.problems", 4),

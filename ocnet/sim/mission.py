@@ -338,6 +338,37 @@ class _Mission:
         runner.command(Command.coast())
         return status, burn_end
 
+    def assist_steps(self) -> int:
+        """Steps of the capture phase in which the controller may help close the mouth (its optional
+        ``closing_assist_s``; 0 for a controller without it)."""
+        assist = getattr(self.controller, "closing_assist_s", 0.0) or 0.0
+        limit = self.scenario.mission.capture_duration_s
+        if not (isinstance(assist, (int, float)) and math.isfinite(assist) and 0.0 <= assist <= limit):
+            raise OcnetInputError("controller.closing_assist_s", f"{assist!r} s is out of range; allowed [0, {limit:g}] s")
+        return int(round(assist / self.runner.model.dt))
+
+    def assist(self, n_steps: int, ignition_step: int) -> int:
+        """The first ``n_steps`` of the capture phase with the MUs thrusting as ``controller.assist`` says
+        (called every control period, fuel counted as in the burn); returns the kernel status."""
+        runner = self.runner
+        end = runner.step + n_steps
+        period = self.control_steps()
+        status = L.RUNNING
+        while runner.step < end:
+            t0 = time.perf_counter()
+            cmd = self.controller.assist(self.sensor(runner.observe(ignition_step)))
+            self.control_time_s += time.perf_counter() - t0
+            self.calls += 1
+            if not isinstance(cmd, Command):
+                raise ControllerError(f"{type(self.controller).__name__}.assist returned {type(cmd).__name__}")
+            runner.command(cmd.checked(self.plan.thrust_n))
+            status = self.run_phase(min(period, end - runner.step), burning=True, closing=True, tether_locked=True,
+                                    stop=False)
+            if status == L.DIVERGED:
+                break
+        runner.command(Command.coast())
+        return status
+
     def fly(self, deployed: bool, cache: DeploymentCache | None) -> Outcome:
         runner, scenario, plan, events, recorder = self.runner, self.scenario, self.plan, self.events, self.recorder
         dt = runner.model.dt
@@ -349,6 +380,7 @@ class _Mission:
             if cache is not None and status == L.RUNNING:
                 cache.store(scenario, plan.m0_kg, runner.s)
         closing_time = com_offset = mu_offset = burn_end = None
+        ignition_step = runner.step
         if status != L.DIVERGED:
             events.append(Event(runner.time_s, "ignition"))
             status, burn_end = self.burn()
@@ -361,7 +393,13 @@ class _Mission:
             events.append(Event(closing_time, "thrust_off"))
             if recorder is not None and runner.step % self.chunk != 0:
                 recorder.sample(runner)  # the closing instant itself
-            status = self.run_phase(self.capture_steps, burning=False, closing=True, tether_locked=True, stop=False)
+            assisted = min(self.assist_steps(), self.capture_steps) if burn_end == "closing_distance" else 0
+            if assisted:
+                status = self.assist(assisted, ignition_step)
+                events.append(Event(runner.time_s, "assist_end"))
+            if status != L.DIVERGED:
+                status = self.run_phase(self.capture_steps - assisted, burning=False, closing=True,
+                                        tether_locked=True, stop=False)
         diverged = status == L.DIVERGED
         s = runner.s
         for q in np.flatnonzero(s.locked):

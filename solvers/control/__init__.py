@@ -39,13 +39,13 @@ def design_controller(name: str, scenario: Scenario, plan: Plan, options=None, c
     check_name(name)
     if name == "open-loop":
         return OpenLoop()
-    from .nominal import design_flight
+    from ocnet.solvers.control.nominal import design_flight
 
     design = design_flight(scenario, plan, cache)
     if name == "pid":
-        from .pid import PIDGuidance
+        from ocnet.solvers.control.pid import PIDGuidance
 
         return PIDGuidance(design, options)
-    from .lqr import LQRGuidance
+    from ocnet.solvers.control.lqr import LQRGuidance
 
     return LQRGuidance(design, options)

@@ -25,8 +25,7 @@ from ocnet.controller import Command
 from ocnet.errors import OcnetInputError
 from ocnet.scenario import Scenario
 from ocnet.sensing import Observation
-
-from .nominal import NominalPath
+from ocnet.solvers.control.nominal import NominalPath
 
 
 def check_option(name: str, value, lo: float, hi: float, *, lo_open: bool = False) -> float:
@@ -57,12 +56,15 @@ class PathGuidance:
     """Shared part of :class:`~ocnet.solvers.control.lqr.LQRGuidance` and
     :class:`~ocnet.solvers.control.pid.PIDGuidance`: the nominal path, the rate and the plan check."""
 
-    def __init__(self, path: NominalPath, plan: ThrustPlan, control_rate_hz: float, max_lateral_fraction: float):
+    def __init__(self, path: NominalPath, plan: ThrustPlan, control_rate_hz: float, max_lateral_fraction: float,
+                 closing_assist_s: float = 0.0, assist_throttle: float = 1.0):
         self.path = path
         self.plan = plan
         self.control_rate_hz = check_option("control_rate_hz", control_rate_hz, 0.0, 1e4, lo_open=True)
         self.max_lateral_fraction = check_option("max_lateral_fraction", max_lateral_fraction, 0.0, 1.0)
         self.control_period_s: float | None = 1.0 / self.control_rate_hz
+        self.closing_assist_s = check_option("closing_assist_s", closing_assist_s, 0.0, 1e3)
+        self.assist_throttle = check_option("assist_throttle", assist_throttle, 0.0, 1.0)
 
     def reset(self, scenario: Scenario, plan: ThrustPlan) -> None:
         mine = self.plan
@@ -75,11 +77,29 @@ class PathGuidance:
                                                      f"allowed (0, {1.0 / dt:g}] Hz")
         self.thrust_n = plan.thrust_n
 
+    def assist(self, obs: Observation) -> Command:
+        """During the first ``closing_assist_s`` of the capture: help close the mouth (:func:`assist_command`)."""
+        return assist_command(obs, self.thrust_n, self.assist_throttle)
+
     def command(self, range_m: float, correction_n: np.ndarray) -> Command:
         """The nominal thrust at ``range_m`` plus ``correction_n`` (4, 3)."""
         path = self.path
         return shape(path.at("thrust_n", range_m), correction_n, self.thrust_n, self.max_lateral_fraction,
                      withhold_common=not path.started(range_m))
+
+
+ASSIST_SOFT_M = 2.0
+"""Within this distance of the MUs' centroid an assisting MU's thrust fades linearly to zero."""
+
+
+def assist_command(obs: Observation, thrust_n: float, throttle: float) -> Command:
+    """Each MU pushed towards the measured centroid of the four, ``throttle``·F (fading within
+    :data:`ASSIST_SOFT_M` of it): the corners drawn together like the drawstring, faster."""
+    mu = obs.mu_position_m
+    d = mu.mean(axis=0) - mu
+    dist = np.linalg.norm(d, axis=1)
+    mag = thrust_n * throttle * np.minimum(1.0, dist / ASSIST_SOFT_M)
+    return Command.saturated(d / np.maximum(dist, 1e-9)[:, None] * mag[:, None], thrust_n)
 
 
 def relative_measurement(obs: Observation) -> tuple[np.ndarray, np.ndarray] | None:

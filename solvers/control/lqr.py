@@ -1,13 +1,13 @@
 """LQR guidance with a Kalman filter, both designed with python-control on the linearised reduced model.
 
-What it regulates: the net's centre of mass onto the nominal path *relative to the target*, laterally
-(X and Y). The capture depends on the net arriving centred on the target with its mouth open; the
-nominal plan (a case study's optimum) already gives a mouth that opens and a burn that ends at the
-closing distance for the nominal target, so the controller keeps each MU's nominal thrust along the
-approach and its own spreading part, and moves the common lateral thrust (:mod:`.guidance`). The
-regulated state per lateral axis is the deviation ``[c − c_path, ċ − ċ_path]`` at the measured range,
-with the path's velocity scaled by the ratio of the measured to the nominal approach speed (a nearer
-or farther target is met on the same path at another pace).
+What it regulates: the net's centre of mass onto the nominal path *relative to the target*. The
+capture depends on the net arriving centred on the target, at the planned speed, with its mouth open;
+the nominal plan already gives a mouth that opens and a burn that ends at the closing distance for
+the nominal target, so the controller flies the plan's thrust at the measured range, keeps each MU's
+own spreading part, and corrects the common thrust (:mod:`.guidance`). The regulated state is the
+deviation from the path at the measured range: lateral position and velocity (X, Y) and the approach
+speed (Z; the Z position is the path's independent variable), so a nearer or farther target is met
+on the same path, at the same speed.
 
 Design (at construction, once per nominal plan and scenario — never from the target a mission meets):
 
@@ -41,10 +41,9 @@ import numpy as np
 from ocnet.controller import Command
 from ocnet.scenario import Scenario
 from ocnet.sensing import Observation
-
-from .estimator import KalmanFilter, double_integrator, relative_navigation_filter
-from .guidance import PathGuidance, check_option, relative_measurement
-from .nominal import DesignFlight, linearise
+from ocnet.solvers.control.estimator import KalmanFilter, double_integrator, relative_navigation_filter
+from ocnet.solvers.control.guidance import PathGuidance, check_option, relative_measurement
+from ocnet.solvers.control.nominal import DesignFlight, linearise
 
 REGULATED = [0, 1, 3, 4, 5]
 """Rows/columns of ``[c (3), ċ (3)]`` the LQR regulates: X, Y, their rates and the approach speed (the
@@ -57,7 +56,7 @@ class LQROptions:
 
     control_rate_hz: float = 10.0
     """Calls per second during the burn, (0, the integrator's rate]."""
-    position_scale_m: float = 1.0
+    position_scale_m: float = 2.0
     """Bryson scale of the lateral position deviation, m, (0, 100]."""
     velocity_scale_m_s: float = 1.0
     """Bryson scale of the lateral velocity deviation, m/s, (0, 100]."""
@@ -67,6 +66,11 @@ class LQROptions:
     """Instants of the nominal burn with their own gain, 1 … 100."""
     max_lateral_fraction: float = 0.9
     """The largest lateral thrust of an MU, as a fraction of F, [0, 1]."""
+    closing_assist_s: float = 0.0
+    """Seconds after the closing starts during which the MUs thrust towards their centroid to help the
+    drawstring close the mouth, [0, the capture phase]."""
+    assist_throttle: float = 1.0
+    """Thrust of an assisting MU, as a fraction of F, [0, 1]."""
     accel_sigma_m_s2: float = 0.05
     """Kalman filter: unmodelled acceleration of the centre of mass, m/s², (0, 10]."""
     path_sigma_m: float = 0.2
@@ -78,6 +82,8 @@ class LQROptions:
             check_option(name, getattr(self, name), 0.0, 100.0, lo_open=True)
         check_option("schedule_points", self.schedule_points, 1, 100)
         check_option("max_lateral_fraction", self.max_lateral_fraction, 0.0, 1.0)
+        check_option("closing_assist_s", self.closing_assist_s, 0.0, 1e3)
+        check_option("assist_throttle", self.assist_throttle, 0.0, 1.0)
         check_option("accel_sigma_m_s2", self.accel_sigma_m_s2, 0.0, 10.0, lo_open=True)
         check_option("path_sigma_m", self.path_sigma_m, 0.0, 10.0)
         return self
@@ -93,7 +99,8 @@ class LQRGuidance(PathGuidance):
     def __init__(self, design: DesignFlight, options: LQROptions | None = None,
                  sensing: "Scenario | None" = None):
         o = (options or LQROptions()).check()
-        super().__init__(design.path, design.plan, o.control_rate_hz, o.max_lateral_fraction)
+        super().__init__(design.path, design.plan, o.control_rate_hz, o.max_lateral_fraction, o.closing_assist_s,
+                         o.assist_throttle)
         self.options = o
         h = self.control_period_s
         self.schedule_s = np.linspace(0.0, design.path.burn_time_s, int(o.schedule_points))

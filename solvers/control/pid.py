@@ -26,9 +26,8 @@ import numpy as np
 from ocnet.controller import Command
 from ocnet.scenario import Scenario
 from ocnet.sensing import Observation
-
-from .guidance import PathGuidance, check_option
-from .nominal import DesignFlight
+from ocnet.solvers.control.guidance import PathGuidance, check_option
+from ocnet.solvers.control.nominal import DesignFlight
 
 
 @dataclass(frozen=True)
@@ -37,22 +36,29 @@ class PIDOptions:
 
     control_rate_hz: float = 10.0
     """Calls per second during the burn, (0, the integrator's rate]."""
-    kp_n_m: float = 1.5
+    kp_n_m: float = 0.5
     """Proportional gain, N per m of lateral error, [0, 1000]."""
     ki_n_ms: float = 0.1
     """Integral gain, N per m·s, [0, 1000]."""
-    kd_n_s_m: float = 2.5
+    kd_n_s_m: float = 1.0
     """Derivative gain, N per m/s of lateral velocity error, [0, 1000]."""
     integral_limit_m_s: float = 2.0
     """Clamp of each integrator, m·s, [0, 1000]."""
     max_lateral_fraction: float = 0.9
     """The largest lateral thrust of an MU, as a fraction of F, [0, 1]."""
+    closing_assist_s: float = 0.0
+    """Seconds after the closing starts during which the MUs thrust towards their centroid to help the
+    drawstring close the mouth, [0, the capture phase]."""
+    assist_throttle: float = 1.0
+    """Thrust of an assisting MU, as a fraction of F, [0, 1]."""
 
     def check(self) -> "PIDOptions":
         check_option("control_rate_hz", self.control_rate_hz, 0.0, 1e4, lo_open=True)
         for name in ("kp_n_m", "ki_n_ms", "kd_n_s_m", "integral_limit_m_s"):
             check_option(name, getattr(self, name), 0.0, 1000.0)
         check_option("max_lateral_fraction", self.max_lateral_fraction, 0.0, 1.0)
+        check_option("closing_assist_s", self.closing_assist_s, 0.0, 1e3)
+        check_option("assist_throttle", self.assist_throttle, 0.0, 1.0)
         return self
 
 
@@ -61,7 +67,8 @@ class PIDGuidance(PathGuidance):
 
     def __init__(self, design: DesignFlight, options: PIDOptions | None = None):
         o = (options or PIDOptions()).check()
-        super().__init__(design.path, design.plan, o.control_rate_hz, o.max_lateral_fraction)
+        super().__init__(design.path, design.plan, o.control_rate_hz, o.max_lateral_fraction, o.closing_assist_s,
+                         o.assist_throttle)
         self.options = o
         self._mu_range = self.path.mu_m[:, :, 2]  # (K, 4) each MU's own range along the path
 
