@@ -4,8 +4,9 @@
 
 For each seed, ``ocnet evaluate --controller open-loop pid lqr`` on the guidance nominal plan with the
 default sensing (the same targets and noise for the three), then the wall time of one mission open
-loop and under LQR (median of 5, the deployment cached, same process) and the LQR's time per call.
-Prints one JSON object.
+loop and under LQR (median of 5, the deployment cached, same process) and the LQR's time per call,
+and the nominal plan flown open loop against a resting target whose axis is turned in the X–Y plane
+(or tilted towards Z) by 0 … 90°: what the closing ring's locks depend on. Prints one JSON object.
 """
 
 from __future__ import annotations
@@ -53,17 +54,32 @@ def main() -> int:
     lqr = design_controller("lqr", base, plan)
     simulate(base, plan, deployment_cache=cache)
     walls = {"open-loop": [], "lqr": []}
+    lqr_time, lqr_calls = 0.0, 0
     for _ in range(5):
         for name in walls:
             t0 = time.perf_counter()
             kw = {"controller": lqr, "sensor": NoisySensor(seed=0)} if name == "lqr" else {}
-            simulate(base, plan, deployment_cache=cache, **kw)
+            out = simulate(base, plan, deployment_cache=cache, **kw)
             walls[name].append(time.perf_counter() - t0)
+            if name == "lqr":
+                lqr_time += out.controller_time_s
+                lqr_calls += out.controller_calls
     med = {k: float(np.median(v)) for k, v in walls.items()}
+    axis_angle = {}
+    for kind in ("in_plane", "tilt"):
+        rows = []
+        for deg in range(0, 91, 15):
+            r = np.radians(deg)
+            axis = (np.sin(r), np.cos(r), 0.0) if kind == "in_plane" else (0.0, np.cos(r), np.sin(r))
+            o = simulate(base.with_changes(target={"axis": tuple(float(a) for a in axis)}), plan, deployment_cache=cache)
+            rows.append({"angle_deg": deg, "success": o.success, "cqi_settled": o.cqi_settled,
+                         "locked_pairs": o.locked_pairs})
+        axis_angle[kind] = rows
     print(json.dumps({
         "benchmark": "control", "vary": list(dist.vary), "samples": args.samples, "seeds": args.seeds,
         "per_seed": per_seed,
         "mission_wall_s_median": med, "closed_over_open_wall": med["lqr"] / med["open-loop"],
+        "lqr_ms_per_call": 1e3 * lqr_time / max(lqr_calls, 1), "axis_angle_open_loop": axis_angle,
         "machine": platform.platform(), "processor": platform.processor(), "commit": git_commit(),
     }))
     return 0
