@@ -3,7 +3,8 @@
     python benchmarks/bench_control.py [--samples 50] [--seeds 0 1 2] [--vary z,x,y,spin_x,spin_z]
 
 For each seed, ``ocnet evaluate --controller open-loop pid lqr`` on the guidance nominal plan with the
-default sensing (the same targets and noise for the three), then the wall time of one mission open
+default sensing (the same targets and noise for the three) and the known-good constant action open
+loop on the same targets (the best fixed action ocnet has), then the wall time of one mission open
 loop and under LQR (median of 5, the deployment cached, same process) and the LQR's time per call,
 and the nominal plan flown open loop against a resting target whose axis is turned in the X–Y plane
 (or tilted towards Z) by 0 … 90°: what the closing ring's locks depend on. Prints one JSON object.
@@ -21,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ocnet import Scenario, simulate
-from ocnet.problems import guidance_nominal_plan
+from ocnet.problems import guidance_nominal_plan, known_good_actions
 from ocnet.problems.targets import TargetDistribution, parse_vary
 from ocnet.runs import git_commit
 from ocnet.sensing import NoisySensor
@@ -50,6 +51,11 @@ def main() -> int:
                                                  "diverged", "controller_ms_per_call")}
                            for c, r in res["controllers"].items()}
             per_seed[s]["campaign_wall_time_s"] = res["campaign_wall_time_s"]
+            kg = closed_loop_campaign(known_good_actions(), ["open-loop"], samples=args.samples, seed=s, scenario=base,
+                                      distribution=dist, sensing=base.sensing, out_dir=Path(tmp) / f"kg{s}")
+            r = kg["controllers"]["open-loop"]
+            per_seed[s]["known-good open loop"] = {k: r[k] for k in ("successes", "samples", "success_rate",
+                                                                     "mean_fuel_per_mu_kg", "max_fuel_per_mu_kg")}
     cache = DeploymentCache()
     lqr = design_controller("lqr", base, plan)
     simulate(base, plan, deployment_cache=cache)

@@ -196,6 +196,10 @@ def test_study_cli_writes_the_map_and_refuses_bad_input(tmp_path):
     res = json.loads(r.stdout)
     assert set(res["map"]) == {"open-loop", "lqr"} and len(res["map"]["lqr"]["x"]) == 2
     assert (out / "tumbling_map.png").stat().st_size > 1000
+    r = subprocess.run(OCNET + ["study", "sensing", "--scales", "0", "4", "--samples", "1", "--controller", "lqr",
+                                "--workers", "1", "--out", str(tmp_path / "s"), "--json"],
+                       capture_output=True, text=True, check=True)
+    assert len(json.loads(r.stdout)["curve"]["lqr"]) == 2 and (tmp_path / "s" / "sensing_curve.png").exists()
     for argv, field in ((["study", "tumbling", "--rates", "600"], "--rates"),
                         (["simulate", "--controller", "lqr", "--sensing", str(tmp_path / "missing.toml")], "--sensing"),
                         (["simulate", "--sensing", "none"], "--sensing"),
