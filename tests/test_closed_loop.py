@@ -200,7 +200,11 @@ def test_study_cli_writes_the_map_and_refuses_bad_input(tmp_path):
                                 "--workers", "1", "--out", str(tmp_path / "s"), "--json"],
                        capture_output=True, text=True, check=True)
     assert len(json.loads(r.stdout)["curve"]["lqr"]) == 2 and (tmp_path / "s" / "sensing_curve.png").exists()
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[sensing]\nmu_position_sigma_m = -0.02\n")
     for argv, field in ((["study", "tumbling", "--rates", "600"], "--rates"),
+                        (["simulate", "--controller", "lqr", "--sensing", str(bad)], "sensing.mu_position_sigma_m"),
+                        (["evaluate", "--controller", "lqr", "--control-rate", "2000"], "--control-rate"),
                         (["simulate", "--controller", "lqr", "--sensing", str(tmp_path / "missing.toml")], "--sensing"),
                         (["simulate", "--sensing", "none"], "--sensing"),
                         (["evaluate", "--controller", "lqr", "--vary", "w"], "--vary")):

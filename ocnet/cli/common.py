@@ -106,10 +106,25 @@ def add_control_flags(p: argparse.ArgumentParser, *, many: bool) -> None:
                               "per MU), lqr (gain-scheduled LQR with a Kalman filter, designed on the linearised "
                               "reduced model); pid and lqr follow the shipped guidance nominal plan unless action "
                               "flags give another")
+    ctl.add_argument("--control-rate", type=number, default=None, metavar="HZ",
+                     help="calls per second of a closed-loop controller during the burn, at most the integrator's "
+                          "rate (1000 Hz for the fast integrator; default 10)")
     ctl.add_argument("--sensing", metavar="none|default|FILE", default=None,
                      help="what a closed-loop controller measures: none (the truth), default (the scenario's [sensing] "
                           "section: seeded noise, 0.1 s latency, 10 Hz; see SPEC 7) or a TOML file with a [sensing] "
                           "table (fields left out keep their defaults); default: default")
+
+
+def controller_options(args: argparse.Namespace, names) -> dict:
+    """Options per closed-loop controller from ``--control-rate`` (empty: their defaults)."""
+    rate = getattr(args, "control_rate", None)
+    if rate is None:
+        return {}
+    from ocnet.solvers.control.lqr import LQROptions
+    from ocnet.solvers.control.pid import PIDOptions
+
+    made = {"lqr": LQROptions, "pid": PIDOptions}
+    return {n: made[n](control_rate_hz=rate) for n in names if n in made}
 
 
 def resolve_sensing(args: argparse.Namespace, scenario):

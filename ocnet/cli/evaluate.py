@@ -56,8 +56,9 @@ def run(args: argparse.Namespace) -> int:
         if args.policy is not None:
             raise OcnetInputError("--policy", "evaluates a policy; --controller evaluates controllers on a nominal plan")
         return _closed_loop(args)
-    if args.vary is not None or args.sensing is not None:
-        raise OcnetInputError("--vary" if args.vary is not None else "--sensing", "applies with --controller")
+    for flag, value in (("--vary", args.vary), ("--sensing", args.sensing), ("--control-rate", args.control_rate)):
+        if value is not None:
+            raise OcnetInputError(flag, "applies with --controller")
     if args.policy is not None and fixed:
         raise OcnetInputError("--policy", "evaluates a policy; leave out the action flags (they fly one fixed action)")
     return _fixed(args) if fixed else _policy(args)
@@ -154,7 +155,8 @@ def _closed_loop(args: argparse.Namespace) -> int:
     bar, progress = common.progress_bar(args, args.samples * len(args.controller), "evaluating", "mission")
     res = closed_loop_campaign(plan, args.controller, samples=args.samples, seed=args.seed, scenario=scenario,
                                distribution=distribution, sensing=sensing, out_dir=out_dir, resume=args.resume,
-                               workers=args.workers, progress=progress)
+                               workers=args.workers, progress=progress,
+                               options=common.controller_options(args, args.controller))
     if bar is not None:
         bar.close()
     if args.json:

@@ -54,11 +54,12 @@ def run(args: argparse.Namespace) -> int:
 
     scenario = common.resolve_scenario(args)
     closed = args.controller not in (None, "open-loop")
-    if args.sensing is not None and not closed:
-        from ocnet.errors import OcnetInputError
+    for flag, value in (("--sensing", args.sensing), ("--control-rate", args.control_rate)):
+        if value is not None and not closed:
+            from ocnet.errors import OcnetInputError
 
-        raise OcnetInputError("--sensing", "applies to a closed-loop controller (--controller pid|lqr); open loop "
-                                           "measures nothing")
+            raise OcnetInputError(flag, "applies to a closed-loop controller (--controller pid|lqr); open loop "
+                                        "measures nothing and is called only at its switches")
     actions = common.resolve_nominal(args, scenario) if closed else common.resolve_actions(args, scenario)
     sensing = common.resolve_sensing(args, scenario) if closed else None
     if args.record_interval is not None:
@@ -99,7 +100,8 @@ def run(args: argparse.Namespace) -> int:
         from ocnet.sensing import NoisySensor, PerfectSensor
         from ocnet.solvers.control import design_controller
 
-        controller = design_controller(args.controller, scenario, actions)
+        controller = design_controller(args.controller, scenario, actions,
+                                       common.controller_options(args, [args.controller]).get(args.controller))
         sensor = PerfectSensor() if sensing is None else NoisySensor(sensing, seed=[args.seed, 0, 0])
     outcome = simulate(scenario, actions, controller=controller, sensor=sensor, record=run_dir is not None,
                        record_interval_s=args.record_interval, progress=progress, deployment_cache=cache)

@@ -41,11 +41,13 @@ def design_controller(name: str, scenario: Scenario, plan: Plan, options=None, c
         return OpenLoop()
     from ocnet.solvers.control.nominal import design_flight
 
-    design = design_flight(scenario, plan, cache)
     if name == "pid":
-        from ocnet.solvers.control.pid import PIDGuidance
-
-        return PIDGuidance(design, options)
-    from ocnet.solvers.control.lqr import LQRGuidance
-
-    return LQRGuidance(design, options)
+        from ocnet.solvers.control.pid import PIDGuidance as cls
+    else:
+        from ocnet.solvers.control.lqr import LQRGuidance as cls
+    rate = getattr(options, "control_rate_hz", None)
+    dt = scenario.time_step_s
+    if rate is not None and (not isinstance(rate, (int, float)) or not rate * dt <= 1.0 + 1e-9 or rate <= 0.0):
+        raise OcnetInputError("--control-rate", f"{rate!r} Hz is out of range; allowed (0, {1.0 / dt:g}] Hz "
+                                                "(the integrator's rate)")
+    return cls(design_flight(scenario, plan, cache), options)
