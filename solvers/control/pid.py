@@ -36,11 +36,11 @@ class PIDOptions:
 
     control_rate_hz: float = 10.0
     """Calls per second during the burn, (0, the integrator's rate]."""
-    kp_n_m: float = 0.5
+    kp_n_m: float = 0.25
     """Proportional gain, N per m of lateral error, [0, 1000]."""
     ki_n_ms: float = 0.1
     """Integral gain, N per m·s, [0, 1000]."""
-    kd_n_s_m: float = 1.0
+    kd_n_s_m: float = 0.5
     """Derivative gain, N per m/s of lateral velocity error, [0, 1000]."""
     integral_limit_m_s: float = 2.0
     """Clamp of each integrator, m·s, [0, 1000]."""
