@@ -189,6 +189,11 @@ def test_closed_loop_campaign_resumes_after_a_kill_to_the_uninterrupted_result(t
 
 
 def test_study_cli_writes_the_map_and_refuses_bad_input(tmp_path):
+    from ocnet.cli import common, study
+    from ocnet.solvers.closed_loop import AXES
+    from ocnet.solvers.control import CONTROLLERS
+
+    assert study.AXES == tuple(AXES) and common.CONTROLLER_NAMES == CONTROLLERS  # the CLI's import-free copies
     out = tmp_path / "t"
     r = subprocess.run(OCNET + ["study", "tumbling", "--axes", "x", "--rates", "0", "5", "--samples", "1",
                                 "--controller", "open-loop", "lqr", "--workers", "1", "--out", str(out), "--json"],

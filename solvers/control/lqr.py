@@ -96,8 +96,7 @@ class LQRGuidance(PathGuidance):
     (S, 3, 5) and ``schedule_s`` (S,) are the scheduled LQR gains: N per MU per (m, m, m/s, m/s, m/s).
     """
 
-    def __init__(self, design: DesignFlight, options: LQROptions | None = None,
-                 sensing: "Scenario | None" = None):
+    def __init__(self, design: DesignFlight, options: LQROptions | None = None):
         o = (options or LQROptions()).check()
         super().__init__(design.path, design.plan, o.control_rate_hz, o.max_lateral_fraction, o.closing_assist_s,
                          o.assist_throttle)
@@ -118,7 +117,7 @@ class LQRGuidance(PathGuidance):
             discrete_B.append(Bd)
         self.gains = np.array(gains)
         self.discrete_B = np.array(discrete_B)
-        s = (sensing or design.scenario).sensing
+        s = design.scenario.sensing  # the filter is designed for the scenario's default noise
         k = s.noise_scale
         mu_pos, mu_vel = k * s.mu_position_sigma_m / 2.0, k * s.mu_velocity_sigma_m_s / 2.0  # centroid of 4
         pos_sigma = float(np.sqrt(mu_pos ** 2 + (k * s.target_position_sigma_m) ** 2 + o.path_sigma_m ** 2))

@@ -25,7 +25,6 @@ True
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -180,17 +179,3 @@ def linearise(design: DesignFlight, times_s: np.ndarray) -> list[tuple[np.ndarra
         B = T @ Jf @ common
         out.append((A, B))
     return out
-
-
-def burn_mass_schedule(design: DesignFlight, n: int) -> np.ndarray:
-    """``n`` times spread over the nominal burn (the gain-scheduling points), s."""
-    return np.linspace(0.0, design.path.burn_time_s, max(1, n))
-
-
-def check_period(period_s: float, scenario: Scenario) -> float:
-    """A control period: a finite number of seconds, at least one integrator step."""
-    dt = scenario.time_step_s
-    if not (isinstance(period_s, (int, float)) and math.isfinite(period_s) and period_s >= dt * (1 - 1e-9)):
-        raise OcnetInputError("control_rate_hz", f"{1.0 / period_s if period_s else period_s!r} Hz is above the "
-                                                 f"integrator's rate; allowed (0, {1.0 / dt:g}] Hz")
-    return float(period_s)
