@@ -70,6 +70,9 @@ COMMANDS = {
     "solve --method pipeline": ["solve", "--case", "1", "--init-points", "4", "--seed-points", "2", "--budget", "0", "--json"],
     "solve --method ipopt": ["solve", "--case", "1", "--method", "ipopt", "--json"],
     "solve --method bo": ["solve", "--case", "1", "--method", "bo", "--init-points", "4", "--budget", "0", "--json"],
+    "evaluate (controllers)": ["evaluate", "--controller", "lqr", "--samples", "2", "--workers", "1", "--json"],
+    "study tumbling": ["study", "tumbling", "--samples", "1", "--rates", "0", "--workers", "1", "--json"],
+    "study sensing": ["study", "sensing", "--samples", "1", "--scales", "1", "--workers", "1", "--json"],
 }
 
 
