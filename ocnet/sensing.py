@@ -78,7 +78,6 @@ class PerfectSensor:
         return truth
 
 
-
 class NoisySensor:
     """Measurements as ``params`` (default: the scenario's ``[sensing]``) say: each quantity with
     independent Gaussian noise, ``latency_s`` old, refreshed at ``rate_hz``.
@@ -111,8 +110,8 @@ class NoisySensor:
         p, eps = self._p, 1e-9
         self._history.append(truth)
         if self._last is not None and truth.time_s - self._last_time < 1.0 / p.rate_hz - eps:
-            return replace(self._last, time_s=truth.time_s, latency_s=truth.time_s - self._last.time_s + self._last.latency_s,
-                           fresh=False)
+            age = truth.time_s - self._last.time_s + self._last.latency_s
+            return replace(self._last, time_s=truth.time_s, latency_s=age, fresh=False)
         old = [o for o in self._history if o.time_s <= truth.time_s - p.latency_s + eps]
         seen = old[-1] if old else self._history[0]
         del self._history[: max(0, len(old) - 1)]

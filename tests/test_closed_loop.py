@@ -136,8 +136,10 @@ def test_bad_controller_options_are_refused_by_name():
     with pytest.raises(OcnetInputError, match="force_scale_n"):
         LQRGuidance(_design(), LQROptions(force_scale_n=-1.0))
     fast = LQRGuidance(_design(), LQROptions(control_rate_hz=2000.0))  # above the 1 kHz integrator
-    with pytest.raises(OcnetInputError, match="control_rate_hz"):
+    with pytest.raises(OcnetInputError, match="control_period_s"):
         simulate(Scenario(), guidance_nominal_plan(), controller=fast)
+    with pytest.raises(OcnetInputError, match="--control-rate"):
+        design_controller("lqr", Scenario(), guidance_nominal_plan(), LQROptions(control_rate_hz=2000.0))
     with pytest.raises(OcnetInputError, match="--controller"):
         design_controller("mpc", Scenario(), guidance_nominal_plan())
 

@@ -299,10 +299,11 @@ class _Mission:
                                   f"allowed control rates up to {1.0 / dt:g} Hz")
         return steps
 
-    def decide(self, ignition_step: int) -> Command:
-        """One call of the control hook: measure, decide, check."""
+    def decide(self, ignition_step: int, call: Callable[[Observation], Command] | None = None) -> Command:
+        """One call of the control hook (``call``, default the controller itself): measure, decide, check."""
+        call = call or self.controller
         t0 = time.perf_counter()
-        cmd = self.controller(self.sensor(self.runner.observe(ignition_step)))
+        cmd = call(self.sensor(self.runner.observe(ignition_step)))
         self.control_time_s += time.perf_counter() - t0
         self.calls += 1
         if not isinstance(cmd, Command):
@@ -355,13 +356,7 @@ class _Mission:
         period = self.control_steps()
         status = L.RUNNING
         while runner.step < end:
-            t0 = time.perf_counter()
-            cmd = self.controller.assist(self.sensor(runner.observe(ignition_step)))
-            self.control_time_s += time.perf_counter() - t0
-            self.calls += 1
-            if not isinstance(cmd, Command):
-                raise ControllerError(f"{type(self.controller).__name__}.assist returned {type(cmd).__name__}")
-            runner.command(cmd.checked(self.plan.thrust_n))
+            runner.command(self.decide(ignition_step, self.controller.assist))
             status = self.run_phase(min(period, end - runner.step), burning=True, closing=True, tether_locked=True,
                                     stop=False)
             if status == L.DIVERGED:

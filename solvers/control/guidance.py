@@ -71,11 +71,7 @@ class PathGuidance:
         if abs(plan.m0_kg - mine.m0_kg) > 1e-12 or abs(plan.thrust_n - mine.thrust_n) > 1e-12:
             raise OcnetInputError("controller", f"designed for m0 = {mine.m0_kg:g} kg, F = {mine.thrust_n:g} N; the "
                                                 f"mission flies m0 = {plan.m0_kg:g} kg, F = {plan.thrust_n:g} N")
-        dt = scenario.time_step_s
-        if self.control_period_s < dt * (1.0 - 1e-9):
-            raise OcnetInputError("control_rate_hz", f"{self.control_rate_hz:g} Hz is above the integrator's rate; "
-                                                     f"allowed (0, {1.0 / dt:g}] Hz")
-        self.thrust_n = plan.thrust_n
+        self.thrust_n = plan.thrust_n  # a rate above the integrator's is refused by the mission
 
     def assist(self, obs: Observation) -> Command:
         """During the first ``closing_assist_s`` of the capture: help close the mouth (:func:`assist_command`)."""

@@ -143,7 +143,8 @@ def design_flight(scenario: Scenario, plan: Plan, cache=None) -> DesignFlight:
                        mu_m=pos[:, -4:] - target, mu_velocity_m_s=vel[:, -4:], mass_kg=W, thrust_n=thrust,
                        burn_time_s=flight.burn_time_s)
     if np.any(np.diff(path.range_m) >= 0.0):
-        raise OcnetInputError("nominal plan", "its centre of mass must approach the target along -Z throughout the burn")
+        raise OcnetInputError("nominal plan", "its centre of mass must approach the target along -Z all through "
+                                              "the burn")
     return DesignFlight(path, rm, flight.states, masses, p, base)
 
 
