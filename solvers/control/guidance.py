@@ -17,6 +17,7 @@ correction slows the approach rather than being cut.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -52,19 +53,41 @@ def shape(nominal_n: np.ndarray, correction_n: np.ndarray, thrust_n: float, max_
     return Command.saturated(np.column_stack([lat, np.clip(v[:, 2], -room, room)]), thrust_n)
 
 
+@dataclass(frozen=True)
+class GuidanceOptions:
+    """The settings every path-following controller has (its own options add to these)."""
+
+    control_rate_hz: float = 10.0
+    """Calls per second during the burn, (0, the integrator's rate]."""
+    max_lateral_fraction: float = 0.9
+    """The largest lateral thrust of an MU, as a fraction of F, [0, 1]."""
+    closing_assist_s: float = 0.0
+    """Seconds after the closing starts during which the MUs thrust towards their centroid to help the
+    drawstring close the mouth, [0, the capture phase]."""
+    assist_throttle: float = 1.0
+    """Thrust of an assisting MU, as a fraction of F, [0, 1]."""
+
+    def check(self):
+        check_option("control_rate_hz", self.control_rate_hz, 0.0, 1e4, lo_open=True)
+        check_option("max_lateral_fraction", self.max_lateral_fraction, 0.0, 1.0)
+        check_option("closing_assist_s", self.closing_assist_s, 0.0, 1e3)
+        check_option("assist_throttle", self.assist_throttle, 0.0, 1.0)
+        return self
+
+
 class PathGuidance:
     """Shared part of :class:`~ocnet.solvers.control.lqr.LQRGuidance` and
     :class:`~ocnet.solvers.control.pid.PIDGuidance`: the nominal path, the rate and the plan check."""
 
-    def __init__(self, path: NominalPath, plan: ThrustPlan, control_rate_hz: float, max_lateral_fraction: float,
-                 closing_assist_s: float = 0.0, assist_throttle: float = 1.0):
+    def __init__(self, path: NominalPath, plan: ThrustPlan, options: GuidanceOptions):
         self.path = path
         self.plan = plan
-        self.control_rate_hz = check_option("control_rate_hz", control_rate_hz, 0.0, 1e4, lo_open=True)
-        self.max_lateral_fraction = check_option("max_lateral_fraction", max_lateral_fraction, 0.0, 1.0)
+        self.options = options.check()
+        self.control_rate_hz = options.control_rate_hz
+        self.max_lateral_fraction = options.max_lateral_fraction
         self.control_period_s: float | None = 1.0 / self.control_rate_hz
-        self.closing_assist_s = check_option("closing_assist_s", closing_assist_s, 0.0, 1e3)
-        self.assist_throttle = check_option("assist_throttle", assist_throttle, 0.0, 1.0)
+        self.closing_assist_s = options.closing_assist_s
+        self.assist_throttle = options.assist_throttle
 
     def reset(self, scenario: Scenario, plan: ThrustPlan) -> None:
         mine = self.plan

@@ -42,7 +42,7 @@ from ocnet.controller import Command
 from ocnet.scenario import Scenario
 from ocnet.sensing import Observation
 from ocnet.solvers.control.estimator import KalmanFilter, double_integrator, relative_navigation_filter
-from ocnet.solvers.control.guidance import PathGuidance, check_option, relative_measurement
+from ocnet.solvers.control.guidance import GuidanceOptions, PathGuidance, check_option, relative_measurement
 from ocnet.solvers.control.nominal import DesignFlight, linearise
 
 REGULATED = [0, 1, 3, 4, 5]
@@ -51,11 +51,10 @@ Z position is the path's independent variable, the range)."""
 
 
 @dataclass(frozen=True)
-class LQROptions:
-    """Settings of :class:`LQRGuidance` (acados style: documented, with defaults and ranges)."""
+class LQROptions(GuidanceOptions):
+    """Settings of :class:`LQRGuidance` (acados style: documented, with defaults and ranges), beside
+    the :class:`~ocnet.solvers.control.guidance.GuidanceOptions` every guidance controller has."""
 
-    control_rate_hz: float = 10.0
-    """Calls per second during the burn, (0, the integrator's rate]."""
     position_scale_m: float = 2.0
     """Bryson scale of the lateral position deviation, m, (0, 100]."""
     velocity_scale_m_s: float = 1.0
@@ -64,26 +63,16 @@ class LQROptions:
     """Bryson scale of each MU's lateral correction, N, (0, 100]."""
     schedule_points: int = 6
     """Instants of the nominal burn with their own gain, 1 … 100."""
-    max_lateral_fraction: float = 0.9
-    """The largest lateral thrust of an MU, as a fraction of F, [0, 1]."""
-    closing_assist_s: float = 0.0
-    """Seconds after the closing starts during which the MUs thrust towards their centroid to help the
-    drawstring close the mouth, [0, the capture phase]."""
-    assist_throttle: float = 1.0
-    """Thrust of an assisting MU, as a fraction of F, [0, 1]."""
     accel_sigma_m_s2: float = 0.05
     """Kalman filter: unmodelled acceleration of the centre of mass, m/s², (0, 10]."""
     path_sigma_m: float = 0.2
     """Kalman filter: error of the nominal centroid-to-centre offset, m (and m/s for its rate), [0, 10]."""
 
     def check(self) -> "LQROptions":
-        check_option("control_rate_hz", self.control_rate_hz, 0.0, 1e4, lo_open=True)
+        super().check()
         for name in ("position_scale_m", "velocity_scale_m_s", "force_scale_n"):
             check_option(name, getattr(self, name), 0.0, 100.0, lo_open=True)
         check_option("schedule_points", self.schedule_points, 1, 100)
-        check_option("max_lateral_fraction", self.max_lateral_fraction, 0.0, 1.0)
-        check_option("closing_assist_s", self.closing_assist_s, 0.0, 1e3)
-        check_option("assist_throttle", self.assist_throttle, 0.0, 1.0)
         check_option("accel_sigma_m_s2", self.accel_sigma_m_s2, 0.0, 10.0, lo_open=True)
         check_option("path_sigma_m", self.path_sigma_m, 0.0, 10.0)
         return self
@@ -97,10 +86,8 @@ class LQRGuidance(PathGuidance):
     """
 
     def __init__(self, design: DesignFlight, options: LQROptions | None = None):
-        o = (options or LQROptions()).check()
-        super().__init__(design.path, design.plan, o.control_rate_hz, o.max_lateral_fraction, o.closing_assist_s,
-                         o.assist_throttle)
-        self.options = o
+        o = options or LQROptions()
+        super().__init__(design.path, design.plan, o)
         h = self.control_period_s
         self.schedule_s = np.linspace(0.0, design.path.burn_time_s, int(o.schedule_points))
         models = linearise(design, self.schedule_s)

@@ -26,16 +26,15 @@ import numpy as np
 from ocnet.controller import Command
 from ocnet.scenario import Scenario
 from ocnet.sensing import Observation
-from ocnet.solvers.control.guidance import PathGuidance, check_option
+from ocnet.solvers.control.guidance import GuidanceOptions, PathGuidance, check_option
 from ocnet.solvers.control.nominal import DesignFlight
 
 
 @dataclass(frozen=True)
-class PIDOptions:
-    """Settings of :class:`PIDGuidance` (per MU; forces in N)."""
+class PIDOptions(GuidanceOptions):
+    """Settings of :class:`PIDGuidance` (per MU; forces in N), beside the
+    :class:`~ocnet.solvers.control.guidance.GuidanceOptions` every guidance controller has."""
 
-    control_rate_hz: float = 10.0
-    """Calls per second during the burn, (0, the integrator's rate]."""
     kp_n_m: float = 0.25
     """Proportional gain, N per m of lateral error, [0, 1000]."""
     ki_n_ms: float = 0.1
@@ -44,21 +43,11 @@ class PIDOptions:
     """Derivative gain, N per m/s of lateral velocity error, [0, 1000]."""
     integral_limit_m_s: float = 2.0
     """Clamp of each integrator, m·s, [0, 1000]."""
-    max_lateral_fraction: float = 0.9
-    """The largest lateral thrust of an MU, as a fraction of F, [0, 1]."""
-    closing_assist_s: float = 0.0
-    """Seconds after the closing starts during which the MUs thrust towards their centroid to help the
-    drawstring close the mouth, [0, the capture phase]."""
-    assist_throttle: float = 1.0
-    """Thrust of an assisting MU, as a fraction of F, [0, 1]."""
 
     def check(self) -> "PIDOptions":
-        check_option("control_rate_hz", self.control_rate_hz, 0.0, 1e4, lo_open=True)
+        super().check()
         for name in ("kp_n_m", "ki_n_ms", "kd_n_s_m", "integral_limit_m_s"):
             check_option(name, getattr(self, name), 0.0, 1000.0)
-        check_option("max_lateral_fraction", self.max_lateral_fraction, 0.0, 1.0)
-        check_option("closing_assist_s", self.closing_assist_s, 0.0, 1e3)
-        check_option("assist_throttle", self.assist_throttle, 0.0, 1.0)
         return self
 
 
@@ -66,10 +55,8 @@ class PIDGuidance(PathGuidance):
     """Four independent lateral PIDs, one per MU (see the module docstring)."""
 
     def __init__(self, design: DesignFlight, options: PIDOptions | None = None):
-        o = (options or PIDOptions()).check()
-        super().__init__(design.path, design.plan, o.control_rate_hz, o.max_lateral_fraction, o.closing_assist_s,
-                         o.assist_throttle)
-        self.options = o
+        o = options or PIDOptions()
+        super().__init__(design.path, design.plan, o)
         self._mu_range = self.path.mu_m[:, :, 2]  # (K, 4) each MU's own range along the path
 
     def describe(self) -> dict:
