@@ -36,7 +36,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ocnet.actions import Plan
-from ocnet.errors import OcnetInputError
+from ocnet.errors import OcnetInputError, check_range
 from ocnet.problems.targets import HELD_OUT, SPIN_LIMIT_RAD_S, TargetDistribution, scenario_for
 from ocnet.runs import RunDir
 from ocnet.scenario import Scenario, SensingParams
@@ -79,9 +79,7 @@ def check_rates(rates_deg_s: Sequence[float]) -> list[float]:
     limit = math.degrees(SPIN_LIMIT_RAD_S)
     out = []
     for r in rates_deg_s:
-        if not (isinstance(r, (int, float)) and math.isfinite(r) and 0.0 <= r <= limit):
-            raise OcnetInputError("--rates", f"{r!r} deg/s is out of range; allowed [0, {limit:g}] deg/s")
-        out.append(float(r))
+        out.append(check_range("--rates", r, 0.0, limit, unit="deg/s"))
     if not out:
         raise OcnetInputError("--rates", "give at least one rate")
     return out
@@ -279,9 +277,7 @@ def sensing_study(
     controllers = check_controllers(controllers)
     out_scales = []
     for k in scales:
-        if not (isinstance(k, (int, float)) and math.isfinite(k) and 0.0 <= k <= 100.0):
-            raise OcnetInputError("--scales", f"{k!r} is out of range; allowed [0, 100]")
-        out_scales.append(float(k))
+        out_scales.append(check_range("--scales", k, 0.0, 100.0))
     if not out_scales:
         raise OcnetInputError("--scales", "give at least one noise scale")
     check_samples(samples)

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..actions import Plan, ThrustPlan
 from ..controller import Command, Controller, OpenLoop
-from ..errors import ControllerError, OcnetInputError
+from ..errors import ControllerError, OcnetInputError, check_range
 from ..metrics import capture_quality, is_success, mean_over_mus, violations
 from ..model import layout as L
 from ..model.frames import quat_matrix
@@ -310,10 +310,10 @@ class _Mission:
             raise ControllerError(f"{type(self.controller).__name__} returned {type(cmd).__name__}, not a Command")
         return cmd.checked(self.plan.thrust_n)
 
-    def burn(self) -> tuple[int, str | None]:
-        """The burn through the control hook; returns (kernel status, what ended the burn)."""
+    def burn(self, ignition_step: int) -> tuple[int, str | None]:
+        """The burn through the control hook from ``ignition_step`` (now); returns (kernel status, what
+        ended the burn)."""
         runner = self.runner
-        ignition_step = runner.step
         plan: ThrustPlan = self.plan.to_plan()
         self.controller.reset(self.scenario, plan)
         self.sensor.reset(self.scenario)
@@ -342,10 +342,8 @@ class _Mission:
     def assist_steps(self) -> int:
         """Steps of the capture phase in which the controller may help close the mouth (its optional
         ``closing_assist_s``; 0 for a controller without it)."""
-        assist = getattr(self.controller, "closing_assist_s", 0.0) or 0.0
-        limit = self.scenario.mission.capture_duration_s
-        if not (isinstance(assist, (int, float)) and math.isfinite(assist) and 0.0 <= assist <= limit):
-            raise OcnetInputError("controller.closing_assist_s", f"{assist!r} s is out of range; allowed [0, {limit:g}] s")
+        assist = check_range("controller.closing_assist_s", getattr(self.controller, "closing_assist_s", 0.0) or 0.0,
+                             0.0, self.scenario.mission.capture_duration_s, unit="s")
         return int(round(assist / self.runner.model.dt))
 
     def assist(self, n_steps: int, ignition_step: int) -> int:
@@ -378,7 +376,7 @@ class _Mission:
         ignition_step = runner.step
         if status != L.DIVERGED:
             events.append(Event(runner.time_s, "ignition"))
-            status, burn_end = self.burn()
+            status, burn_end = self.burn(ignition_step)
         if status != L.DIVERGED:
             closing_time = runner.time_s
             tp = runner.s.target_pos

@@ -16,25 +16,16 @@ correction slows the approach rather than being cut.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ocnet.actions import ThrustPlan
 from ocnet.controller import Command
-from ocnet.errors import OcnetInputError
+from ocnet.errors import OcnetInputError, check_range
 from ocnet.scenario import Scenario
 from ocnet.sensing import Observation
 from ocnet.solvers.control.nominal import NominalPath
-
-
-def check_option(name: str, value, lo: float, hi: float, *, lo_open: bool = False) -> float:
-    """A controller option: a finite number in [lo, hi] (or (lo, hi])."""
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    if not ok or value > hi or value < lo or (lo_open and value == lo):
-        raise OcnetInputError(name, f"{value!r} is out of range; allowed {'(' if lo_open else '['}{lo:g}, {hi:g}]")
-    return float(value)
 
 
 def shape(nominal_n: np.ndarray, correction_n: np.ndarray, thrust_n: float, max_lateral_fraction: float,
@@ -68,10 +59,10 @@ class GuidanceOptions:
     """Thrust of an assisting MU, as a fraction of F, [0, 1]."""
 
     def check(self):
-        check_option("control_rate_hz", self.control_rate_hz, 0.0, 1e4, lo_open=True)
-        check_option("max_lateral_fraction", self.max_lateral_fraction, 0.0, 1.0)
-        check_option("closing_assist_s", self.closing_assist_s, 0.0, 1e3)
-        check_option("assist_throttle", self.assist_throttle, 0.0, 1.0)
+        check_range("control_rate_hz", self.control_rate_hz, 0.0, 1e4, lo_open=True)
+        check_range("max_lateral_fraction", self.max_lateral_fraction, 0.0, 1.0)
+        check_range("closing_assist_s", self.closing_assist_s, 0.0, 1e3)
+        check_range("assist_throttle", self.assist_throttle, 0.0, 1.0)
         return self
 
 
@@ -83,11 +74,9 @@ class PathGuidance:
         self.path = path
         self.plan = plan
         self.options = options.check()
-        self.control_rate_hz = options.control_rate_hz
-        self.max_lateral_fraction = options.max_lateral_fraction
-        self.control_period_s: float | None = 1.0 / self.control_rate_hz
+        # the two attributes the mission reads (the control hook's protocol)
+        self.control_period_s: float | None = 1.0 / options.control_rate_hz
         self.closing_assist_s = options.closing_assist_s
-        self.assist_throttle = options.assist_throttle
 
     def reset(self, scenario: Scenario, plan: ThrustPlan) -> None:
         mine = self.plan
@@ -98,12 +87,12 @@ class PathGuidance:
 
     def assist(self, obs: Observation) -> Command:
         """During the first ``closing_assist_s`` of the capture: help close the mouth (:func:`assist_command`)."""
-        return assist_command(obs, self.thrust_n, self.assist_throttle)
+        return assist_command(obs, self.thrust_n, self.options.assist_throttle)
 
     def command(self, range_m: float, correction_n: np.ndarray) -> Command:
         """The nominal thrust at ``range_m`` plus ``correction_n`` (4, 3)."""
         path = self.path
-        return shape(path.at("thrust_n", range_m), correction_n, self.thrust_n, self.max_lateral_fraction,
+        return shape(path.at("thrust_n", range_m), correction_n, self.thrust_n, self.options.max_lateral_fraction,
                      withhold_common=not path.started(range_m))
 
 

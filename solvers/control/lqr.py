@@ -34,15 +34,16 @@ True
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
 from ocnet.controller import Command
+from ocnet.errors import check_range
 from ocnet.scenario import Scenario
 from ocnet.sensing import Observation
 from ocnet.solvers.control.estimator import KalmanFilter, double_integrator, relative_navigation_filter
-from ocnet.solvers.control.guidance import GuidanceOptions, PathGuidance, check_option, relative_measurement
+from ocnet.solvers.control.guidance import GuidanceOptions, PathGuidance, relative_measurement
 from ocnet.solvers.control.nominal import DesignFlight, linearise
 
 REGULATED = [0, 1, 3, 4, 5]
@@ -71,10 +72,10 @@ class LQROptions(GuidanceOptions):
     def check(self) -> "LQROptions":
         super().check()
         for name in ("position_scale_m", "velocity_scale_m_s", "force_scale_n"):
-            check_option(name, getattr(self, name), 0.0, 100.0, lo_open=True)
-        check_option("schedule_points", self.schedule_points, 1, 100)
-        check_option("accel_sigma_m_s2", self.accel_sigma_m_s2, 0.0, 10.0, lo_open=True)
-        check_option("path_sigma_m", self.path_sigma_m, 0.0, 10.0)
+            check_range(name, getattr(self, name), 0.0, 100.0, lo_open=True)
+        check_range("schedule_points", self.schedule_points, 1, 100)
+        check_range("accel_sigma_m_s2", self.accel_sigma_m_s2, 0.0, 10.0, lo_open=True)
+        check_range("path_sigma_m", self.path_sigma_m, 0.0, 10.0)
         return self
 
 
@@ -116,10 +117,6 @@ class LQRGuidance(PathGuidance):
         path = self.path
         self._offset = path.mu_m.mean(axis=1) - path.com_m  # the MUs' centroid ahead of the centre of mass
         self._offset_v = path.mu_velocity_m_s.mean(axis=1) - path.com_velocity_m_s
-
-    def describe(self) -> dict:
-        return {"controller": "lqr", "options": asdict(self.options), "schedule_s": self.schedule_s.tolist(),
-                "gains": self.gains.tolist(), "kalman_gain": self.filter.gain.tolist()}
 
     def reset(self, scenario: Scenario, plan) -> None:
         super().reset(scenario, plan)

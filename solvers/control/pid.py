@@ -19,14 +19,15 @@ Examples
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
 from ocnet.controller import Command
+from ocnet.errors import check_range
 from ocnet.scenario import Scenario
 from ocnet.sensing import Observation
-from ocnet.solvers.control.guidance import GuidanceOptions, PathGuidance, check_option
+from ocnet.solvers.control.guidance import GuidanceOptions, PathGuidance
 from ocnet.solvers.control.nominal import DesignFlight
 
 
@@ -47,7 +48,7 @@ class PIDOptions(GuidanceOptions):
     def check(self) -> "PIDOptions":
         super().check()
         for name in ("kp_n_m", "ki_n_ms", "kd_n_s_m", "integral_limit_m_s"):
-            check_option(name, getattr(self, name), 0.0, 1000.0)
+            check_range(name, getattr(self, name), 0.0, 1000.0)
         return self
 
 
@@ -58,9 +59,6 @@ class PIDGuidance(PathGuidance):
         o = options or PIDOptions()
         super().__init__(design.path, design.plan, o)
         self._mu_range = self.path.mu_m[:, :, 2]  # (K, 4) each MU's own range along the path
-
-    def describe(self) -> dict:
-        return {"controller": "pid", "options": asdict(self.options)}
 
     def reset(self, scenario: Scenario, plan) -> None:
         super().reset(scenario, plan)
