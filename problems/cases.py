@@ -101,6 +101,10 @@ class Constraint:
 
 BOUNDS: dict[str, dict[str, tuple[float, float]]] = {
     "paper": {
+        "psi1_deg": (35.0, 55.0), "psi2_deg": (70.0, 90.0), "psi3_deg": (-90.0, -70.0), "psi4_deg": (-55.0, -35.0),
+        "theta_deg": (35.0, 55.0), "m0_kg": (2.0, 2.5), "thrust_n": (5.0, 12.0),
+    },
+    "paper-literal": {
         "psi1_deg": (70.0, 90.0), "psi2_deg": (35.0, 55.0), "psi3_deg": (70.0, 90.0), "psi4_deg": (35.0, 55.0),
         "theta_deg": (35.0, 55.0), "m0_kg": (2.0, 2.5), "thrust_n": (5.0, 12.0),
     },

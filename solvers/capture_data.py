@@ -1,0 +1,126 @@
+"""Full-model flights over the case boxes and the target range: the data the learned capture
+constraints are fitted on (:mod:`ocnet.solvers.capture_model`).
+
+Each record is one decision (ψ₁..ψ₄, θ, m₀, F) flown on the full model against one target (its Z drawn
+over the paper's nominal ± 5 m) — the settled CQI, N_L, success and the closing geometry. The
+reduced-order model's own prediction of the closing state is *not* stored: it is recomputed from the
+decision when a model is fitted, so the flights (the expensive part) stay valid when the reduced model
+changes.
+
+Where the decisions come from (all from ``default_rng([seed, 11])``, drawn before anything is flown, so
+a resumed run flies exactly the missions an uninterrupted one would):
+
+* 30 % uniform over the ``default`` box, 20 % uniform over the ``paper`` (mirrored) box;
+* 50 % Gaussian clouds (σ 8° in ψ, 4° in θ) around captures known to exist — ocnet's known-good action,
+  the paper's three optima under the mirrored reading, ocnet's Case 1 optimum and today's Case 3
+  answer — where the constraints' boundaries near the optima are;
+* m₀ on a 0.025 kg grid over (2.0, 2.5] (a few deployments, each cached) and F uniform over [5, 12] N; every third decision is a Case 1
+  decision (m₀ = 2.5 kg, F = 8.9 N), the slice Case 1 lives on.
+
+Records are appended to ``evaluations.jsonl`` as missions finish (a :class:`~ocnet.runs.RunDir`);
+``resume=True`` continues a killed run without flying anything twice.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from ocnet.actions import Actions
+from ocnet.problems.cases import BOUNDS
+from ocnet.problems.targets import TargetDistribution, scenario_for
+from ocnet.runs import RunDir
+from ocnet.scenario import Scenario
+
+LOG_NAME = "evaluations.jsonl"
+COMMAND = "capture-data"
+STREAM = 11
+"""Seed stream of the decisions; the targets use ``STREAM + 1`` (neither is an evaluation stream)."""
+ANCHORS = (
+    (60.0, 80.0, -80.0, -60.0, 45.0),  # ocnet's known-good action
+    (40.8, 84.7, -86.0, -43.2, 37.3),  # the paper's Case 1 optimum, mirrored reading
+    (37.1, 78.4, -84.3, -40.3, 41.7),  # Case 2
+    (40.9, 78.8, -87.9, -38.2, 40.8),  # Case 3
+    (24.3, 12.3, -12.3, -24.3, 21.8),  # ocnet's Case 1 optimum (default box)
+    (28.5, 17.6, -16.3, -25.9, 20.0),  # ocnet's Case 3 answer (default box)
+)
+"""Decisions known to capture at the nominal target (ψ₁..ψ₄, θ in degrees, ocnet's MU numbering)."""
+
+
+def draw_decisions(n: int, seed: int) -> list[Actions]:
+    """``n`` decisions from the mix of the module docstring."""
+    rng = np.random.default_rng([seed, STREAM])
+    names = ("psi1_deg", "psi2_deg", "psi3_deg", "psi4_deg", "theta_deg")
+    wide = BOUNDS["default"]
+    out = []
+    for i in range(n):
+        u = rng.uniform()
+        if u < 0.3:
+            x = [rng.uniform(*wide[k]) for k in names]
+        elif u < 0.5:
+            x = [rng.uniform(*BOUNDS["paper"][k]) for k in names]
+        else:
+            a = ANCHORS[int(rng.integers(len(ANCHORS)))]
+            x = [a[j] + rng.normal(0.0, 8.0 if j < 4 else 4.0) for j in range(5)]
+            x = [float(np.clip(v, *wide[k])) for v, k in zip(x, names)]
+        m0 = 2.0 + 0.025 * int(rng.integers(1, 21))
+        thrust = float(rng.uniform(5.0, 12.0))
+        if i % 3 == 0:
+            m0, thrust = 2.5, 8.9
+        out.append(Actions(psi_deg=tuple(round(v, 3) for v in x[:4]), theta_deg=round(x[4], 3), m0_kg=round(m0, 3),
+                           thrust_n=round(thrust, 3)))
+    return out
+
+
+def draw_targets(n: int, seed: int, base: Scenario) -> list[dict[str, float]]:
+    """``n`` targets, Z over the nominal ± 5 m (never an evaluation target: not the held-out stream)."""
+    return TargetDistribution().sample(n, seed, STREAM + 1, base)
+
+
+def capture_dataset(samples: int, seed: int, out_dir: str | Path, *, scenario: Scenario | None = None,
+                    resume: bool = False, workers: int | None = None,
+                    progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
+    """Fly ``samples`` (decision, target) pairs on the full model into ``out_dir``; the records in order."""
+    from ocnet.sim.batch import iter_simulate
+    from ocnet.sim.mission import ensure_compiled
+    from ocnet.solvers.robustness import check_samples
+
+    scenario = scenario or Scenario()
+    check_samples(samples)
+    decisions = draw_decisions(samples, seed)
+    targets = draw_targets(samples, seed, scenario)
+    settings = {"samples": samples, "seed": seed, "scenario": scenario.to_dict()}
+    run = RunDir.open(out_dir, COMMAND, settings, resume=resume, seed=seed, details={"workers": workers},
+                      scenario=scenario)
+    done = {int(r["index"]): r for r in run.records(LOG_NAME)}
+    todo = [i for i in range(samples) if i not in done]
+    jobs = [(scenario_for(scenario, targets[i]), decisions[i]) for i in todo]
+    ensure_compiled()
+    if progress is not None:
+        progress(len(done), samples)
+    for k, res in iter_simulate(jobs, workers=workers):
+        i = todo[k]
+        rec: dict[str, Any] = {"index": i, "actions": decisions[i].to_dict(), "params": targets[i]}
+        if hasattr(res, "cqi_settled"):
+            rec["outcome"] = {key: v for key, v in res.to_dict().items()
+                              if key in ("success", "diverged", "cqi_settled", "locked_pairs", "fuel_per_mu_kg",
+                                         "final_mu_mass_kg", "burn_time_s", "closing_triggered", "burn_end",
+                                         "com_offset_at_closing_m", "mu_offset_at_closing_m", "failure")}
+        else:
+            rec["error"] = res.to_dict()
+        run.append(LOG_NAME, rec)
+        done[i] = rec
+        if progress is not None:
+            progress(len(done), samples)
+    return [done[i] for i in range(samples)]
+
+
+def captured(outcome: dict[str, Any], scenario: Scenario) -> bool:
+    """CQI and N_L met on a run that did not diverge (the dry mass is computed exactly by the NLP)."""
+    cq = scenario.capture_quality
+    cqi = outcome.get("cqi_settled")
+    return (not outcome["diverged"] and cqi is not None and math.isfinite(cqi) and cqi <= cq.max_settled_cqi
+            and outcome["locked_pairs"] >= cq.min_locked_pairs)
