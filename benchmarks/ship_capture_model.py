@@ -1,57 +1,125 @@
-"""Fly the capture dataset, fit the learned CQI / N_L / capture models and (with ``--write``) ship them.
+"""Fly the capture dataset, refine it where the planner goes, fit the learned CQI / N_L / capture models
+and (with ``--write``) ship them.
 
-    python benchmarks/ship_capture_model.py [--samples 3000] [--seed 0] [--data runs/capture-data] [--write]
+    python benchmarks/ship_capture_model.py [--samples 3000] [--rounds 3] [--seed 0] [--data runs/capture-data] [--write]
 
-The flights (``ocnet.solvers.capture_data``) go to ``--data`` (resumable: run the same command again
-after a kill); the fit (``ocnet.solvers.capture_model``) uses the flights of seed streams apart from a
-held-out fifth, on which the calibration is reported. ``--write`` writes the fitted models, their
-calibration and this provenance to ``problems/models/capture_model.json``; the reliability figure goes
-to ``docs/figures/capture_model_reliability.png``. Prints the calibration as JSON.
+1. ``--samples`` random decisions over the case boxes and the Z range flown on the full model
+   (:func:`ocnet.solvers.capture_data.capture_dataset`) into ``--data``;
+2. ``--rounds`` refinement rounds: the model fitted so far is handed to IPOPT, and its answers (and
+   perturbations of them) are flown on training targets (``--data/round<r>/``,
+   :func:`~ocnet.solvers.capture_data.refinement_proposals`);
+3. the final fit on everything (every fifth record of each group held out), calibration printed as
+   JSON, the reliability figure written to ``docs/figures/capture_model_reliability.png`` and, with
+   ``--write``, the model to ``problems/models/capture_model.json``.
+
+Every flight is appended as it finishes: run the same command again after a kill and nothing is flown
+twice. The reduced model's closing features of each group are cached in ``--data`` (keyed by the
+reduced model's source, so a changed reduced model recomputes them).
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import sys
+from pathlib import Path
+
+import numpy as np
 
 from ocnet import Scenario
+
+
+def features(records, base, cache: Path) -> dict:
+    """The closing features and labels of ``records``, cached in ``cache`` (an .npz)."""
+    import ocnet.solvers.capture_model as cm
+    import ocnet.solvers.reduced as red
+    from ocnet.solvers.capture_model import dataset_arrays
+
+    key = hashlib.sha256((Path(red.__file__).read_text() + repr(cm.FEATURES) + str(len(records))).encode()).hexdigest()
+    if cache.exists():
+        z = np.load(cache, allow_pickle=False)
+        if str(z["key"]) == key:
+            return {k: z[k] for k in z.files if k != "key"}
+    arrays = dataset_arrays(records, base)
+    np.savez(cache, key=key, **arrays)
+    return arrays
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=3000)
+    ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--data", default="runs/capture-data")
     ap.add_argument("--workers", type=int, default=None)
-    ap.add_argument("--fly-only", action="store_true", help="fly the dataset and stop")
+    ap.add_argument("--fly-only", action="store_true", help="fly the base dataset and stop")
     ap.add_argument("--write", action="store_true")
     args = ap.parse_args()
-    from pathlib import Path
-
     from tqdm import tqdm
 
-    from ocnet.solvers.capture_data import capture_dataset
+    from ocnet.runs import RunDir
+    from ocnet.solvers.capture_data import capture_dataset, fly_records, refinement_proposals
+    from ocnet.solvers.capture_model import fit_capture_model
 
     base = Scenario()
-    bar = tqdm(total=args.samples, unit="mission", file=sys.stderr)
+    data = Path(args.data)
+    command = " ".join(["python", *sys.argv])
 
-    def progress(done: int, total: int) -> None:
-        bar.n = done
-        bar.refresh()
+    def bar(total, desc):
+        b = tqdm(total=total, unit="mission", desc=desc, file=sys.stderr)
 
-    resume = Path(args.data).exists() and any(Path(args.data).iterdir())
-    records = capture_dataset(args.samples, args.seed, args.data, scenario=base, resume=resume,
-                              workers=args.workers, progress=progress)
-    bar.close()
+        def progress(done, n):
+            b.n = done
+            b.refresh()
+        return b, progress
+
+    b, progress = bar(args.samples, "base")
+    resume = data.exists() and any(data.iterdir())
+    records = capture_dataset(args.samples, args.seed, data, scenario=base, resume=resume, workers=args.workers,
+                              progress=progress)
+    b.close()
     if args.fly_only:
         print(json.dumps({"flights": len(records)}))
         return 0
-    from ocnet.solvers.capture_model import fit_and_report
+    groups = {"base": features(records, base, data / "features_base.npz")}
+    parent = RunDir.open(data, "capture-data", {"samples": args.samples, "seed": args.seed, "scenario": base.to_dict()},
+                         resume=True)
+    for r in range(1, args.rounds + 1):
+        model = fit_capture_model(groups, seed=args.seed, command=command, scenario=base)
+        model_path = data / f"model_before_round{r}.json"
+        model.save(model_path)
+        run = parent.child(f"round{r}", "capture-data (refinement)", {"round": r, "seed": args.seed}, seed=args.seed)
+        if run.exists("proposals.json"):
+            prop = run.read_json("proposals.json")
+        else:
+            decisions, targets = refinement_proposals(model_path, r, args.seed, base, args.workers)
+            prop = {"decisions": [d.to_dict() for d in decisions], "targets": targets}
+            run.write_json("proposals.json", prop)
+        from ocnet import Actions
 
-    report = fit_and_report(records, base, seed=args.seed, command=" ".join(["python", *sys.argv]),
-                            write=args.write)
-    print(json.dumps(report))
+        decisions = [Actions.from_dict(d) for d in prop["decisions"]]
+        b, progress = bar(len(decisions), f"round {r}")
+        recs = fly_records(run, "evaluations.jsonl", decisions, prop["targets"], base, workers=args.workers,
+                           progress=progress)
+        b.close()
+        groups[f"round{r}"] = features(recs, base, run.path / "features.npz")
+        captures = sum(1 for x in recs if x.get("outcome", {}).get("success"))
+        print(json.dumps({"round": r, "flights": len(recs), "captures": captures}), file=sys.stderr)
+    model = fit_capture_model(groups, seed=args.seed, command=command, scenario=base)
+    from ocnet.viz.optimisation import reliability_figure
+
+    part = "refinement" if "refinement" in model.calibration else "base"
+    reliability_figure({f"P(capture), {k}": model.calibration[k]["capture"]["reliability"]
+                        for k in ("base", "refinement") if k in model.calibration}
+                       | {f"P(N_L >= 8), {part}": model.calibration[part]["locks_ok"]["reliability"]},
+                       "docs/figures/capture_model_reliability.png")
+    if args.write:
+        from ocnet.problems import CAPTURE_MODEL_PATH
+
+        model.save(CAPTURE_MODEL_PATH)
+        print(f"wrote {CAPTURE_MODEL_PATH}", file=sys.stderr)
+    print(json.dumps(model.calibration))
     return 0
 
 

@@ -1,13 +1,14 @@
 """Tutorial 4 — the main job: Case 3 by the pipeline (IPOPT -> warm-started BO -> verification).
 
-IPOPT's answer on the reduced model is a good guess, not a guarantee: the reduced model has no
-contact and no closing phase. So the pipeline flies it on the full model, seeds the Bayesian
-optimiser's initial design with it and a cloud of points around it (m0 kept above the dry-mass
-constraint), fills the rest of the design with a Latin hypercube over the whole box, and lets BO
-search on the full model. The final answer is the best verified capture.
+IPOPT's answer on the reduced model, with the learned capture constraints, is usually a capture
+already — but the reduced model has no contact and no closing phase, so the pipeline flies it on the
+full model first. When it captures, Bayesian optimisation on the full model refines it locally (a
+seed cloud around it, m0 kept above the dry-mass constraint, then 20 evaluations); when it does not,
+BO searches the whole box from the seed cloud and a Latin hypercube. The final answer is the best
+verified capture.
 
-    python examples/04_case3_pipeline.py          # the CLI's defaults: 20 initial points + 100 (~1 min)
-    python examples/04_case3_pipeline.py --fast   # what CI runs: 8 + 4
+    python examples/04_case3_pipeline.py          # the CLI's defaults (10 seeds + 20 after a capture)
+    python examples/04_case3_pipeline.py --fast   # what CI runs: 4 seeds + 4
 
 The same from the command line: `ocnet solve --case 3`.
 """
@@ -54,7 +55,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"structure: m0 - 2.0 kg - fuel = {a.m0_kg - 2.0 - result.bo.best_fuel_per_mu_kg:+.4f} kg, F = {a.thrust_n:.2f} N")
     print(f"verified: success {v.success}, CQI {v.cqi_settled:.2f}, N_L {v.locked_pairs} -> answer {result.bo.answer}")
     print("figure:", convergence_figure({3: result.bo.history_best_fuel}, result.bo.out_dir / "convergence.png",
-                                        init_points=bo.init_points))
+                                        init_points=result.bo.init_points))
     if result.bo.answer != "verified":
         raise SystemExit("the best point did not verify")
 

@@ -9,6 +9,8 @@
   burn-then-coast :class:`~ocnet.ThrustPlan`); how it was chosen is recorded in that file.
 * ``policies/ppo_case1.zip`` — the shipped PPO policy (``ocnet evaluate``'s default), with
   ``policies/ppo_case1.json`` recording how it was made.
+* ``models/capture_model.json`` — the learned CQI / N_L / capture models of the capture-aware NLP
+  (:mod:`ocnet.solvers.capture_model`), with the command and commit that made them.
 * :mod:`ocnet.problems.cases` — the three optimisation case studies (SPEC §3).
 """
 
@@ -28,6 +30,7 @@ CASE1_OPTIMUM_PATH = SCENARIO_DIR / "case1_optimum.toml"
 GUIDANCE_NOMINAL_PATH = SCENARIO_DIR / "guidance_nominal.toml"
 POLICY_DIR = Path(str(files(__name__).joinpath("policies")))
 SHIPPED_POLICY_PATH = POLICY_DIR / "ppo_case1.zip"
+CAPTURE_MODEL_PATH = Path(str(files(__name__).joinpath("models"))) / "capture_model.json"
 
 
 def default_scenario() -> Scenario:

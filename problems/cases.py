@@ -23,13 +23,20 @@ CasADi expressions. A solver that cannot compute a quantity (the reduced model h
 says how it stands in for it; it never rewrites the case. The limits are the scenario's
 (``capture_quality`` and ``mu.dry_mass_kg``): their one home.
 
-Bounds come in two presets. ``paper`` is the paper's, read literally in ocnet's frame: ψ₁, ψ₃ ∈
-[70°, 90°], ψ₂, ψ₄ ∈ [35°, 55°] push every MU towards +Y, and 60 random points in it gave no capture
-(closest approach 12 m). ``default`` is symmetric about the X–Z plane in ocnet's MU numbering:
-ψ₁, ψ₂ ∈ [0°, 100°], ψ₃, ψ₄ ∈ [−100°, 0°], θ ∈ [15°, 60°]; 10 of 60 random points in it captured.
-(A first default, ψ₁, ψ₂ ∈ [30°, 100°], ψ₃, ψ₄ ∈ [−100°, −30°], θ ∈ [30°, 60°], held the optimum
-of all three cases against its θ = 30° face, so it was widened.) m₀ ∈ [2.0, 2.5] kg and
-F ∈ [5, 12] N are the paper's in both.
+Bounds come in three presets. The paper gives ψ₁, ψ₃ ∈ [70°, 90°], ψ₂, ψ₄ ∈ [35°, 55°], θ ∈ [35°, 55°]
+and writes each MU's components without signs (its ejection velocity is +v·sin θ/√2 in X and Y for
+all four MUs). ``paper`` reads ψᵢ the same way — from +X towards each MU's own ±Y side, the paper's MUs
+numbered row by row — which in ocnet's MU numbering is ψ_ocnet = (ψ₂, ψ₁, −ψ₃, −ψ₄) of the paper's
+(:func:`paper_to_ocnet_psi`): ψ₁ ∈ [35°, 55°], ψ₂ ∈ [70°, 90°], ψ₃ ∈ [−90°, −70°], ψ₄ ∈ [−55°, −35°].
+All four MUs then push towards +X, the side of the target's 9 m offset, each pulling its own side
+outward, and the paper's own three optima (:data:`PAPER_OPTIMA`) capture in ocnet (measured in
+RESULTS.md). ``paper-literal`` keeps the same numbers read literally in ocnet's frame: every MU pushes
+towards +Y, and 60 random points in it gave no capture (closest approach 12 m). ``default`` is ocnet's
+wider box, symmetric about the X–Z plane in ocnet's MU numbering: ψ₁, ψ₂ ∈ [0°, 100°], ψ₃, ψ₄ ∈
+[−100°, 0°], θ ∈ [15°, 60°]; it contains the ``paper`` box, and 10 of 60 random points in it captured.
+(A first default, ψ₁, ψ₂ ∈ [30°, 100°], ψ₃, ψ₄ ∈ [−100°, −30°], θ ∈ [30°, 60°], held the optimum of all
+three cases against its θ = 30° face, so it was widened.) m₀ ∈ [2.0, 2.5] kg and F ∈ [5, 12] N are the
+paper's in all three.
 
 Examples
 --------
@@ -123,6 +130,24 @@ CASE_VARIABLES = {
 }
 TITLES = {1: "thrust angles", 2: "thrust angles + initial MU mass", 3: "thrust angles + initial MU mass + thrust"}
 PAPER_OPTIMUM_KG = {1: 0.079, 2: 0.077, 3: 0.058}
+
+
+def paper_to_ocnet_psi(psi_paper: Sequence[float]) -> tuple[float, float, float, float]:
+    """The paper's ψ₁..ψ₄ (its numbering, unsigned components) in ocnet's MU numbering and signs:
+    (ψ₂, ψ₁, −ψ₃, −ψ₄) — the mirrored reading of SPEC §3."""
+    p1, p2, p3, p4 = (float(v) for v in psi_paper)
+    return (p2, p1, -p3, -p4)
+
+
+PAPER_OPTIMA_PAPER_NUMBERING = {
+    1: {"psi_deg": (84.7, 40.8, 86.0, 43.2), "theta_deg": 37.3, "m0_kg": 2.5, "thrust_n": 8.9},
+    2: {"psi_deg": (78.4, 37.1, 84.3, 40.3), "theta_deg": 41.7, "m0_kg": 2.12, "thrust_n": 8.9},
+    3: {"psi_deg": (78.8, 40.9, 87.9, 38.2), "theta_deg": 40.8, "m0_kg": 2.07, "thrust_n": 5.12},
+}
+"""The paper's tabulated optima of Cases 1–3 as printed (its MU numbering)."""
+PAPER_OPTIMA = {n: Actions(psi_deg=paper_to_ocnet_psi(d["psi_deg"]), theta_deg=d["theta_deg"], m0_kg=d["m0_kg"],
+                           thrust_n=d["thrust_n"]) for n, d in PAPER_OPTIMA_PAPER_NUMBERING.items()}
+"""The paper's optima as ocnet :class:`~ocnet.Actions` (mirrored reading)."""
 PAPER_WALL_TIME_H = {1: 17.0, 2: 24.1, 3: 38.9}
 MARGIN_CAP = 5.0
 
@@ -278,7 +303,7 @@ class CaseStudy:
 
 
 def case_study(number: int, bounds: str = "default", scenario: Scenario | None = None) -> CaseStudy:
-    """Case 1, 2 or 3 with the ``paper`` or ``default`` bounds preset."""
+    """Case 1, 2 or 3 with the ``paper``, ``paper-literal`` or ``default`` bounds preset."""
     if number not in CASE_VARIABLES:
         raise OcnetInputError("--case", f"{number!r} is not a case study; allowed 1, 2, 3")
     if bounds not in BOUNDS:

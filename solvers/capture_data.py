@@ -19,6 +19,12 @@ a resumed run flies exactly the missions an uninterrupted one would):
 
 Records are appended to ``evaluations.jsonl`` as missions finish (a :class:`~ocnet.runs.RunDir`);
 ``resume=True`` continues a killed run without flying anything twice.
+
+**Refinement rounds** (:func:`refinement_proposals`): a model fitted on random decisions is exploited
+by IPOPT where no flight went — it finds odd, asymmetric decisions that the model scores well and the
+full model does not capture. Each round flies where the planner goes with the current model (IPOPT's
+answers and small perturbations of them, on training targets) and the model is refitted on
+everything; ``benchmarks/ship_capture_model.py`` runs the rounds, each resumable like the base set.
 """
 
 from __future__ import annotations
@@ -84,38 +90,131 @@ def capture_dataset(samples: int, seed: int, out_dir: str | Path, *, scenario: S
                     resume: bool = False, workers: int | None = None,
                     progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
     """Fly ``samples`` (decision, target) pairs on the full model into ``out_dir``; the records in order."""
-    from ocnet.sim.batch import iter_simulate
-    from ocnet.sim.mission import ensure_compiled
     from ocnet.solvers.robustness import check_samples
 
     scenario = scenario or Scenario()
     check_samples(samples)
-    decisions = draw_decisions(samples, seed)
-    targets = draw_targets(samples, seed, scenario)
     settings = {"samples": samples, "seed": seed, "scenario": scenario.to_dict()}
     run = RunDir.open(out_dir, COMMAND, settings, resume=resume, seed=seed, details={"workers": workers},
                       scenario=scenario)
-    done = {int(r["index"]): r for r in run.records(LOG_NAME)}
-    todo = [i for i in range(samples) if i not in done]
+    return fly_records(run, LOG_NAME, draw_decisions(samples, seed), draw_targets(samples, seed, scenario), scenario,
+                       workers=workers, progress=progress)
+
+
+def fly_records(run: RunDir, log: str, decisions: list[Actions], targets: list[dict[str, float]], scenario: Scenario,
+                *, workers: int | None = None, progress: Callable[[int, int], None] | None = None
+                ) -> list[dict[str, Any]]:
+    """Fly decision i against target i for every i not yet in ``run``'s ``log``, appending each record as
+    its mission finishes; all the records, in order."""
+    from ocnet.sim.batch import iter_simulate
+    from ocnet.sim.mission import ensure_compiled
+
+    n = len(decisions)
+    done = {int(r["index"]): r for r in run.records(log)}
+    todo = [i for i in range(n) if i not in done]
     jobs = [(scenario_for(scenario, targets[i]), decisions[i]) for i in todo]
     ensure_compiled()
     if progress is not None:
-        progress(len(done), samples)
+        progress(len(done), n)
     for k, res in iter_simulate(jobs, workers=workers):
         i = todo[k]
         rec: dict[str, Any] = {"index": i, "actions": decisions[i].to_dict(), "params": targets[i]}
         if hasattr(res, "cqi_settled"):
-            rec["outcome"] = {key: v for key, v in res.to_dict().items()
-                              if key in ("success", "diverged", "cqi_settled", "locked_pairs", "fuel_per_mu_kg",
-                                         "final_mu_mass_kg", "burn_time_s", "closing_triggered", "burn_end",
-                                         "com_offset_at_closing_m", "mu_offset_at_closing_m", "failure")}
+            rec["outcome"] = {key: v for key, v in res.to_dict().items() if key in KEPT}
         else:
             rec["error"] = res.to_dict()
-        run.append(LOG_NAME, rec)
+        run.append(log, rec)
         done[i] = rec
         if progress is not None:
-            progress(len(done), samples)
-    return [done[i] for i in range(samples)]
+            progress(len(done), n)
+    return [done[i] for i in range(n)]
+
+
+KEPT = ("success", "diverged", "cqi_settled", "locked_pairs", "fuel_per_mu_kg", "final_mu_mass_kg", "burn_time_s",
+        "closing_triggered", "burn_end", "com_offset_at_closing_m", "mu_offset_at_closing_m", "failure")
+"""The outcome fields a record keeps."""
+
+
+def refinement_proposals(model_path: str | Path, round_no: int, seed: int, scenario: Scenario,
+                         workers: int | None = None) -> tuple[list[Actions], list[dict[str, float]]]:
+    """Where the planner goes with the current model: IPOPT's answers with the learned constraints (model
+    at ``model_path``) for Cases 1–3 in both bounds presets, without and with a chance constraint on
+    P(capture) (0.8, 0.9), each against three training targets, plus two perturbations of each answer
+    (σ 3° in the angles, 0.01 kg, 0.2 N) at the same target; and robust Case 1 plans (5 targets over
+    the Z range, both presets, P(capture) ≥ 0.8 and 0.9) flown against six targets each. Flying these
+    and refitting keeps IPOPT from exploiting the model where it has seen no flight. The solves run on
+    ``workers`` processes; every target and perturbation is drawn here first, so the result does not
+    depend on the number of workers."""
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    rng = np.random.default_rng([seed, STREAM + 2, round_no])
+    dist = TargetDistribution()
+    jobs = []
+    for n in (1, 2, 3):
+        for bounds in ("default", "paper"):
+            for p_cap in (None, 0.8, 0.9):
+                params = [dist.draw(rng, scenario) for _ in range(3)]
+                noise = rng.normal(size=(3, 2, 7))
+                jobs.append((str(model_path), scenario, n, bounds, p_cap, params, noise, None))
+    for bounds in ("default", "paper"):
+        for p_cap in (0.8, 0.9):
+            jobs.append((str(model_path), scenario, 1, bounds, p_cap, [dist.draw(rng, scenario) for _ in range(6)],
+                         None, (-5.0, 5.0, 5)))
+    decisions: list[Actions] = []
+    targets: list[dict[str, float]] = []
+    with ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
+        for ds, ts in pool.map(_propose, jobs):
+            decisions += ds
+            targets += ts
+    return decisions, targets
+
+
+def _propose(job) -> tuple[list[Actions], list[dict[str, float]]]:
+    """One refinement job: IPOPT's answer per target (and its perturbations), or one robust plan flown
+    at every target."""
+    from ocnet.problems.cases import case_study
+    from ocnet.solvers.ipopt import IpoptOptions, ReducedProblem
+
+    model_path, scenario, n, bounds, p_cap, params, noise, robust = job
+    case = case_study(n, bounds, scenario)
+    options = IpoptOptions(capture_model=model_path, min_capture_probability=p_cap)
+    decisions, targets = [], []
+    if robust is not None:
+        centre = np.asarray(scenario.target.centre_m, float)
+        ks = [centre + [0.0, 0.0, dz] for dz in np.linspace(*robust)]
+        res = ReducedProblem(case, options, n_targets=len(ks)).solve(ks)
+        if res.success:
+            decisions += [_rounded(res.actions)] * len(params)
+            targets += list(params)
+        return decisions, targets
+    problem = ReducedProblem(case, options)
+    for k, p in enumerate(params):
+        res = problem.solve(scenario_for(scenario, p).target.centre_m)
+        if not res.success:
+            continue
+        x = np.array([res.x[v] for v in case.names])
+        for j in range(3):
+            xj = x if j == 0 else _perturbed(case, x, noise[k, j - 1, : case.dim])
+            decisions.append(_rounded(case.to_actions(xj)))
+            targets.append(p)
+    return decisions, targets
+
+
+def _perturbed(case, x: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """``x`` moved by standard normals ``z`` scaled to σ 3° (angles), 0.01 kg (m₀), 0.2 N (F)."""
+    sigma = {"m0_kg": 0.01, "thrust_n": 0.2}
+    y = np.array([v + zk * sigma.get(k, 3.0) for k, v, zk in zip(case.names, x, z)])
+    y = np.clip(y, case.lower, case.upper)
+    if "m0_kg" in case.names:  # keep the answer's propellant margin: a perturbation is not a dry-mass test
+        i = case.names.index("m0_kg")
+        y[i] = max(y[i], x[i])
+    return y
+
+
+def _rounded(a: Actions) -> Actions:
+    return Actions(psi_deg=tuple(round(v, 3) for v in a.psi_deg), theta_deg=round(a.theta_deg, 3),
+                   m0_kg=round(a.m0_kg, 4), thrust_n=round(a.thrust_n, 3))
 
 
 def captured(outcome: dict[str, Any], scenario: Scenario) -> bool:

@@ -48,8 +48,8 @@ eliminated by a fixed-step RK4 over normalised time τ = t/T (``steps`` steps, a
 differentiated by CasADi's AD) and IPOPT runs with an L-BFGS Hessian. (A Radau collocation of the same
 problem, 6 246 variables, was tried first: its KKT systems were so badly conditioned that IPOPT needed
 ~100 s.) The initial state is the full model's state at ignition, reduced (affine in m₀ when m₀
-varies). The initial guess of T is the reduced model flown forward from the start decision. The
-starts are tried in order until one succeeds (the later ones are fallbacks). An answer is IPOPT's
+varies). The initial guess of T is the reduced model flown forward from the start decision. Every
+start is solved and the answer of least fuel among those that succeed is returned. An answer is IPOPT's
 ``Solve_Succeeded`` with every constraint met to ``max_violation`` (``Solved_To_Acceptable_Level`` only
 when ``accept_acceptable`` asks for it, and the result then says so); anything else — a
 ``Feasible_Point_Found``, an iteration limit, a restoration failure — is returned as a failure, never
@@ -75,18 +75,21 @@ from typing import Any, Sequence
 import numpy as np
 
 from ocnet.actions import Actions
-from ocnet.errors import OcnetInputError
+from ocnet.errors import OcnetInputError, check_range
 from ocnet.problems.cases import CaseStudy
 from ocnet.solvers.reduced import ReducedModel, ReducedOptions
 
 FUEL_SCALE_KG = 0.05
+MAX_TARGETS = 25
+"""Most targets one NLP flies the decision against (each adds a flight to the graph)."""
+CAPTURE_CONSTRAINTS = ("learned", "stand-ins")
 SOLVED = "Solve_Succeeded"
 ACCEPTABLE = "Solved_To_Acceptable_Level"
 ROW_SCALE = {"final_mu_mass_kg": 0.01}
 """Scale of the NLP row of each quantity the reduced model computes and a constraint bounds."""
 DEFAULT_STARTS = ((60.0, 80.0, -80.0, -60.0, 45.0), (40.0, 70.0, -70.0, -40.0, 35.0))
-"""Start decisions (ψ₁..ψ₄, θ in degrees; m₀ and F at mid-range): ocnet's known-good capture, and a
-flatter fallback tried only if IPOPT fails from the first."""
+"""Start decisions (ψ₁..ψ₄, θ in degrees; m₀ and F at mid-range): ocnet's known-good capture and a
+flatter one; both are solved and the lighter answer kept."""
 
 
 @dataclass
@@ -107,6 +110,18 @@ class IpoptOptions:
     """Mouth open: clearance of each MU beyond the target's end (along its axis) at closing, m."""
     mouth_margin_across_m: float = 2.0
     """Mouth open: clearance of each MU beyond the target's side (across its axis) at closing, m."""
+    capture_constraints: str = "learned"
+    """How the NLP sees the settled CQI and N_L, which the reduced model cannot compute: ``learned``
+    (models of the full model's outcome over the reduced model's closing state,
+    :mod:`ocnet.solvers.capture_model`) or ``stand-ins`` (the hand-set geometric constraints below)."""
+    capture_model: str | None = None
+    """Path of a capture model (``None``: the shipped ``problems/models/capture_model.json``)."""
+    cqi_backoff: float = 0.5
+    """Learned: the predicted log CQI at most log(2.5) minus this (0.5: a predicted CQI ≤ 1.52)."""
+    min_lock_probability: float = 0.9
+    """Learned: the predicted P(N_L ≥ 8) at least this."""
+    min_capture_probability: float | None = None
+    """Learned, optional: the predicted P(capture) at least this (a chance constraint; ``None``: none)."""
     max_closing_speed_m_s: float | None = None
     """Optional: the net's centre-of-mass speed at closing at most this, m/s (``None``: no limit)."""
     objective: str = "fuel"
@@ -125,6 +140,13 @@ class IpoptOptions:
     reduced: ReducedOptions = field(default_factory=ReducedOptions)
 
     def check(self) -> None:
+        if self.capture_constraints not in CAPTURE_CONSTRAINTS:
+            raise OcnetInputError("--capture-constraints", f"{self.capture_constraints!r} is not allowed; allowed "
+                                                           f"{', '.join(CAPTURE_CONSTRAINTS)}")
+        check_range("cqi_backoff", self.cqi_backoff, -2.0, 3.0)
+        check_range("min_lock_probability", self.min_lock_probability, 0.01, 0.999)
+        if self.min_capture_probability is not None:
+            check_range("min_capture_probability", self.min_capture_probability, 0.01, 0.999)
         if self.objective not in ("fuel", "closing_speed"):
             raise OcnetInputError("objective", f"{self.objective!r} is not allowed; allowed fuel, closing_speed")
         if self.hessian not in ("limited-memory", "exact"):
@@ -167,6 +189,9 @@ class IpoptResult:
     """Predicted speed of the net's centre of mass at closing, m/s."""
     acceptable: bool = False
     """True when the answer is IPOPT's ``Solved_To_Acceptable_Level`` (only with ``accept_acceptable``)."""
+    per_target: list[dict[str, Any]] | None = None
+    """The answer against each target of the NLP (one, or the robust NLP's K): burn time, fuel, the
+    closing state and, with learned constraints, the predicted CQI, P(N_L ≥ 8) and P(capture)."""
 
     def to_dict(self) -> dict[str, Any]:
         a = self.actions
@@ -180,6 +205,7 @@ class IpoptResult:
             "com_at_closing_m": self.com_at_closing_m, "mu_at_closing_m": self.mu_at_closing_m,
             "constraint_violation": self.constraint_violation, "starts": self.starts,
             "closing_speed_m_s": self.closing_speed_m_s, "acceptable": self.acceptable,
+            "per_target": self.per_target,
         }
 
 
@@ -190,10 +216,13 @@ class ReducedProblem:
     scenario's target or any other target position (a parameter: no rebuild).
     """
 
-    def __init__(self, case: CaseStudy, options: IpoptOptions | None = None, cache=None):
+    def __init__(self, case: CaseStudy, options: IpoptOptions | None = None, cache=None, n_targets: int = 1):
         import casadi as ca
 
         t0 = time.perf_counter()
+        if not isinstance(n_targets, int) or not 1 <= n_targets <= MAX_TARGETS:
+            raise OcnetInputError("--robust-targets", f"{n_targets!r} is out of range; allowed [1, {MAX_TARGETS}]")
+        self.n_targets = n_targets
         self.case = case
         self.options = options or IpoptOptions()
         self.options.check()
@@ -218,17 +247,17 @@ class ReducedProblem:
 
         # ---- decision: the case's variables in the unit box, and the burn time / T_SCALE
         dim = case.dim
+        K = self.n_targets
         un = ca.MX.sym("u", dim)
-        T_s = ca.MX.sym("T_s")
+        T_s = ca.MX.sym("T_s", K)
         self.T_SCALE = 5.0
-        T = self.T_SCALE * T_s
         dec = case.decision(case.physical([un[i] for i in range(dim)]))
         deg = math.pi / 180.0
         psi = [p * deg for p in dec["psi_deg"]]
         theta = dec["theta_deg"] * deg
         m0, thrust = dec["m0_kg"], dec["thrust_n"]
         ctrl = ca.vertcat(*psi, theta, m0, thrust)
-        target = ca.MX.sym("target", 3)
+        targets = ca.MX.sym("targets", 3, K)
         vcap = ca.MX.sym("vcap")  # cap on the closing speed, m/s (a parameter: no rebuild per cap)
 
         x0a = rm.state_vector(m0_range[0])
@@ -236,16 +265,16 @@ class ReducedProblem:
         s = 0.0 if m0_range[1] == m0_range[0] else (m0 - m0_range[0]) / (m0_range[1] - m0_range[0])
         X0 = ca.DM(x0a) + s * ca.DM(x0b - x0a)
         taus = ca.DM(np.arange(o.steps) * h).T
-        X = flight(X0, taus, ctrl, T)  # (nx, steps): the state after each step
 
         rate = rm.rate_per_n * thrust
         m_mu0 = m0 + rm.mu_extra_mass_kg
         weights = ca.DM(rm.coarse_mass_kg)
+        net_mass = float(rm.coarse_mass_kg.sum())
 
         def com(xk, t):
             pos = ca.reshape(xk[: 3 * B], 3, B)
             m_mu = m_mu0 - rate * t
-            return (ca.mtimes(pos[:, :C], weights) + m_mu * ca.sum2(pos[:, C:])) / (float(rm.coarse_mass_kg.sum()) + 4 * m_mu)
+            return (ca.mtimes(pos[:, :C], weights) + m_mu * ca.sum2(pos[:, C:])) / (net_mass + 4 * m_mu)
 
         dc = rm.closing_distance_m
         g, lbg, ubg, names = [], [], [], []
@@ -256,66 +285,87 @@ class ReducedProblem:
             ubg.append(hi)
             names.append(name)
 
-        # the burn: ends at the first arrival at the closing distance (outside it at the check points before)
-        every = max(1, o.steps // o.arrival_checks)
-        for k in range(every - 1, o.steps - 1, every):
-            r = com(X[:, k], T * (k + 1) * h) - target
-            add(ca.sumsqr(r) / dc**2, 1.0, ca.inf, f"outside_closing_distance@{k + 1}")
-        XT = X[:, o.steps - 1]
-        rT = com(XT, T) - target
-        add(ca.sumsqr(rT) / dc**2, 1.0, 1.0, "closing_distance")
-
-        # ---- the case's quantities that the reduced model computes: its objective and constraints read them
-        # (the full model burns in whole time steps and stops on the step that reaches the closing distance,
-        # so it may burn up to one step longer than T: the final mass keeps that step's propellant in hand)
-        dt_full = case.scenario.time_step_s
-        quantities = {"fuel_per_mu_kg": rate * T, "final_mu_mass_kg": m0 - rate * (T + dt_full)}
-        for con in case.constraints:
-            if con.quantity in quantities:
-                add(con.slack(quantities) / ROW_SCALE[con.quantity], 0.0, ca.inf, con.name)
-
-        # ---- stand-ins for the quantities it cannot compute (no contact, no closing phase), in case order
-        posT = ca.reshape(XT[: 3 * B], 3, B)
-        velT = ca.reshape(XT[3 * B:], 3, B)
-        m_muT = m_mu0 - rate * T
-        vcom = (ca.mtimes(velT[:, :C], weights) + m_muT * ca.sum2(velT[:, C:])) / (float(rm.coarse_mass_kg.sum()) + 4 * m_muT)
-        speed2 = ca.sumsqr(vcom)
         tgt = case.scenario.target
         e_ax, e_perp, end_on = _silhouette_axes(tgt.axis)
         half_ax = (0.5 * tgt.diameter_m if end_on else 0.5 * tgt.length_m) + o.mouth_margin_axial_m
         half_perp = 0.5 * tgt.diameter_m + o.mouth_margin_across_m
         ig = rm.ignition[0]
         com0 = (rm.coarse_mass_kg[:, None] * ig.pos[:C]).sum(0) / rm.coarse_mass_kg.sum()
+        learned = self.capture_model = None
+        if o.capture_constraints == "learned":
+            from ocnet.solvers.capture_model import closing_features, load_capture_model
 
-        def settled_cqi_stand_ins():
-            """Net centred on the target, on the approach side, arriving no faster than the cap."""
-            add(rT[2], 0.0, ca.inf, "approach_side")
-            add((rT[0] ** 2 + rT[1] ** 2) / max(o.lateral_offset_m, 1e-3) ** 2, -ca.inf, 1.0, "lateral_offset")
-            add((speed2 - vcap**2) / 100.0, -ca.inf, 0.0, "closing_speed")
+            learned = self.capture_model = load_capture_model(o.capture_model)
+            features = closing_features(rm)
+        cq = case.scenario.capture_quality
+        self.stands_in_for = []
+        fuels, burn_times, coms, mus_T, speeds, heads_out = [], [], [], [], [], []
+        for k in range(K):
+            at = f"@target{k + 1}" if K > 1 else ""
+            target = targets[:, k]
+            T = self.T_SCALE * T_s[k]
+            X = flight(X0, taus, ctrl, T)  # (nx, steps): the state after each step
+            # the burn ends at the first arrival at the closing distance (outside it at the check points before)
+            every = max(1, o.steps // o.arrival_checks)
+            for j in range(every - 1, o.steps - 1, every):
+                r = com(X[:, j], T * (j + 1) * h) - target
+                add(ca.sumsqr(r) / dc**2, 1.0, ca.inf, f"outside_closing_distance@{j + 1}{at}")
+            XT = X[:, o.steps - 1]
+            rT = com(XT, T) - target
+            add(ca.sumsqr(rT) / dc**2, 1.0, 1.0, "closing_distance" + at)
 
-        def locked_pairs_stand_ins():
-            """Every MU past the target's centre plane and outside its silhouette: the mouth open around it."""
-            for q in range(4):
-                rel = posT[:, C + q] - target
-                side_ax = math.copysign(1.0, float(np.dot(ig.pos[C + q] - com0, e_ax)))
-                side_perp = math.copysign(1.0, float(np.dot(ig.pos[C + q] - com0, e_perp)))
-                add(-rel[2], o.mu_depth_m, ca.inf, f"mu{q + 1}_depth")
-                add(side_ax * ca.dot(rel, ca.DM(e_ax)), half_ax, ca.inf, f"mu{q + 1}_axial")
-                add(side_perp * ca.dot(rel, ca.DM(e_perp)), half_perp, ca.inf, f"mu{q + 1}_across")
+            # ---- the case's quantities that the reduced model computes: its objective and constraints read
+            # them (the full model burns in whole time steps and stops on the step that reaches the closing
+            # distance, so it may burn up to one step longer than T: the final mass keeps that step in hand)
+            dt_full = case.scenario.time_step_s
+            quantities = {"fuel_per_mu_kg": rate * T, "final_mu_mass_kg": m0 - rate * (T + dt_full)}
+            for con in case.constraints:
+                if con.quantity in quantities:
+                    add(con.slack(quantities) / ROW_SCALE[con.quantity], 0.0, ca.inf, con.name + at)
 
-        stand_ins = {"cqi_settled": settled_cqi_stand_ins, "locked_pairs": locked_pairs_stand_ins}
-        for con in case.constraints:
-            if con.quantity not in quantities:
-                if con.quantity not in stand_ins:
-                    raise OcnetInputError("case", f"the reduced model neither computes nor stands in for {con.quantity}")
-                stand_ins[con.quantity]()
-        self.stands_in_for = sorted(set(stand_ins) & {c.quantity for c in case.constraints})
+            posT = ca.reshape(XT[: 3 * B], 3, B)
+            velT = ca.reshape(XT[3 * B:], 3, B)
+            m_muT = m_mu0 - rate * T
+            vcom = (ca.mtimes(velT[:, :C], weights) + m_muT * ca.sum2(velT[:, C:])) / (net_mass + 4 * m_muT)
+            speed2 = ca.sumsqr(vcom)
+            add((speed2 - vcap**2) / 100.0, -ca.inf, 0.0, "closing_speed" + at)
+
+            # ---- the quantities it cannot compute (no contact, no closing phase): learned, or stood in for
+            if learned is not None:
+                phi = features(XT, target, ca.repmat(m_muT, 4, 1))
+                out = [learned.heads[name].expression(phi) for name in ("log_cqi", "locks_ok", "capture")]
+                heads_out.append(ca.vertcat(*out))
+                add(out[0], -ca.inf, math.log(cq.max_settled_cqi) - o.cqi_backoff, "cqi_learned" + at)
+                add(out[1], _logit(o.min_lock_probability), ca.inf, "locked_pairs_learned" + at)
+                if o.min_capture_probability is not None:
+                    add(out[2], _logit(o.min_capture_probability), ca.inf, "capture_learned" + at)
+                self.stands_in_for = []
+            else:
+                # net centred on the target and on the approach side (settled CQI); every MU past the target's
+                # centre plane and outside its silhouette, the mouth open around it (N_L)
+                add(rT[2], 0.0, ca.inf, "approach_side" + at)
+                add((rT[0] ** 2 + rT[1] ** 2) / max(o.lateral_offset_m, 1e-3) ** 2, -ca.inf, 1.0, "lateral_offset" + at)
+                for q in range(4):
+                    rel = posT[:, C + q] - target
+                    side_ax = math.copysign(1.0, float(np.dot(ig.pos[C + q] - com0, e_ax)))
+                    side_perp = math.copysign(1.0, float(np.dot(ig.pos[C + q] - com0, e_perp)))
+                    add(-rel[2], o.mu_depth_m, ca.inf, f"mu{q + 1}_depth{at}")
+                    add(side_ax * ca.dot(rel, ca.DM(e_ax)), half_ax, ca.inf, f"mu{q + 1}_axial{at}")
+                    add(side_perp * ca.dot(rel, ca.DM(e_perp)), half_perp, ca.inf, f"mu{q + 1}_across{at}")
+                self.stands_in_for = sorted({"cqi_settled", "locked_pairs"} & {c.quantity for c in case.constraints})
+            fuels.append(quantities["fuel_per_mu_kg"])
+            burn_times.append(T)
+            coms.append(rT + target)
+            mus_T.append(posT[:, C:])
+            speeds.append(ca.sqrt(speed2))
         self.constraint_names = names
 
-        fuel = quantities["fuel_per_mu_kg"]
+        fuel = sum(fuels) / K
+        speed2_mean = sum(sp**2 for sp in speeds) / K
         w = ca.vertcat(un, T_s)
-        objective = case.objective_value(quantities) / FUEL_SCALE_KG if o.objective == "fuel" else speed2 / 100.0
-        nlp = {"x": w, "p": ca.vertcat(target, vcap), "f": objective, "g": ca.vertcat(*g)}
+        q_mean = {"fuel_per_mu_kg": fuel}
+        objective = case.objective_value(q_mean) / FUEL_SCALE_KG if o.objective == "fuel" else speed2_mean / 100.0
+        nlp = {"x": w, "p": ca.vertcat(ca.vec(targets), vcap), "f": objective, "g": ca.vertcat(*g)}
         self._solver = ca.nlpsol("reduced_ocp", "ipopt", nlp, {
             "ipopt.print_level": o.print_level, "print_time": False, "ipopt.sb": "yes",
             "ipopt.max_iter": o.max_iter, "ipopt.tol": o.tol,
@@ -323,9 +373,11 @@ class ReducedProblem:
             "calc_lam_p": False,
         })
         self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
-        self._outputs = ca.Function("outputs", [w, target], [fuel, T, rT + target, posT[:, C:], ca.sqrt(speed2)])
+        per_target = [ca.vertcat(fuels[k], burn_times[k], ca.vec(coms[k]), ca.vec(mus_T[k]), speeds[k],
+                                 heads_out[k] if heads_out else ca.DM.nan(3)) for k in range(K)]
+        self._outputs = ca.Function("outputs", [w, targets], [fuel, ca.horzcat(*per_target)])
         self.dim = dim
-        self.n_w = dim + 1
+        self.n_w = dim + K
         self.build_time_s = time.perf_counter() - t0
 
     # ---------------------------------------------------------------- solve
@@ -334,35 +386,49 @@ class ReducedProblem:
         names = ("psi1_deg", "psi2_deg", "psi3_deg", "psi4_deg", "theta_deg")
         return [self.case.unit_point(dict(zip(names, s))) for s in self.options.starts]
 
-    def initial_guess(self, u: np.ndarray, target: np.ndarray) -> np.ndarray:
-        """(u, T / T_SCALE) with T the burn time of the reduced model flown forward from ``u``."""
+    def initial_guess(self, u: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """(u, T_k / T_SCALE for each target) with T_k the burn time of the reduced model flown forward
+        from ``u`` against target k."""
         case = self.case
-        flight = self.reduced.simulate(case.to_actions(case.denormalise(u)), target)
-        return np.concatenate([u, [max(flight.burn_time_s, 0.5) / self.T_SCALE]])
+        a = case.to_actions(case.denormalise(u))
+        Ts = [max(self.reduced.simulate(a, t).burn_time_s, 0.5) / self.T_SCALE for t in targets]
+        return np.concatenate([u, Ts])
 
-    def solve(self, target_m: Sequence[float] | None = None, max_closing_speed_m_s: float | None = None) -> IpoptResult:
-        """Solve from the starts in turn until one succeeds; return it, or the first failure.
+    def targets(self, target_m: Sequence[float] | Sequence[Sequence[float]] | None) -> np.ndarray:
+        """(K, 3) target centres: the scenario's for ``None``, else one centre (K = 1) or K of them."""
+        if target_m is None:
+            t = np.tile(np.asarray(self.case.scenario.target.centre_m, float), (self.n_targets, 1))
+        else:
+            t = np.atleast_2d(np.asarray(target_m, float))
+        if t.shape != (self.n_targets, 3) or not np.all(np.isfinite(t)):
+            raise OcnetInputError("target_m", f"needs {self.n_targets} finite target centre(s) of 3 values")
+        return t
 
-        ``target_m`` and ``max_closing_speed_m_s`` override the scenario's target centre and the
-        options' speed cap (both NLP parameters: no rebuild)."""
+    def solve(self, target_m: Sequence[float] | Sequence[Sequence[float]] | None = None,
+              max_closing_speed_m_s: float | None = None) -> IpoptResult:
+        """Solve from every start; return the answer of least fuel among those that succeed, or the
+        first failure.
+
+        ``target_m`` (one centre, or ``n_targets`` of them) and ``max_closing_speed_m_s`` override the
+        scenario's target centre and the options' speed cap (NLP parameters: no rebuild)."""
         case = self.case
-        target = np.asarray(case.scenario.target.centre_m if target_m is None else target_m, float)
+        targets = self.targets(target_m)
         cap = max_closing_speed_m_s if max_closing_speed_m_s is not None else self.options.max_closing_speed_m_s
-        p = np.append(target, 1e3 if cap is None else float(cap))
+        p = np.append(targets.ravel(), 1e3 if cap is None else float(cap))  # column k = target k (vec order)
         lbx = np.zeros(self.n_w)
         ubx = np.ones(self.n_w)
-        lbx[self.dim] = 0.2 / self.T_SCALE
-        ubx[self.dim] = case.scenario.thrusters.closing_cap_s / self.T_SCALE
+        lbx[self.dim:] = 0.2 / self.T_SCALE
+        ubx[self.dim:] = case.scenario.thrusters.closing_cap_s / self.T_SCALE
         t0 = time.perf_counter()
         tries, best, failure = [], None, None
         for u0 in self.start_decisions():
-            w0 = self.initial_guess(u0, target)
+            w0 = self.initial_guess(u0, targets)
             sol = self._solver(x0=w0, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg, p=p)
             stats = self._solver.stats()
             wv = np.asarray(sol["x"]).ravel()
             gv = np.asarray(sol["g"]).ravel()
             viol = float(np.max(np.concatenate([self._lbg - gv, gv - self._ubg, [0.0]])))
-            fuel = float(self._outputs(wv, target)[0])
+            fuel = float(self._outputs(wv, targets.T)[0])
             ok = self.is_answer(stats["return_status"], viol)
             status = stats["return_status"]
             if status in (SOLVED, ACCEPTABLE) and viol > self.options.max_violation:
@@ -370,10 +436,9 @@ class ReducedProblem:
             tries.append({"start": case.to_actions(case.denormalise(u0)).to_dict(), "status": status,
                           "success": ok, "iterations": int(stats["iter_count"]), "fuel_per_mu_kg": fuel,
                           "constraint_violation": viol})
-            if ok:
-                best = (fuel, wv, stats)
-                break
-            if failure is None:
+            if ok and (best is None or fuel < best[0]):
+                best = (fuel, wv, dict(stats), viol)
+            if not ok and failure is None:
                 failure = (status, viol)
         solve_time = time.perf_counter() - t0
         iters = sum(t["iterations"] for t in tries)
@@ -381,15 +446,17 @@ class ReducedProblem:
             status, viol = failure
             return IpoptResult(case.number, status, False, iters, self.build_time_s, solve_time,
                                None, None, None, None, None, None, viol, tries)
-        fuel, wv, stats = best
+        fuel, wv, stats, viol = best
         u = np.clip(wv[: self.dim], 0.0, 1.0)
         x = case.denormalise(u)
-        _, T, com_T, mus, speed = self._outputs(wv, target)
+        per = np.asarray(self._outputs(wv, targets.T)[1])  # (21, K)
+        rows = [_per_target(per[:, k], targets[k]) for k in range(self.n_targets)]
+        first = rows[0]
         return IpoptResult(
             case.number, stats["return_status"], True, iters, self.build_time_s, solve_time,
-            case.named(x), case.to_actions(x), fuel, float(T),
-            np.asarray(com_T).ravel().tolist(), np.asarray(mus).T.tolist(),
-            tries[-1]["constraint_violation"], tries, float(speed), stats["return_status"] != SOLVED,
+            case.named(x), case.to_actions(x), fuel, first["burn_time_s"], first["com_at_closing_m"],
+            first["mu_at_closing_m"], viol, tries, first["closing_speed_m_s"], stats["return_status"] != SOLVED,
+            rows,
         )
 
     def is_answer(self, status: str, violation: float) -> bool:
@@ -399,6 +466,22 @@ class ReducedProblem:
         o = self.options
         accepted = status == SOLVED or (o.accept_acceptable and status == ACCEPTABLE)
         return accepted and violation <= o.max_violation
+
+
+def _per_target(v: np.ndarray, target: np.ndarray) -> dict[str, Any]:
+    """One target's column of the NLP's outputs (fuel, T, centre of mass, MUs, speed, learned heads)."""
+    heads = v[18:21]
+    out = {"target_m": target.tolist(), "fuel_per_mu_kg": float(v[0]), "burn_time_s": float(v[1]),
+           "com_at_closing_m": v[2:5].tolist(), "mu_at_closing_m": v[5:17].reshape(4, 3).tolist(),
+           "closing_speed_m_s": float(v[17])}
+    if np.all(np.isfinite(heads)):
+        out.update(predicted_cqi=float(math.exp(heads[0])), predicted_lock_probability=float(1 / (1 + math.exp(-heads[1]))),
+                   predicted_capture_probability=float(1 / (1 + math.exp(-heads[2]))))
+    return out
+
+
+def _logit(p: float) -> float:
+    return math.log(p / (1.0 - p))
 
 
 def _silhouette_axes(axis: Sequence[float]) -> tuple[np.ndarray, np.ndarray, bool]:

@@ -3,17 +3,20 @@ then Bayesian optimisation on the full model warm-started from IPOPT's answer, t
 
 1. **IPOPT** (:class:`~ocnet.solvers.ipopt.ReducedProblem`) solves the case on the reduced model in
    about a second. A failure is reported and the Bayesian optimisation starts cold.
-2. **Warm start by seed points**: the initial design is IPOPT's answer, ``seed_points − 1`` points
-   drawn around it (Gaussian, ``seed_spread`` in the unit box, seeded) and a maximin Latin hypercube
-   over the whole box for the rest. Seeds rather than a trust region: the reduced model is only a
-   model, so the search keeps the whole box; the GP then starts with a dense picture of the region
-   IPOPT found, and the acquisition's local candidates refine around its best feasible points.
-   IPOPT's answer is the first evaluation, so its full-model outcome is part of the log.
+2. **Warm start by seed points**: IPOPT's answer is flown on the full model first. The initial
+   design is IPOPT's answer, ``seed_points − 1`` points drawn around it (Gaussian, ``seed_spread`` in
+   the unit box, seeded) and a maximin Latin hypercube over the whole box for the rest. Seeds rather
+   than a trust region: the reduced model is only a model, so the search keeps the whole box; the GP
+   then starts with a dense picture of the region IPOPT found, and the acquisition's local candidates
+   refine around its best feasible points. When IPOPT's answer already captures (the learned capture
+   constraints make that the rule), the BO stage only refines it: the seed cloud is the whole initial
+   design and ``budget_after_capture`` (20) evaluations follow.
 3. **Gap**: the reduced model's prediction against that full-model flight — burn time, fuel, the
    centre of mass at the closing instant and the MUs' positions there.
 4. **Verification**: the best feasible point is re-flown on the full model (as in plain BO).
 
 Files: ``DIR/manifest.json``, ``DIR/ipopt.json`` (IPOPT's answer, written as soon as it exists),
+``DIR/ipopt_full.json`` (its full-model flight),
 ``DIR/bo/`` (the Bayesian optimisation's own run: every evaluation appended as it finishes) and
 ``DIR/result.json``. ``resume=True`` reuses ``ipopt.json`` and resumes the BO run.
 
@@ -39,6 +42,42 @@ from ocnet.solvers.ipopt import IpoptOptions, IpoptResult, ReducedProblem
 
 METHODS = ("pipeline", "ipopt", "bo")
 COMMANDS = {m: f"solve --method {m}" for m in METHODS}
+COMMANDS["robust"] = "solve --robust"
+
+
+@dataclass
+class RobustOptions:
+    """Settings of a robust plan (``ocnet solve --robust``): one fixed decision flown by the reduced model
+    against ``targets`` targets spread evenly over ``z_range_m`` (offsets from the nominal Z), each
+    with the learned capture constraints; then verified on the full model over ``samples`` held-out
+    targets drawn uniformly over the same range."""
+
+    z_range_m: tuple[float, float] = (-5.0, 5.0)
+    """Target Z offsets the plan must capture over, m (the paper's noise: ± 5 m)."""
+    targets: int = 5
+    """Targets of the multi-scenario NLP (K), evenly spaced over ``z_range_m``, ends included."""
+    samples: int = 50
+    """Held-out full-model targets of the verification."""
+    seed: int = 0
+    """Seed of the held-out targets (the stream every evaluation uses)."""
+    min_success_rate: float = 0.95
+    """The verification's success rate at or above which the plan is an answer (exit code 0)."""
+
+    def check(self) -> None:
+        from ocnet.errors import check_range
+        from ocnet.solvers.ipopt import MAX_TARGETS
+        from ocnet.solvers.robustness import check_samples
+
+        lo = check_range("--z-range min", self.z_range_m[0], -100.0, 100.0, unit="m")
+        check_range("--z-range max", self.z_range_m[1], lo, 100.0, unit="m")
+        if not isinstance(self.targets, int) or not 1 <= self.targets <= MAX_TARGETS:
+            raise OcnetInputError("--robust-targets", f"{self.targets!r} is out of range; allowed [1, {MAX_TARGETS}]")
+        check_samples(self.samples)
+        check_range("min_success_rate", self.min_success_rate, 0.0, 1.0)
+
+    def offsets_m(self) -> np.ndarray:
+        lo, hi = self.z_range_m
+        return np.linspace(lo, hi, self.targets) if self.targets > 1 else np.array([0.5 * (lo + hi)])
 
 
 @dataclass
@@ -51,6 +90,10 @@ class PipelineOptions:
     """Initial-design points around IPOPT's answer, the answer itself included."""
     seed_spread: float = 0.05
     """Standard deviation of the seed cloud in the unit box (0.05: ±5 % of each range)."""
+    budget_after_capture: int | None = 20
+    """When IPOPT's answer is already a verified capture on the full model, the BO stage refines it
+    locally: its initial design is the seed cloud alone and it runs this many evaluations after it, at
+    most ``bo.budget`` (``None``: the full design and budget regardless)."""
     ipopt: IpoptOptions = field(default_factory=IpoptOptions)
 
     def check(self) -> None:
@@ -61,6 +104,9 @@ class PipelineOptions:
                                                    f"[1, init points = {self.bo.init_points}]")
         if not 0.0 < self.seed_spread <= 0.5:
             raise OcnetInputError("seed_spread", f"{self.seed_spread!r} is out of range; allowed (0, 0.5]")
+        b = self.budget_after_capture
+        if b is not None and (not isinstance(b, int) or isinstance(b, bool) or not 0 <= b <= 100_000):
+            raise OcnetInputError("--budget-after-capture", f"{b!r} is out of range; allowed [0, 100000]")
 
 
 def seed_cloud(case: CaseStudy, x: np.ndarray, n: int, spread: float, seed: int,
@@ -157,7 +203,8 @@ class Pipeline:
         out: dict[str, Any] = {"case": self.case.describe(), "ipopt": asdict(o.ipopt),
                                "scenario": self.case.scenario.to_dict()}
         if method == "pipeline":
-            out.update(seed_points=o.seed_points, seed_spread=o.seed_spread, bo=o.bo.settings())
+            out.update(seed_points=o.seed_points, seed_spread=o.seed_spread, bo=o.bo.settings(),
+                       budget_after_capture=o.budget_after_capture)
         return out
 
     def solve_reduced(self) -> IpoptResult:
@@ -179,35 +226,45 @@ class Pipeline:
     def run(self, out_dir: str | Path, *, resume: bool = False,
             progress: Callable[[int, int, float | None], None] | None = None,
             on_ipopt: Callable[[IpoptResult], None] | None = None) -> PipelineResult:
+        from dataclasses import replace
+
         case, o = self.case, self.options
         t0 = time.perf_counter()
         run = self._open(out_dir, "pipeline", resume)
         ipopt = self._ipopt(run)
         if on_ipopt is not None:
             on_ipopt(ipopt)
-        warm = []
+        warm, full, gap, bo_options = [], None, None, o.bo
         if ipopt.success:
+            full = self._ipopt_flight(run, ipopt)
+            gap = reduced_full_gap(ipopt, full, case.scenario.target.centre_m)
             x = np.array([ipopt.x[n] for n in case.names])
+            captured = full["success"] and not full["diverged"]
+            if captured and o.budget_after_capture is not None:  # refine locally around a capture
+                bo_options = replace(o.bo, init_points=o.seed_points, budget=min(o.bo.budget, o.budget_after_capture))
             warm = seed_cloud(case, x, o.seed_points, o.seed_spread, o.bo.seed, ipopt.fuel_per_mu_kg)
-        bo = BayesianOptimisation(case, o.bo, warm_start=warm)
+        bo = BayesianOptimisation(case, bo_options, warm_start=warm)
         bo_run = run.child("bo", "solve --method pipeline (bo stage)", bo.settings(), seed=o.bo.seed,
-                           details={"budget": o.bo.budget, "workers": o.bo.workers})
+                           details={"budget": bo_options.budget, "workers": bo_options.workers})
         result = bo.run(bo_run, progress=progress)
-        full = gap = None
-        if ipopt.success:
-            first = next((r for r in bo_run.records("evaluations.jsonl") if r["index"] == 0), None)
-            if first is not None and "outcome" in first:
-                full = first["outcome"]
-                gap = reduced_full_gap(ipopt, full, case.scenario.target.centre_m)
         out = PipelineResult(case.number, ipopt, full, gap, result, bool(warm), time.perf_counter() - t0, run.path)
         run.write_json("result.json", out.to_dict())
         return out
 
+    def _ipopt_flight(self, run: RunDir, ipopt: IpoptResult) -> dict[str, Any]:
+        """IPOPT's answer flown on the full model: reread from ``ipopt_full.json`` on resume, else flown
+        and written at once (the BO stage flies it again as its first evaluation: the same mission)."""
+        if run.exists("ipopt_full.json"):
+            return run.read_json("ipopt_full.json")
+        from ocnet.sim.mission import simulate
+
+        full = simulate(self.case.scenario, ipopt.actions).to_dict()
+        run.write_json("ipopt_full.json", full)
+        return full
+
     def run_ipopt(self, out_dir: str | Path, *, resume: bool = False,
                   on_ipopt: Callable[[IpoptResult], None] | None = None) -> dict[str, Any]:
         """``ocnet solve --method ipopt``: IPOPT's answer and its full-model flight (``result.json``)."""
-        from ocnet.sim.mission import simulate
-
         case = self.case
         run = self._open(out_dir, "ipopt", resume)
         ip = self._ipopt(run)
@@ -217,13 +274,51 @@ class Pipeline:
         out = {"case": case.number, "method": "ipopt", "actions": d["actions"], "fuel_per_mu_kg": None,
                "verified": None, "answer": "none", "ipopt": d, "run_dir": str(run.path)}
         if ip.success:
-            outcome = simulate(case.scenario, ip.actions)
-            d["full_model"] = outcome.to_dict()
-            d["gap"] = reduced_full_gap(ip, d["full_model"], case.scenario.target.centre_m)
-            out.update(fuel_per_mu_kg=outcome.fuel_per_mu_kg, verified=d["full_model"],
-                       answer="verified" if case.is_feasible(outcome) else "unverified")
+            full = d["full_model"] = self._ipopt_flight(run, ip)
+            d["gap"] = reduced_full_gap(ip, full, case.scenario.target.centre_m)
+            out.update(fuel_per_mu_kg=full["fuel_per_mu_kg"], verified=full,
+                       answer="verified" if full["success"] and not full["diverged"] else "unverified")
         run.write_json("result.json", out)
         return out
+
+
+def run_robust(case: CaseStudy, options: PipelineOptions, robust: RobustOptions, out_dir: str | Path, *,
+               resume: bool = False, progress: Callable[[int, int], None] | None = None,
+               on_ipopt: Callable[[IpoptResult], None] | None = None) -> dict[str, Any]:
+    """``ocnet solve --robust``: the multi-target NLP's answer (``ipopt.json``), then its full-model
+    verification over held-out targets (``campaign/``, resumable) and ``result.json``."""
+    from ocnet.problems.targets import TargetDistribution
+    from ocnet.solvers.robustness import robustness_campaign
+
+    robust.check()
+    options.ipopt.check()
+    settings = {"case": case.describe(), "ipopt": asdict(options.ipopt), "robust": asdict(robust),
+                "scenario": case.scenario.to_dict()}
+    run = RunDir.open(out_dir, COMMANDS["robust"], settings, resume=resume, seed=robust.seed,
+                      scenario=case.scenario)
+    centre = np.asarray(case.scenario.target.centre_m, float)
+    targets = [centre + [0.0, 0.0, dz] for dz in robust.offsets_m()]
+    if run.exists("ipopt.json"):
+        ip = _ipopt_from_dict(case, run.read_json("ipopt.json"))
+    else:
+        ip = ReducedProblem(case, options.ipopt, n_targets=len(targets)).solve(targets)
+        run.write_json("ipopt.json", ip.to_dict())
+    if on_ipopt is not None:
+        on_ipopt(ip)
+    out: dict[str, Any] = {"case": case.number, "method": "robust", "robust": asdict(robust),
+                           "actions": ip.to_dict()["actions"], "fuel_per_mu_kg": None, "verified": None,
+                           "answer": "none", "ipopt": ip.to_dict(), "run_dir": str(run.path)}
+    if ip.success:
+        dist = TargetDistribution(ranges={"z_position_m": tuple(robust.z_range_m)})
+        camp = robustness_campaign(ip.actions, samples=robust.samples, seed=robust.seed, scenario=case.scenario,
+                                   distribution=dist, out_dir=run.path / "campaign",
+                                   resume=run.resumed and (run.path / "campaign" / "manifest.json").exists(),
+                                   workers=options.bo.workers, progress=progress)
+        summ = camp.summary
+        out.update(fuel_per_mu_kg=summ["mean_fuel_per_mu_kg"], verified=summ,
+                   answer="verified" if summ["success_rate"] >= robust.min_success_rate else "unverified")
+    run.write_json("result.json", out)
+    return out
 
 
 def default_options(method: str) -> PipelineOptions:
@@ -255,4 +350,5 @@ def _ipopt_from_dict(case: CaseStudy, d: dict[str, Any]) -> IpoptResult:
     return IpoptResult(case.number, d["status"], bool(d["success"]), int(d["iterations"]), float(d["build_time_s"]),
                        float(d["solve_time_s"]), x, actions, d.get("fuel_per_mu_kg"), d.get("burn_time_s"),
                        d.get("com_at_closing_m"), d.get("mu_at_closing_m"), d.get("constraint_violation"),
-                       d.get("starts", []), d.get("closing_speed_m_s"))
+                       d.get("starts", []), d.get("closing_speed_m_s"), bool(d.get("acceptable", False)),
+                       d.get("per_target"))

@@ -13,13 +13,18 @@ comes within the closing distance of the target's. What it keeps, and why:
   side, :meth:`ReducedModel.rhs`; a :class:`~ocnet.ThrustPlan` flies interval by interval through
   :meth:`ReducedModel.plan_rhs` (each MU's thrust vector, and its mass falling with its own
   magnitude), so a time-varying decision can be posed on the reduced model as on the full one.
-* **Smooth tension-only threads** between coarse neighbours and from each MU to its corner cell: a
-  softplus ``T = k·ε·log(1 + exp((l − l₀)/ε))`` plus damping gated by the same smooth switch, with
-  ``l₀`` the distance the two lumps have in the flat, fully open net (the most they can separate). The
-  stiffness is softened (default 50 N/m: the full thrust stretches a coarse thread by ~18 cm, 2 % of
-  its length) and critically damped: the coarse net's own oscillations are not physical, the slow
-  motion is what matters (the MU positions at closing move by < 0.4 m between 50 and 1000 N/m), and a
-  soft thread keeps the ODE non-stiff, so a fixed-step RK4 over the whole burn is stable.
+* **Smooth tension-only threads** between coarse neighbours and from each MU to its corner cell: zero
+  tension while slack, a quadratic onset over the first ``ε`` of stretch and then linear,
+  ``T = k·(s₊² − (s − ε)₊²)/(2ε)`` with ``s = l − l₀`` (C¹, and exactly zero at zero stretch — a
+  softplus left ``k·ε·log 2`` ≈ 1.7 N of pull in a slack thread against 8.9 N of thrust), plus
+  damping gated by the same onset, with ``l₀`` the distance the two lumps have in the flat, fully
+  open net (the most they can separate). The stiffness is softened (50 N/m at M = 3: the full thrust
+  stretches a coarse thread by ~18 cm, 2 % of its length) and critically damped: the coarse net's own
+  oscillations are not physical, the slow motion is what matters, and a soft thread keeps the ODE
+  non-stiff, so a fixed-step RK4 over the whole burn is stable. A coarse thread stands for a chain of
+  ``(n − 1)/(M − 1)`` full threads in series, so its stiffness is scaled by ``(M − 1)/2`` (the value at
+  M = 3 times that): without the scaling a finer coarse net is a softer net, and its MUs drift further
+  from the full model's as M grows (``python benchmarks/bench_coarse.py`` measures both).
 * **No tether force** (the winch spools freely during the burn in the full model too) and **no
   contact** (the burn ends before the net wraps the target; stand-in constraints keep the geometry
   sensible, see :mod:`ocnet.solvers.ipopt`).
@@ -54,11 +59,15 @@ class ReducedOptions:
     coarse_nodes_per_side: int = 3
     """M: coarse nodes per side of the net (odd, 3 … 11)."""
     thread_stiffness_n_m: float = 50.0
-    """k of a coarse thread, N/m (softened; see the module docstring)."""
+    """k of a coarse thread at M = 3, N/m (softened; scaled by (M − 1)/2 for other M, see the module
+    docstring)."""
+    scale_stiffness: bool = True
+    """Scale the coarse threads' stiffness with the coarse-net size M (False: the same k for every M,
+    kept to measure what the scaling buys)."""
     thread_damping_ratio: float = 1.0
     """ζ of a coarse thread with its two end lumps (1: critically damped)."""
     smoothing_m: float = 0.05
-    """ε of the softplus tension law, m."""
+    """ε of the tension law's quadratic onset, m."""
 
     def check(self) -> None:
         M = self.coarse_nodes_per_side
@@ -199,6 +208,12 @@ class ReducedModel:
         return a.pos + s * (b.pos - a.pos), a.vel + s * (b.vel - a.vel)
 
     @property
+    def thread_stiffness_n_m(self) -> float:
+        """The coarse threads' stiffness at this M, N/m (see :attr:`ReducedOptions.scale_stiffness`)."""
+        o = self.options
+        return o.thread_stiffness_n_m * ((self.M - 1) / 2.0 if o.scale_stiffness else 1.0)
+
+    @property
     def n_bodies(self) -> int:
         return self.C + 4
 
@@ -264,6 +279,7 @@ class ReducedModel:
         vel = ca.reshape(x[3 * B:], 3, B)
         masses = [float(m) for m in self.coarse_mass_kg] + list(mu_masses)
         eps = o.smoothing_m
+        k = self.thread_stiffness_n_m
         l0s = self.rest_lengths()
         for (i, j), l0 in zip(self.pairs, l0s):
             dx = pos[:, j] - pos[:, i]
@@ -271,12 +287,12 @@ class ReducedModel:
             length = ca.sqrt(ca.sumsqr(dx) + 1e-6)
             e = dx / length
             stretch = length - float(l0)
-            taut = 0.5 * (1.0 + ca.tanh(stretch / (2.0 * eps)))  # the softplus's derivative, smooth 0 -> 1
-            softplus = ca.fmax(stretch, 0.0) + eps * ca.log1p(ca.exp(-ca.fabs(stretch) / eps))
+            onset = (ca.fmax(stretch, 0.0) - ca.fmax(stretch - eps, 0.0)) / eps  # 0 slack -> 1 taut, continuous
+            elastic = (ca.fmax(stretch, 0.0) ** 2 - ca.fmax(stretch - eps, 0.0) ** 2) / (2.0 * eps)
             mi = self.coarse_mass_kg[i]
             mj = self.coarse_mass_kg[j] if j < C else 2.0  # an MU's mass: a fixed nominal for the damping
-            c = 2.0 * o.thread_damping_ratio * math.sqrt(o.thread_stiffness_n_m * mi * mj / (mi + mj))
-            tension = o.thread_stiffness_n_m * softplus + c * taut * ca.dot(dv, e)
+            c = 2.0 * o.thread_damping_ratio * math.sqrt(k * mi * mj / (mi + mj))
+            tension = k * elastic + c * onset * ca.dot(dv, e)
             force[i] = force[i] + tension * e
             force[j] = force[j] - tension * e
         acc = ca.horzcat(*[force[b] / masses[b] for b in range(B)])

@@ -7,7 +7,7 @@ import pytest
 
 from ocnet import OcnetInputError
 from ocnet.problems import known_good_actions
-from ocnet.problems.cases import BOUNDS, case_study
+from ocnet.problems.cases import BOUNDS, PAPER_OPTIMA, case_study, paper_to_ocnet_psi
 
 
 def test_variables_and_fixed_parts():
@@ -30,13 +30,23 @@ def test_unit_box_maps_round_trip_and_clip():
 
 
 def test_bounds_presets():
+    """``paper`` is the paper's box under the mirrored reading, (ψ₂, ψ₁, −ψ₃, −ψ₄) of its numbers; it holds
+    the paper's own three optima and sits inside ``default``; ``paper-literal`` is the numbers as printed."""
     paper = case_study(3, "paper")
-    assert paper.lower.tolist() == [70, 35, 70, 35, 35, 2.0, 5.0]
-    assert paper.upper.tolist() == [90, 55, 90, 55, 55, 2.5, 12.0]
-    default = case_study(1)
-    assert default.contains(default.from_actions(known_good_actions()))
-    assert not paper.contains(case_study(1, "paper").from_actions(known_good_actions()).tolist() + [2.5, 8.9])
-    assert set(BOUNDS) == {"paper", "default"}
+    assert paper.lower.tolist() == [35, 70, -90, -55, 35, 2.0, 5.0]
+    assert paper.upper.tolist() == [55, 90, -70, -35, 55, 2.5, 12.0]
+    literal = case_study(3, "paper-literal")
+    assert literal.lower.tolist() == [70, 35, 70, 35, 35, 2.0, 5.0]
+    assert literal.upper.tolist() == [90, 55, 90, 55, 55, 2.5, 12.0]
+    for n, a in PAPER_OPTIMA.items():
+        assert case_study(n, "paper").contains(case_study(n, "paper").from_actions(a))
+        assert not case_study(n, "paper-literal").contains(case_study(n, "paper-literal").from_actions(a))
+    assert PAPER_OPTIMA[1].psi_deg == (40.8, 84.7, -86.0, -43.2)
+    assert paper_to_ocnet_psi((1, 2, 3, 4)) == (2, 1, -3, -4)
+    default = case_study(3)
+    assert np.all(default.lower <= paper.lower) and np.all(default.upper >= paper.upper)
+    assert default.contains(case_study(1).from_actions(known_good_actions()).tolist() + [2.5, 8.9])
+    assert set(BOUNDS) == {"paper", "paper-literal", "default"}
     with pytest.raises(OcnetInputError, match="--case"):
         case_study(4)
     with pytest.raises(OcnetInputError, match="--bounds"):

@@ -57,3 +57,12 @@ def test_06_closed_loop(tmp_path):
     assert res.returncode == 0, res.stdout + res.stderr
     assert "LQR       success True" in res.stdout and "open loop success False" in res.stdout
     assert (tmp_path / "lqr_mu_tracks.png").stat().st_size > 10_000
+
+
+def test_07_capture_aware_planning(tmp_path):
+    res = subprocess.run([sys.executable, str(EXAMPLES / "07_capture_aware_planning.py"), "--fast", "--out",
+                          str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "Case 1, learned  " in res.stdout and "robust Case 1 plan (3 targets)" in res.stdout
+    assert "on 6 held-out targets" in res.stdout
+    assert (tmp_path / "reliability.png").stat().st_size > 10_000

@@ -1,4 +1,6 @@
-"""The case studies on the reduced-order model, solved by IPOPT: answers, structure, gap, failures."""
+"""The case studies on the reduced-order model, solved by IPOPT: answers, structure, gap, failures —
+the transcription itself, with the geometric stand-ins (the learned capture constraints are tested in
+test_capture.py)."""
 
 from __future__ import annotations
 
@@ -10,12 +12,14 @@ from ocnet.errors import OcnetInputError
 from ocnet.problems.cases import case_study
 from ocnet.solvers.ipopt import IpoptOptions, ReducedProblem
 
+STAND_INS = IpoptOptions(capture_constraints="stand-ins")
+
 
 @pytest.fixture(scope="module")
 def solved():
     out = {}
     for n in (1, 2, 3):
-        problem = ReducedProblem(case_study(n))
+        problem = ReducedProblem(case_study(n), STAND_INS)
         out[n] = (problem, problem.solve())
     return out
 
@@ -77,14 +81,14 @@ def test_the_target_is_a_parameter_a_closer_target_needs_a_shorter_burn(solved):
 
 
 def test_an_ipopt_failure_is_reported_not_returned_as_an_answer(solved):
-    res = ReducedProblem(case_study(1), IpoptOptions(max_iter=2)).solve()
+    res = ReducedProblem(case_study(1), IpoptOptions(capture_constraints="stand-ins", max_iter=2)).solve()
     assert not res.success and res.actions is None and res.fuel_per_mu_kg is None
     assert res.status == "Maximum_Iterations_Exceeded"
     assert all(not t["success"] for t in res.starts) and len(res.starts) == 2
     # Solve_Succeeded outside the violation limit is no answer either, and the status says why
     problem, ok = solved[1]
     assert 0.0 < ok.constraint_violation
-    strict = ReducedProblem(case_study(1), IpoptOptions(max_violation=0.0)).solve()
+    strict = ReducedProblem(case_study(1), IpoptOptions(capture_constraints="stand-ins", max_violation=0.0)).solve()
     assert not strict.success and strict.actions is None
     assert strict.status.startswith("Solve_Succeeded, constraint violation")
 
@@ -101,9 +105,11 @@ def test_only_solve_succeeded_is_an_answer_unless_the_acceptable_level_is_asked_
     assert lenient.is_answer("Solved_To_Acceptable_Level", 0.0) and not lenient.is_answer("Feasible_Point_Found", 0.0)
 
 
-@pytest.mark.parametrize("bad", [{"steps": 1}, {"hessian": "bfgs"}, {"lateral_offset_m": -1.0}, {"starts": ()}])
+@pytest.mark.parametrize("bad", [{"steps": 1}, {"hessian": "bfgs"}, {"lateral_offset_m": -1.0}, {"starts": ()},
+                                 {"capture_constraints": "oracle"}, {"min_lock_probability": 1.0},
+                                 {"min_capture_probability": float("nan")}, {"cqi_backoff": 9.0}])
 def test_bad_ipopt_options_are_refused_by_name(bad):
-    with pytest.raises(OcnetInputError, match=next(iter(bad))):
+    with pytest.raises(OcnetInputError, match=next(iter(bad)).replace("_", "[_-]")):
         IpoptOptions(**bad).check()
 
 
@@ -111,7 +117,8 @@ def test_closing_speed_objective_and_cap(solved):
     """The slowest arrival is slower than the fuel-optimal one; capping the speed there + 0.25 m/s costs fuel
     and holds the cap."""
     problem, fuel_opt = solved[1]
-    slowest = ReducedProblem(case_study(1), IpoptOptions(objective="closing_speed")).solve()
+    slowest = ReducedProblem(case_study(1), IpoptOptions(capture_constraints="stand-ins",
+                                                         objective="closing_speed")).solve()
     assert slowest.success and slowest.closing_speed_m_s < fuel_opt.closing_speed_m_s - 0.3
     cap = slowest.closing_speed_m_s + 0.25
     capped = problem.solve(max_closing_speed_m_s=cap)

@@ -136,10 +136,10 @@ def test_ipopt_follows_the_case_studys_dry_mass(dry):
     as much: the transcription reads the case's constraint, not a copy."""
     from ocnet.problems.cases import case_study
     from ocnet.scenario import Scenario
-    from ocnet.solvers.ipopt import ReducedProblem
+    from ocnet.solvers.ipopt import IpoptOptions, ReducedProblem
 
     case = case_study(2, scenario=Scenario().with_changes(mu={"dry_mass_kg": dry}))
-    res = ReducedProblem(case).solve()
+    res = ReducedProblem(case, IpoptOptions(capture_constraints="stand-ins")).solve()
     assert res.success
     rate = case.scenario.thrusters.propellant_rate_kg_s(8.9)
     held = rate * case.scenario.time_step_s  # one full-model step of propellant in hand

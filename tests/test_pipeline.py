@@ -33,7 +33,10 @@ def pipeline_run(tmp_path_factory):
 
 def test_pipeline_reports_both_stages_and_ends_on_a_verified_capture(pipeline_run):
     out, run = pipeline_run
-    assert out["method"] == "pipeline" and out["warm_started"] and out["evaluations"] == 12
+    # IPOPT's answer captures on the full model, so the BO stage only refines it: the 4 seed points and
+    # min(budget after capture, budget) = 4 evaluations, not the 8 + 4 of a cold design
+    assert out["ipopt"]["full_model"]["success"]
+    assert out["method"] == "pipeline" and out["warm_started"] and out["evaluations"] == 8
     assert {"actions", "fuel_per_mu_kg", "verified", "ipopt"} <= set(out)
     ip = out["ipopt"]
     assert ip["status"] == "Solve_Succeeded" and ip["success"]
@@ -71,14 +74,14 @@ def test_a_killed_pipeline_resumes_to_the_uninterrupted_answer(pipeline_run, tmp
     kill_when([sys.executable, "-m", "ocnet.cli", "solve", "--case", "1", "--out", str(part), *SMALL],
               lambda: len(read_jsonl(log)) >= 3)
     kept = read_jsonl(log)
-    assert 3 <= len(kept) < 12, "the kill should land in the BO stage"
+    assert 3 <= len(kept) < 8, "the kill should land in the BO stage"
     ipopt_before = (part / "ipopt.json").read_text()
     res = _solve("--case", "1", "--out", str(part), "--resume", *SMALL)
     assert res.returncode == 0, res.stderr
     again = json.loads(res.stdout)
     assert (part / "ipopt.json").read_text() == ipopt_before  # reused, not solved again
     after = read_jsonl(log)
-    assert after[: len(kept)] == kept and sorted(r["index"] for r in after) == list(range(12))
+    assert after[: len(kept)] == kept and sorted(r["index"] for r in after) == list(range(8))
     points = lambda recs: {r["index"]: r["u"] for r in recs}  # noqa: E731
     assert points(after) == points(read_jsonl(run / "bo" / "evaluations.jsonl"))
     assert again["actions"] == out["actions"] and again["fuel_per_mu_kg"] == out["fuel_per_mu_kg"]
@@ -90,13 +93,14 @@ def test_a_killed_pipeline_resumes_to_the_uninterrupted_answer(pipeline_run, tmp
 def test_method_ipopt_returns_ipopts_answer_and_its_full_model_outcome(tmp_path):
     res = _solve("--case", "3", "--method", "ipopt", "--out", str(tmp_path / "ip"), "--json")
     out = json.loads(res.stdout)
-    # Case 3's reduced-model answer does not capture on the full model: reported, exit code 1
+    # exit code 0 exactly when the reduced-model answer captures on the full model
     assert res.returncode == (0 if out["verified"]["success"] else 1), res.stderr
     assert out["method"] == "ipopt" and out["actions"] == out["ipopt"]["actions"]
     assert out["verified"] == out["ipopt"]["full_model"]
     assert out["fuel_per_mu_kg"] == out["verified"]["fuel_per_mu_kg"]
     assert out["actions"]["thrust"] == pytest.approx(5.0, abs=0.01)
     assert (tmp_path / "ip" / "result.json").exists() and (tmp_path / "ip" / "manifest.json").exists()
+    assert json.loads((tmp_path / "ip" / "ipopt_full.json").read_text()) == out["verified"]
 
 
 def test_seed_cloud_keeps_m0_above_the_dry_mass_constraint():

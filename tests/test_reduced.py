@@ -71,18 +71,39 @@ def test_slack_threads_carry_no_force_and_thrust_points_where_the_actions_say(mo
     np.testing.assert_allclose(acc[model.C:], 8.9 * a.thrust_directions() / m_mu, rtol=1e-9)
 
 
-def test_a_taut_thread_pulls_with_its_stiffness():
-    """Two coarse neighbours stretched 0.5 m beyond rest: tension ≈ k · 0.5 m (softplus, ε ≪ 0.5 m)."""
-    rm = ReducedModel(default_scenario(), (2.5, 2.5), ReducedOptions(thread_damping_ratio=0.0))
+def _tension_of_first_thread(rm: ReducedModel, stretch_m: float) -> float:
+    """Tension of coarse thread 0 stretched by ``stretch_m`` beyond its rest length (no damping)."""
     i, j = rm.pairs[0]
     l0 = rm.rest_lengths()[0]
     pos = np.zeros((rm.n_bodies, 3))  # all lumps at one point: every thread slack ...
-    pos[j] = [l0 + 0.5, 0.0, 0.0]  # ... but those from j; lump i feels only the thread (i, j)
+    pos[j] = [l0 + stretch_m, 0.0, 0.0]  # ... but those from j; lump i feels only the thread (i, j)
     x = np.concatenate([pos.ravel(), np.zeros(pos.size)])
     u = rm.control_vector(Actions(psi_deg=(0, 0, 0, 0), theta_deg=0, thrust_n=1e-300))
     acc = np.asarray(rm.rhs()(x, 0.0, u)).ravel()[pos.size:].reshape(-1, 3)
-    tension = acc[i, 0] * rm.coarse_mass_kg[i]
-    assert tension == pytest.approx(rm.options.thread_stiffness_n_m * 0.5, rel=1e-5)  # softplus tail: 5e-6
+    return float(acc[i, 0] * rm.coarse_mass_kg[i])
+
+
+def test_a_taut_thread_pulls_with_its_stiffness_and_a_slack_one_not_at_all():
+    """Stretched 0.5 m beyond rest: T = k (0.5 − ε/2) exactly (linear beyond the onset); at zero stretch
+    and below, no pull at all (a softplus left k ε log 2 there). (rel 1e-6: the length is regularised by
+    √(d² + 10⁻⁶ m²), 1.5e-7 m at these lengths.)"""
+    rm = ReducedModel(default_scenario(), (2.5, 2.5), ReducedOptions(thread_damping_ratio=0.0))
+    eps = rm.options.smoothing_m
+    assert _tension_of_first_thread(rm, 0.5) == pytest.approx(rm.thread_stiffness_n_m * (0.5 - eps / 2), rel=1e-6)
+    assert _tension_of_first_thread(rm, 0.5 * eps) == pytest.approx(rm.thread_stiffness_n_m * eps / 8, rel=1e-4)
+    assert abs(_tension_of_first_thread(rm, 0.0)) < 1e-4  # the regularisation's 1.5e-7 m of stretch
+    assert abs(_tension_of_first_thread(rm, -0.3)) < 1e-9
+
+
+def test_coarse_thread_stiffness_scales_with_the_coarse_net_size():
+    """A coarse thread of a 5 × 5 coarse net stands for half the full threads of a 3 × 3 one's: twice as
+    stiff (and the same when the scaling is switched off)."""
+    k3 = ReducedModel(default_scenario(), (2.5, 2.5)).thread_stiffness_n_m
+    five = ReducedModel(default_scenario(), (2.5, 2.5), ReducedOptions(coarse_nodes_per_side=5, thread_damping_ratio=0.0))
+    assert k3 == 50.0 and five.thread_stiffness_n_m == 100.0
+    assert _tension_of_first_thread(five, 0.5) == pytest.approx(100.0 * (0.5 - five.options.smoothing_m / 2), rel=1e-6)
+    flat = ReducedModel(default_scenario(), (2.5, 2.5), ReducedOptions(coarse_nodes_per_side=5, scale_stiffness=False))
+    assert flat.thread_stiffness_n_m == 50.0
 
 
 def test_reduced_flight_matches_the_full_model_on_the_approach(scenario, model):
@@ -164,4 +185,4 @@ def test_a_coarse_thread_is_the_damped_oscillator_its_options_say():
     wn, z, _ = control.damp(control.ss([[0.0, 1.0], [d_r, d_v]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]]), doprint=False)
     mi, mj = rm.coarse_mass_kg[i], rm.coarse_mass_kg[j]
     assert z[0] == pytest.approx(zeta, rel=1e-4)
-    assert wn[0] == pytest.approx(np.sqrt(rm.options.thread_stiffness_n_m * (mi + mj) / (mi * mj)), rel=1e-4)
+    assert wn[0] == pytest.approx(np.sqrt(rm.thread_stiffness_n_m * (mi + mj) / (mi * mj)), rel=1e-4)

@@ -16,11 +16,13 @@ def add_parser(sub) -> None:
         description=(
             "Minimise the fuel per MU of case study 1, 2 or 3 subject to settled CQI <= 2.5, N_L >= 8 and "
             "final MU mass >= 2.0 kg. Methods: pipeline (default) solves the case with IPOPT on the CasADi "
-            "reduced-order model in about a second, flies that answer on the full model, then runs constrained "
-            "Bayesian optimisation on the full model warm-started with seed points around it, and re-flies the "
-            "best point; ipopt stops after IPOPT and the full-model flight of its answer; bo is Bayesian "
-            "optimisation alone (cold start, the paper's method). Every full-model evaluation is appended to "
-            "DIR/.../evaluations.jsonl as it finishes; --resume continues a killed run. "
+            "reduced-order model (the settled CQI and N_L as learned constraints over its closing state) in a "
+            "second or two, flies that answer on the full model, then runs constrained Bayesian optimisation on the "
+            "full model warm-started with seed points around it — only a short local refinement when IPOPT's "
+            "answer already captures — and re-flies the best point; ipopt stops after IPOPT and the full-model "
+            "flight of its answer; bo is Bayesian optimisation alone (cold start, the paper's method). --robust "
+            "plans one fixed decision for a range of target positions instead. Every full-model evaluation is "
+            "appended to DIR/.../evaluations.jsonl as it finishes; --resume continues a killed run. "
             "Cases: 1 thrust angles; 2 + initial MU mass; 3 + thrust. Exit code 0 when the answer is a verified "
             "capture, 1 when there is none (IPOPT failed, or no feasible point), 2 for bad input."
         ),
@@ -34,11 +36,32 @@ def add_parser(sub) -> None:
                          "may be raised on --resume")
     so.add_argument("--init-points", type=int, metavar="N",
                     help="size of the BO initial design, seed points included (default 20 for pipeline, 80 for bo)")
+    so.add_argument("--budget-after-capture", type=int, metavar="N",
+                    help="pipeline: when IPOPT's answer already captures on the full model, the BO stage only "
+                         "refines it: the seed points alone as its initial design and at most N evaluations "
+                         "after them (default 20)")
     so.add_argument("--seed-points", type=int, metavar="N",
                     help="pipeline: initial-design points around IPOPT's answer, the answer included (default 10)")
-    so.add_argument("--bounds", choices=("paper", "default"), default="default",
-                    help="bounds preset: paper (the paper's, read literally in ocnet's frame; no captures found "
-                         "in it) or default (ocnet's, containing captures); see ocnet/problems/cases.py")
+    so.add_argument("--bounds", choices=("paper", "paper-literal", "default"), default="default",
+                    help="bounds preset: paper (the paper's box under the mirrored reading of its angles, SPEC §3: "
+                         "psi1 35..55, psi2 70..90, psi3 -90..-70, psi4 -55..-35, theta 35..55 deg), paper-literal "
+                         "(the same numbers read literally in ocnet's frame; nothing in it captures) or default "
+                         "(ocnet's wider box, containing the others' captures); see ocnet/problems/cases.py")
+    so.add_argument("--capture-constraints", choices=("learned", "stand-ins"), default="learned",
+                    help="how IPOPT sees the settled CQI and N_L, which the reduced model cannot compute: learned "
+                         "(models of the full model's outcome over the reduced model's closing state, shipped in "
+                         "problems/models/capture_model.json; default) or stand-ins (hand-set geometric bounds)")
+    so.add_argument("--robust", action="store_true",
+                    help="one fixed plan for a range of target Z positions: IPOPT flies the decision against "
+                         "--robust-targets targets spread over --z-range, each with the learned constraints, then "
+                         "the plan is verified on the full model over --samples held-out targets; exit 0 when "
+                         "at least 95 %% of them capture")
+    so.add_argument("--z-range", type=common.number, nargs=2, metavar=("LO", "HI"), default=(-5.0, 5.0),
+                    help="--robust: target Z offsets from the nominal, m (default -5 5, the paper's noise)")
+    so.add_argument("--robust-targets", type=int, default=5, metavar="K",
+                    help="--robust: targets of the multi-target NLP, evenly spaced over --z-range (default 5)")
+    so.add_argument("--samples", type=int, default=50, metavar="N",
+                    help="--robust: held-out full-model targets of the verification (default 50)")
     so.add_argument("--seed", type=common.seed, default=0, metavar="S",
                     help="seed of the initial design, the seed cloud and the candidates, >= 0 (default 0)")
     common.add_scenario_flags(so)
@@ -50,15 +73,23 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
+    from ocnet.errors import OcnetInputError
     from ocnet.problems.cases import PAPER_OPTIMUM_KG, case_study
     from ocnet.solvers.pipeline import default_options, solve
 
     scenario = common.resolve_scenario(args)
     case = case_study(args.case, args.bounds, scenario)
+    if args.robust and args.method == "bo":
+        raise OcnetInputError("--robust", "a robust plan is solved by IPOPT on the reduced model; not with --method bo")
     options = default_options(args.method)
+    options = replace(options, ipopt=replace(options.ipopt, capture_constraints=args.capture_constraints))
+    if args.robust:
+        return _run_robust(args, case, options)
     bo = replace(options.bo, seed=args.seed, workers=args.workers,
                  **{k: v for k, v in (("budget", args.budget), ("init_points", args.init_points)) if v is not None})
-    options = replace(options, bo=bo, **({"seed_points": args.seed_points} if args.seed_points is not None else {}))
+    options = replace(options, bo=bo, **{k: v for k, v in (("seed_points", args.seed_points),
+                                                           ("budget_after_capture", args.budget_after_capture))
+                                         if v is not None})
     out_dir = common.default_out(f"solve-case{args.case}-", args)
     say = (lambda *a: None) if args.json else print
     bar, progress = (None, None) if args.method == "ipopt" else \
@@ -107,6 +138,43 @@ def run(args: argparse.Namespace) -> int:
     return code
 
 
+def _run_robust(args: argparse.Namespace, case, options) -> int:
+    from dataclasses import replace
+
+    from ocnet.solvers.pipeline import RobustOptions, run_robust
+
+    if args.capture_constraints != "learned":
+        from ocnet.errors import OcnetInputError
+
+        raise OcnetInputError("--robust", "a robust plan needs --capture-constraints learned")
+    robust = RobustOptions(z_range_m=tuple(args.z_range), targets=args.robust_targets, samples=args.samples,
+                           seed=args.seed)
+    robust.check()
+    options = replace(options, bo=replace(options.bo, workers=args.workers))
+    out_dir = common.default_out(f"solve-case{args.case}-robust-", args)
+    say = (lambda *a: None) if args.json else print
+    say(f"ocnet solve: {case.title}, a robust plan over Z offsets {args.z_range[0]:g} ... {args.z_range[1]:g} m "
+        f"({args.robust_targets} targets in the NLP, {args.samples} held-out targets to verify)")
+    bar, progress = common.progress_bar(args, args.samples, "verification", "mission")
+    out = run_robust(case, options, robust, out_dir, resume=args.resume, progress=progress,
+                     on_ipopt=lambda ip: _print_ipopt(ip.to_dict(), say))
+    if bar is not None:
+        bar.close()
+    code = common.EXIT_OK if out["answer"] == "verified" else common.EXIT_UNVERIFIED
+    if args.json:
+        print(json.dumps(out))
+        return code
+    v = out["verified"]
+    if v is not None:
+        say(f"  full model, {v['samples']} held-out targets: {v['successes']} captures "
+            f"({100 * v['success_rate']:.0f} %), mean fuel {v['mean_fuel_per_mu_kg']:.5f} kg per MU, the most "
+            f"{v['max_fuel_per_mu_kg']:.5f} kg")
+    say(f"  {'answer' if code == common.EXIT_OK else 'NOT an answer (below 95 % captures)'}: "
+        + (common.actions_text(out["actions"]) if out["actions"] else "none (IPOPT failed)"))
+    say(f"  run directory {out['run_dir']}")
+    return code
+
+
 def _print_ipopt(ip: dict, say) -> None:
     if not ip["success"]:
         say(f"  IPOPT failed on the reduced model: {ip['status']} (after {ip['iterations']} iterations)")
@@ -115,6 +183,11 @@ def _print_ipopt(ip: dict, say) -> None:
         f"{ip['build_time_s']:.2f} s)")
     say("  IPOPT's answer: " + common.actions_text(ip["actions"]))
     say(f"  predicted: fuel {ip['fuel_per_mu_kg']:.5f} kg per MU, burn {ip['burn_time_s']:.3f} s")
+    for t in ip.get("per_target") or []:
+        if "predicted_cqi" in t:
+            say(f"    target Z {t['target_m'][2]:.2f} m: burn {t['burn_time_s']:.3f} s, predicted CQI "
+                f"{t['predicted_cqi']:.2f}, P(N_L >= 8) {t['predicted_lock_probability']:.2f}, P(capture) "
+                f"{t['predicted_capture_probability']:.2f}")
 
 
 def _print_gap(gap, say) -> None:

@@ -35,3 +35,24 @@ def convergence_figure(histories: Mapping[int, Sequence[float | None]], path: st
     ax.legend(fontsize=8)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def reliability_figure(tables: Mapping[str, Sequence[Mapping[str, float]]], path: str | Path) -> Path:
+    """Reliability plot of learned probabilities: observed frequency against the mean predicted
+    probability per bin (marker area ∝ flights in the bin), one series per model; the diagonal is a
+    perfectly calibrated model. ``tables`` maps a label to rows of ``predicted``, ``observed``, ``count``."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(4.8, 4.4))
+    ax.plot([0, 1], [0, 1], color="0.6", ls="--", lw=0.8, label="calibrated")
+    for label, rows in tables.items():
+        xs = [r["predicted"] for r in rows]
+        ys = [r["observed"] for r in rows]
+        line, = ax.plot(xs, ys, marker="", lw=1.0, label=label)
+        ax.scatter(xs, ys, s=[6 + 0.6 * r["count"] for r in rows], color=line.get_color(), alpha=0.7)
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, 1)
+    ax.set_xlabel("predicted probability (held-out flights)")
+    ax.set_ylabel("observed frequency")
+    ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    return _save(fig, path)

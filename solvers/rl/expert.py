@@ -84,7 +84,8 @@ def _problem(case_no: int, variant: dict[str, float]):
 
     key = (case_no, json.dumps(variant, sort_keys=True))
     if key not in _PROBLEMS:
-        _PROBLEMS[key] = ReducedProblem(case_study(case_no), IpoptOptions(**variant))
+        # the variants are settings of the geometric stand-ins, which this expert was built and shipped on
+        _PROBLEMS[key] = ReducedProblem(case_study(case_no), IpoptOptions(capture_constraints="stand-ins", **variant))
     return _PROBLEMS[key]
 
 
