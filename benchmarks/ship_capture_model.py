@@ -86,13 +86,12 @@ def main() -> int:
     parent = RunDir.open(data, "capture-data", {"samples": args.samples, "seed": args.seed, "scenario": base.to_dict()},
                          resume=True)
     for r in range(1, args.rounds + 1):
-        model = fit_capture_model(groups, seed=args.seed, command=command, scenario=base)
         model_path = data / f"model_before_round{r}.json"
-        model.save(model_path)
         run = parent.child(f"round{r}", "capture-data (refinement)", {"round": r, "seed": args.seed}, seed=args.seed)
-        if run.exists("proposals.json"):
+        if run.exists("proposals.json"):  # this round was proposed (from the model saved before it) already
             prop = run.read_json("proposals.json")
         else:
+            fit_capture_model(groups, seed=args.seed, command=command, scenario=base).save(model_path)
             decisions, targets = refinement_proposals(model_path, r, args.seed, base, args.workers)
             prop = {"decisions": [d.to_dict() for d in decisions], "targets": targets}
             run.write_json("proposals.json", prop)

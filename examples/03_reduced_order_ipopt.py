@@ -4,10 +4,9 @@ The reduced model keeps what decides the approach: the net's centre of mass (dri
 four thrusts, as in the full model), the four MUs and a 3 x 3 coarse net with smooth tension-only
 threads, started from the full model's own state at ignition. The case study is the same object BO
 uses; on the reduced model it becomes a free-final-time NLP (fuel = propellant rate x burn time,
-closing distance reached, exact dry-mass constraint, and the settled CQI and N_L as learned
-constraints: models of what the full model's capture phase does, given the reduced model's state at
-the closing instant, shipped in problems/models/capture_model.json). Then the answer is flown on the
-full model and the gap between the two models is printed, never hidden.
+closing distance reached, exact dry-mass constraint, and stand-ins for CQI and N_L: net centred,
+MUs past the target, mouth open around it; tutorial 7 poses learned ones instead). Then the answer is
+flown on the full model and the gap between the two models is printed, never hidden.
 
     python examples/03_reduced_order_ipopt.py          # all three cases + the approach figure
     python examples/03_reduced_order_ipopt.py --fast   # what CI runs: the same, Case 1 and 3 only
@@ -90,9 +89,6 @@ def main(argv: list[str] | None = None) -> None:
               f"m0 = {a.m0_kg:.3f} kg, F = {a.thrust_n:.2f} N")
         print(f"  predicted fuel per MU {result.fuel_per_mu_kg:.5f} kg (paper, its own model: "
               f"{PAPER_OPTIMUM_KG[n]} kg); m0 - fuel = {a.m0_kg - result.fuel_per_mu_kg:.4f} kg")
-        pt = result.per_target[0]
-        print(f"  learned constraints at the answer: CQI {pt['predicted_cqi']:.2f}, P(N_L >= 8) "
-              f"{pt['predicted_lock_probability']:.2f}, P(capture) {pt['predicted_capture_probability']:.2f}")
 
         # 3. The same decision on the full model, and the gap between the two.
         full = simulate(case.scenario, a)

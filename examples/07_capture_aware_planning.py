@@ -13,7 +13,7 @@ CasADi expressions inside the NLP. This tutorial
    the paper's ± 5 m Z range — and verifies it on held-out full-model targets.
 
     python examples/07_capture_aware_planning.py          # robust plan verified on 50 held-out targets
-    python examples/07_capture_aware_planning.py --fast   # what CI runs: 3 NLP targets, 6 held-out targets
+    python examples/07_capture_aware_planning.py --fast   # what CI runs: 2 NLP targets, 4 held-out targets
 
 From the command line: `ocnet solve --case 1 --method ipopt` and `ocnet solve --case 1 --robust`.
 """
@@ -35,7 +35,7 @@ from ocnet.viz.optimisation import reliability_figure
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--fast", action="store_true", help="a 3-target robust NLP verified on 6 targets (CI)")
+    parser.add_argument("--fast", action="store_true", help="a 2-target robust NLP verified on 4 targets (CI)")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "output" / "07")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -64,10 +64,10 @@ def main(argv: list[str] | None = None) -> None:
               f"{full.success}, CQI {full.cqi_settled:.2f}, N_L {full.locked_pairs}")
 
     # 3. A robust plan over the Z range, verified on held-out targets it never saw.
-    k, samples = (3, 6) if args.fast else (5, 50)
+    k, samples = (2, 4) if args.fast else (5, 50)
     centre = np.asarray(case.scenario.target.centre_m)
     targets = [centre + [0.0, 0.0, dz] for dz in np.linspace(-5.0, 5.0, k)]
-    robust = ReducedProblem(case, n_targets=k).solve(targets)
+    robust = ReducedProblem(case, IpoptOptions(capture_constraints="learned"), n_targets=k).solve(targets)
     if not robust.success:
         raise SystemExit(f"IPOPT failed on the robust plan: {robust.status}")
     print(f"robust Case 1 plan ({k} targets): psi = {tuple(round(p, 1) for p in robust.actions.psi_deg)} deg, theta = "

@@ -178,7 +178,7 @@ def _propose(job) -> tuple[list[Actions], list[dict[str, float]]]:
 
     model_path, scenario, n, bounds, p_cap, params, noise, robust = job
     case = case_study(n, bounds, scenario)
-    options = IpoptOptions(capture_model=model_path, min_capture_probability=p_cap)
+    options = IpoptOptions(capture_constraints="learned", capture_model=model_path, min_capture_probability=p_cap)
     decisions, targets = [], []
     if robust is not None:
         centre = np.asarray(scenario.target.centre_m, float)

@@ -110,10 +110,12 @@ class IpoptOptions:
     """Mouth open: clearance of each MU beyond the target's end (along its axis) at closing, m."""
     mouth_margin_across_m: float = 2.0
     """Mouth open: clearance of each MU beyond the target's side (across its axis) at closing, m."""
-    capture_constraints: str = "learned"
-    """How the NLP sees the settled CQI and N_L, which the reduced model cannot compute: ``learned``
-    (models of the full model's outcome over the reduced model's closing state,
-    :mod:`ocnet.solvers.capture_model`) or ``stand-ins`` (the hand-set geometric constraints below)."""
+    capture_constraints: str = "stand-ins"
+    """How the NLP sees the settled CQI and N_L, which the reduced model cannot compute: ``stand-ins``
+    (the hand-set geometric constraints below) or ``learned`` (models of the full model's outcome over
+    the reduced model's closing state, :mod:`ocnet.solvers.capture_model`; what a robust plan uses).
+    The stand-ins stay the default: measured on the same targets, the learned constraints captured no
+    more often and IPOPT took several times longer with them (RESULTS.md)."""
     capture_model: str | None = None
     """Path of a capture model (``None``: the shipped ``problems/models/capture_model.json``)."""
     cqi_backoff: float = 0.5
@@ -297,7 +299,7 @@ class ReducedProblem:
 
             learned = self.capture_model = load_capture_model(o.capture_model)
             features = closing_features(rm)
-        cq = case.scenario.capture_quality
+        cqi_limit = next(c.limit for c in case.constraints if c.quantity == "cqi_settled")
         self.stands_in_for = []
         fuels, burn_times, coms, mus_T, speeds, heads_out = [], [], [], [], [], []
         for k in range(K):
@@ -335,7 +337,7 @@ class ReducedProblem:
                 phi = features(XT, target, ca.repmat(m_muT, 4, 1))
                 out = [learned.heads[name].expression(phi) for name in ("log_cqi", "locks_ok", "capture")]
                 heads_out.append(ca.vertcat(*out))
-                add(out[0], -ca.inf, math.log(cq.max_settled_cqi) - o.cqi_backoff, "cqi_learned" + at)
+                add(out[0], -ca.inf, math.log(cqi_limit) - o.cqi_backoff, "cqi_learned" + at)
                 add(out[1], _logit(o.min_lock_probability), ca.inf, "locked_pairs_learned" + at)
                 if o.min_capture_probability is not None:
                     add(out[2], _logit(o.min_capture_probability), ca.inf, "capture_learned" + at)

@@ -28,7 +28,7 @@ paper's method), each with its documented defaults (:func:`default_options`).
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable
 
@@ -226,8 +226,6 @@ class Pipeline:
     def run(self, out_dir: str | Path, *, resume: bool = False,
             progress: Callable[[int, int, float | None], None] | None = None,
             on_ipopt: Callable[[IpoptResult], None] | None = None) -> PipelineResult:
-        from dataclasses import replace
-
         case, o = self.case, self.options
         t0 = time.perf_counter()
         run = self._open(out_dir, "pipeline", resume)
@@ -285,12 +283,14 @@ class Pipeline:
 def run_robust(case: CaseStudy, options: PipelineOptions, robust: RobustOptions, out_dir: str | Path, *,
                resume: bool = False, progress: Callable[[int, int], None] | None = None,
                on_ipopt: Callable[[IpoptResult], None] | None = None) -> dict[str, Any]:
-    """``ocnet solve --robust``: the multi-target NLP's answer (``ipopt.json``), then its full-model
-    verification over held-out targets (``campaign/``, resumable) and ``result.json``."""
+    """``ocnet solve --robust``: the multi-target NLP's answer with the learned capture constraints
+    (``ipopt.json``), then its full-model verification over held-out targets (``campaign/``, resumable)
+    and ``result.json``."""
     from ocnet.problems.targets import TargetDistribution
     from ocnet.solvers.robustness import robustness_campaign
 
     robust.check()
+    options = replace(options, ipopt=replace(options.ipopt, capture_constraints="learned"))
     options.ipopt.check()
     settings = {"case": case.describe(), "ipopt": asdict(options.ipopt), "robust": asdict(robust),
                 "scenario": case.scenario.to_dict()}

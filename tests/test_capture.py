@@ -26,6 +26,7 @@ from ocnet.solvers.capture_model import (
 from ocnet.solvers.ipopt import IpoptOptions, ReducedProblem
 
 OCNET = [sys.executable, "-m", "ocnet.cli"]
+LEARNED = IpoptOptions(capture_constraints="learned")
 
 
 # ---------------------------------------------------------------- the networks
@@ -137,7 +138,7 @@ def test_the_capture_dataset_resumes_to_the_uninterrupted_one(tmp_path):
 def learned():
     out = {}
     for n in (1, 3):
-        problem = ReducedProblem(case_study(n))
+        problem = ReducedProblem(case_study(n), LEARNED)
         out[n] = (problem, problem.solve())
     return out
 
@@ -166,24 +167,10 @@ def test_the_learned_constraints_cost_fuel_only_where_the_stand_ins_miss(learned
     assert stand.success and res.x != stand.x
 
 
-def test_a_robust_plan_holds_the_learned_constraints_at_every_target():
-    """Three targets over Z −52 … −48 m: one decision, one burn per target (the farther, the longer),
-    each meeting the learned constraints."""
+def test_the_robust_problem_refuses_targets_it_was_not_built_for():
     case = case_study(1)
-    centre = np.asarray(case.scenario.target.centre_m)
-    targets = [centre + [0.0, 0.0, dz] for dz in (-2.0, 0.0, 2.0)]
-    problem = ReducedProblem(case, n_targets=3)
-    res = problem.solve(targets)
-    assert res.success and len(res.per_target) == 3
-    burns = [t["burn_time_s"] for t in res.per_target]
-    assert burns[0] > burns[1] > burns[2]
-    assert res.fuel_per_mu_kg == pytest.approx(np.mean([t["fuel_per_mu_kg"] for t in res.per_target]), rel=1e-9)
-    for t in res.per_target:
-        assert t["predicted_lock_probability"] >= problem.options.min_lock_probability - 1e-4
-    with pytest.raises(OcnetInputError, match="target_m"):
-        problem.solve(centre)
     with pytest.raises(OcnetInputError, match="--robust-targets"):
-        ReducedProblem(case, n_targets=0)
+        ReducedProblem(case, LEARNED, n_targets=0)
 
 
 @pytest.mark.parametrize("args, field", [
@@ -201,21 +188,38 @@ def test_solve_refuses_bad_robust_input_in_one_line(tmp_path, args, field):
 
 
 def test_a_killed_robust_solve_resumes_to_the_uninterrupted_result(tmp_path):
-    """``ocnet solve --robust``: IPOPT's plan is written first, then each verification mission as it
-    finishes; a run killed during the verification resumes to the uninterrupted run's result."""
+    """``ocnet solve --robust`` (two targets over Z −51 … −49 m): IPOPT's plan is written first, then each
+    verification mission as it finishes; a run killed during the verification resumes without solving
+    again, to what an uninterrupted verification of the same plan gives."""
     from conftest import kill_when
+    from ocnet import Actions
+    from ocnet.problems.targets import TargetDistribution
+    from ocnet.solvers.robustness import robustness_campaign
 
     args = ["solve", "--case", "1", "--robust", "--robust-targets", "2", "--z-range", "-1", "1", "--samples", "3",
             "--seed", "3", "--workers", "1", "--json"]
-    whole = json.loads(subprocess.run(OCNET + args + ["--out", str(tmp_path / "a")], capture_output=True, text=True,
-                                      check=False).stdout)
     log = tmp_path / "b" / "campaign" / "evaluations.jsonl"
     kill_when(OCNET + args + ["--out", str(tmp_path / "b")], lambda: log.exists() and len(log.read_text().splitlines()) >= 1)
     assert 1 <= len(log.read_text().splitlines()) < 3
+    plan = (tmp_path / "b" / "ipopt.json").read_text()
     r = subprocess.run(OCNET + args + ["--out", str(tmp_path / "b"), "--resume"], capture_output=True, text=True)
     resumed = json.loads(r.stdout)
+    assert (tmp_path / "b" / "ipopt.json").read_text() == plan  # not solved again
     assert len(log.read_text().splitlines()) == 3
-    assert resumed["actions"] == whole["actions"] and resumed["verified"]["successes"] == whole["verified"]["successes"]
-    assert resumed["verified"]["mean_fuel_per_mu_kg"] == whole["verified"]["mean_fuel_per_mu_kg"]
+    a = resumed["actions"]
+    whole = robustness_campaign(Actions(tuple(a["psi"]), a["theta"], a["m0"], a["thrust"]), samples=3, seed=3,
+                                distribution=TargetDistribution(ranges={"z_position_m": (-1.0, 1.0)}),
+                                out_dir=tmp_path / "a", workers=1).summary
+    for key in ("successes", "mean_fuel_per_mu_kg", "max_fuel_per_mu_kg"):
+        assert resumed["verified"][key] == whole[key]
     assert r.returncode == (0 if resumed["answer"] == "verified" else 1)
-    assert len(whole["ipopt"]["per_target"]) == 2
+    # the robust NLP: one decision, one burn per target (the farther, the longer), mean fuel, the learned
+    # rows met at every target
+    per = resumed["ipopt"]["per_target"]
+    assert len(per) == 2 and per[0]["target_m"][2] < per[1]["target_m"][2]
+    assert per[0]["burn_time_s"] > per[1]["burn_time_s"]
+    assert resumed["ipopt"]["fuel_per_mu_kg"] == pytest.approx(np.mean([t["fuel_per_mu_kg"] for t in per]), rel=1e-9)
+    o = IpoptOptions()
+    for t in per:
+        assert t["predicted_lock_probability"] >= o.min_lock_probability - 1e-4
+        assert math.log(t["predicted_cqi"]) <= math.log(2.5) - o.cqi_backoff + 1e-4

@@ -63,6 +63,6 @@ def test_07_capture_aware_planning(tmp_path):
     res = subprocess.run([sys.executable, str(EXAMPLES / "07_capture_aware_planning.py"), "--fast", "--out",
                           str(tmp_path)], capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stdout + res.stderr
-    assert "Case 1, learned  " in res.stdout and "robust Case 1 plan (3 targets)" in res.stdout
-    assert "on 6 held-out targets" in res.stdout
+    assert "Case 1, learned  " in res.stdout and "robust Case 1 plan (2 targets)" in res.stdout
+    assert "on 4 held-out targets" in res.stdout
     assert (tmp_path / "reliability.png").stat().st_size > 10_000

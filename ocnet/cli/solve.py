@@ -16,8 +16,8 @@ def add_parser(sub) -> None:
         description=(
             "Minimise the fuel per MU of case study 1, 2 or 3 subject to settled CQI <= 2.5, N_L >= 8 and "
             "final MU mass >= 2.0 kg. Methods: pipeline (default) solves the case with IPOPT on the CasADi "
-            "reduced-order model (the settled CQI and N_L as learned constraints over its closing state) in a "
-            "second or two, flies that answer on the full model, then runs constrained Bayesian optimisation on the "
+            "reduced-order model (the settled CQI and N_L stood in for by geometric constraints, or learned "
+            "ones with --capture-constraints learned) in a few seconds, flies that answer on the full model, then runs constrained Bayesian optimisation on the "
             "full model warm-started with seed points around it — only a short local refinement when IPOPT's "
             "answer already captures — and re-flies the best point; ipopt stops after IPOPT and the full-model "
             "flight of its answer; bo is Bayesian optimisation alone (cold start, the paper's method). --robust "
@@ -47,10 +47,11 @@ def add_parser(sub) -> None:
                          "psi1 35..55, psi2 70..90, psi3 -90..-70, psi4 -55..-35, theta 35..55 deg), paper-literal "
                          "(the same numbers read literally in ocnet's frame; nothing in it captures) or default "
                          "(ocnet's wider box, containing the others' captures); see ocnet/problems/cases.py")
-    so.add_argument("--capture-constraints", choices=("learned", "stand-ins"), default="learned",
-                    help="how IPOPT sees the settled CQI and N_L, which the reduced model cannot compute: learned "
-                         "(models of the full model's outcome over the reduced model's closing state, shipped in "
-                         "problems/models/capture_model.json; default) or stand-ins (hand-set geometric bounds)")
+    so.add_argument("--capture-constraints", choices=("stand-ins", "learned"), default=None,
+                    help="how IPOPT sees the settled CQI and N_L, which the reduced model cannot compute: stand-ins "
+                         "(hand-set geometric bounds; the default) or learned (models of the full model's outcome "
+                         "over the reduced model's closing state, shipped in problems/models/capture_model.json; "
+                         "the default and the only choice with --robust)")
     so.add_argument("--robust", action="store_true",
                     help="one fixed plan for a range of target Z positions: IPOPT flies the decision against "
                          "--robust-targets targets spread over --z-range, each with the learned constraints, then "
@@ -82,7 +83,8 @@ def run(args: argparse.Namespace) -> int:
     if args.robust and args.method == "bo":
         raise OcnetInputError("--robust", "a robust plan is solved by IPOPT on the reduced model; not with --method bo")
     options = default_options(args.method)
-    options = replace(options, ipopt=replace(options.ipopt, capture_constraints=args.capture_constraints))
+    constraints = args.capture_constraints or ("learned" if args.robust else "stand-ins")
+    options = replace(options, ipopt=replace(options.ipopt, capture_constraints=constraints))
     if args.robust:
         return _run_robust(args, case, options)
     bo = replace(options.bo, seed=args.seed, workers=args.workers,
@@ -143,10 +145,10 @@ def _run_robust(args: argparse.Namespace, case, options) -> int:
 
     from ocnet.solvers.pipeline import RobustOptions, run_robust
 
-    if args.capture_constraints != "learned":
+    if args.capture_constraints == "stand-ins":
         from ocnet.errors import OcnetInputError
 
-        raise OcnetInputError("--robust", "a robust plan needs --capture-constraints learned")
+        raise OcnetInputError("--robust", "a robust plan is posed with the learned capture constraints, not the stand-ins")
     robust = RobustOptions(z_range_m=tuple(args.z_range), targets=args.robust_targets, samples=args.samples,
                            seed=args.seed)
     robust.check()
