@@ -15,9 +15,9 @@ from .scenario import Scenario
 
 @dataclass
 class Event:
-    """Something that happened at a time: ``ignition``, ``closing_distance``, ``closing_cap``,
-    ``burn_ended`` (by the controller), ``thrust_off``, ``assist_end`` (the controller's closing assist
-    ends), ``lock`` (with the pair index), ``end`` or ``diverged``."""
+    """Something that happened at a time: ``ignition``, ``closing_distance``, ``closest_approach`` (a
+    miss), ``closing_cap``, ``burn_ended`` (by the controller), ``thrust_off``, ``assist_end`` (the
+    controller's closing assist ends), ``lock`` (with the pair index), ``end`` or ``diverged``."""
 
     time_s: float
     kind: str
@@ -164,6 +164,7 @@ class Outcome:
         if self.closing_time_s is None:
             return "never started"
         how = {"closing_distance": "distance reached", "closing_cap": "miss cap",
+               "closest_approach": "missed: closest approach passed",
                "controller": "burn ended by the controller"}.get(self.burn_end or "", "started")
         return f"{how} at t = {self.closing_time_s:.2f} s"
 

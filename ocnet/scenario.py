@@ -116,6 +116,9 @@ class TargetParams:
     axis: tuple[float, float, float] = _p((0.0, 1.0, 0.0), -1.0, 1.0, "",
                                           doc="ocnet default: axis along +Y")
     angular_velocity_rad_s: tuple[float, float, float] = _p((0.0, 0.0, 0.0), -10.0, 10.0, "rad/s")
+    inertia_model: str = _choice("shell", ("shell", "solid"),
+                                 doc="ocnet default: a thin-walled shell (a rocket stage), I_axis = m r²; "
+                                     "'solid' is the solid cylinder, I_axis = m r²/2")
 
     @property
     def centre_m(self) -> tuple[float, float, float]:
@@ -150,6 +153,10 @@ class ThrusterParams:
     reference_propellant_rate_kg_s: float = _p(0.0121, 0.0, 10.0, "kg/s", lo_open=True)
     closing_cap_s: float = _p(30.0, 0.0, 1e3, "s", lo_open=True,
                               doc="ocnet default: closing starts this long after ignition on a miss")
+    closest_approach_margin_m: float = _p(
+        0.01, 0.0, 10.0, "m",
+        doc="ocnet default: a burn that misses also ends once the net's centre of mass has passed its "
+            "closest approach to the target's (risen this far above the minimum); 0 burns on to the cap")
 
     def propellant_rate_kg_s(self, thrust_n: float) -> float:
         """Propellant mass flow of one MU thrusting at ``thrust_n`` (proportional to the thrust)."""

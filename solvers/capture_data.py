@@ -106,27 +106,19 @@ def fly_records(run: RunDir, log: str, decisions: list[Actions], targets: list[d
                 ) -> list[dict[str, Any]]:
     """Fly decision i against target i for every i not yet in ``run``'s ``log``, appending each record as
     its mission finishes; all the records, in order."""
-    from ocnet.sim.batch import iter_simulate
-    from ocnet.sim.mission import ensure_compiled
+    from ocnet.sim.batch import fly_logged
 
-    n = len(decisions)
-    done = {int(r["index"]): r for r in run.records(log)}
-    todo = [i for i in range(n) if i not in done]
-    jobs = [(scenario_for(scenario, targets[i]), decisions[i]) for i in todo]
-    ensure_compiled()
-    if progress is not None:
-        progress(len(done), n)
-    for k, res in iter_simulate(jobs, workers=workers):
-        i = todo[k]
+    def record(i: int, res) -> dict[str, Any]:
         rec: dict[str, Any] = {"index": i, "actions": decisions[i].to_dict(), "params": targets[i]}
         if hasattr(res, "cqi_settled"):
             rec["outcome"] = {key: v for key, v in res.to_dict().items() if key in KEPT}
         else:
             rec["error"] = res.to_dict()
-        run.append(log, rec)
-        done[i] = rec
-        if progress is not None:
-            progress(len(done), n)
+        return rec
+
+    n = len(decisions)
+    done = fly_logged(run, log, range(n), lambda i: (scenario_for(scenario, targets[i]), decisions[i]), record,
+                      lambda r: int(r["index"]), workers=workers, progress=progress)
     return [done[i] for i in range(n)]
 
 

@@ -96,8 +96,7 @@ def robustness_campaign(
     With ``resume=True`` an existing run directory is continued: missions already in its log are not
     flown again (its settings must match, or the run is refused naming what differs).
     """
-    from ocnet.sim.batch import iter_simulate
-    from ocnet.sim.mission import ensure_compiled
+    from ocnet.sim.batch import fly_logged
 
     scenario = scenario or Scenario()
     distribution = distribution or TargetDistribution()
@@ -108,30 +107,25 @@ def robustness_campaign(
                 "scenario": scenario.to_dict()}
     run = RunDir.open(out_dir, COMMAND, settings, resume=resume, seed=seed, details={"workers": workers},
                       scenario=scenario)
-    done = {int(r["index"]): r for r in run.records(LOG_NAME)}
-    todo = [i for i in range(samples) if i not in done]
-    scenarios = {i: scenario_for(scenario, targets[i]) for i in todo}
-    jobs = [(scenarios[i], actions) for i in todo]
-    ensure_compiled()
-    t0 = time.perf_counter()
-    if progress is not None:
-        progress(len(done), samples)
-    for k, res in iter_simulate(jobs, workers=workers, scheduler=scheduler):
-        i = todo[k]
-        rec: dict[str, Any] = {"index": i, "params": targets[i], "z_offset_m": scenarios[i].target.z_offset_m}
+    resumed_from = len(run.records(LOG_NAME))
+
+    def record(i: int, res) -> dict[str, Any]:
+        sc = scenario_for(scenario, targets[i])
+        rec: dict[str, Any] = {"index": i, "params": targets[i], "z_offset_m": sc.target.z_offset_m}
         if hasattr(res, "cqi_settled"):
             rec["outcome"] = res.to_dict()
-            rec["reward"] = mission_reward(res, actions, scenarios[i])
+            rec["reward"] = mission_reward(res, actions, sc)
         else:
             rec["error"] = res.to_dict()
-        run.append(LOG_NAME, rec)
-        done[i] = rec
-        if progress is not None:
-            progress(len(done), samples)
+        return rec
+
+    t0 = time.perf_counter()
+    done = fly_logged(run, LOG_NAME, range(samples), lambda i: (scenario_for(scenario, targets[i]), actions), record,
+                      lambda r: int(r["index"]), workers=workers, scheduler=scheduler, progress=progress)
     records = [done[i] for i in range(samples)]
     summary = summarise(records)
     summary["campaign_wall_time_s"] = time.perf_counter() - t0
-    summary["resumed_from"] = samples - len(todo)
+    summary["resumed_from"] = resumed_from
     summary["actions"] = actions.to_dict()
     summary["seed"] = seed
     summary["targets"] = distribution.describe()

@@ -42,6 +42,18 @@ def miss(request):
     return flight("miss", request.param)
 
 
+def start(cmd: list[str]) -> subprocess.Popen:
+    """Start ``cmd`` in the background (e.g. the uninterrupted twin of a run a test kills, so the two
+    share the machine's two cores); :func:`finish` collects it."""
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def finish(proc: subprocess.Popen, timeout_s: float = 900.0) -> subprocess.CompletedProcess:
+    """Wait for a command :func:`start` began; its exit status and output as ``subprocess.run`` gives."""
+    out, err = proc.communicate(timeout=timeout_s)
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+
+
 def kill_when(cmd: list[str], ready, deadline_s: float = 400.0) -> None:
     """Start ``cmd`` and SIGKILL it as soon as ``ready()`` holds (or it ends, or the deadline passes)."""
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -71,10 +71,13 @@ def test_simulate_table_and_flags_reach_the_model():
     mine = simulate(default_scenario().with_changes(target={"z_offset_m": 2.0}),
                     Actions(psi_deg=(180, 180, 180, 180), theta_deg=120, m0_kg=2.4, thrust_n=7.5)).mission_dict()
     assert {k: data[k] for k in mine} == mine and data["z_offset_m"] == 2.0
-    assert data["fuel_per_mu_kg"] == pytest.approx(0.0121 * 7.5 / 8.9 * 30.0, rel=1e-9)  # the 30 s miss cap at 7.5 N
+    # thrusting away, the burn ends at the closest approach (within a second), its fuel at 7.5 N
+    assert data["burn_end"] == "closest_approach" and 0.0 < data["burn_time_s"] < 2.0
+    assert data["fuel_per_mu_kg"] == pytest.approx(0.0121 * 7.5 / 8.9 * data["burn_time_s"], rel=1e-9)
     table = run("simulate", *flags)
     assert table.returncode == 0, table.stderr
-    assert f"no (settled CQI {data['cqi_settled']:.2f} > 2.5" in table.stdout and "miss cap at t = 45.00 s" in table.stdout
+    assert f"no (settled CQI {data['cqi_settled']:.2f} > 2.5" in table.stdout
+    assert f"missed: closest approach passed at t = {15.0 + data['burn_time_s']:.2f} s" in table.stdout
 
 
 @pytest.mark.parametrize(

@@ -12,7 +12,7 @@ import control
 import numpy as np
 import pytest
 
-from conftest import kill_when
+from conftest import finish, kill_when, start
 from ocnet import Scenario, simulate
 from ocnet.errors import OcnetInputError
 from ocnet.problems import guidance_nominal_plan
@@ -157,7 +157,9 @@ def test_lqr_reproduces_the_nominal_plan_without_offsets_and_noise():
 def test_lqr_captures_an_offset_target_that_open_loop_misses():
     base = Scenario()
     p = nominal_params(base)
-    p.update(x_offset_m=4.0, y_offset_m=3.0)
+    # (+4, +3) m, the offset this test used before issue 15, now captures open loop too: the net closes
+    # at its closest approach instead of burning on past the target; (−4, +4) m still misses
+    p.update(x_offset_m=-4.0, y_offset_m=4.0)
     sc = scenario_for(base, p)
     plan = guidance_nominal_plan()
     miss = simulate(sc, plan)
@@ -173,11 +175,13 @@ def test_lqr_captures_an_offset_target_that_open_loop_misses():
 def test_closed_loop_campaign_resumes_after_a_kill_to_the_uninterrupted_result(tmp_path):
     args = ["evaluate", "--controller", "open-loop", "lqr", "--vary", "z,x,y", "--samples", "3", "--seed", "4",
             "--workers", "1", "--no-plot", "--json"]
-    whole = json.loads(subprocess.run(OCNET + args + ["--out", str(tmp_path / "a")], capture_output=True, text=True,
-                                      check=True).stdout)
+    uninterrupted = start(OCNET + args + ["--out", str(tmp_path / "a")])  # on the other core meanwhile
     log = tmp_path / "b" / "evaluations.jsonl"
     kill_when(OCNET + args + ["--out", str(tmp_path / "b")],
               lambda: log.exists() and len(log.read_text().splitlines()) >= 2)
+    done = finish(uninterrupted)
+    assert done.returncode == 0, done.stderr
+    whole = json.loads(done.stdout)
     n_before = len(log.read_text().splitlines())
     assert 1 <= n_before < 6
     resumed = json.loads(subprocess.run(OCNET + args + ["--out", str(tmp_path / "b"), "--resume"], capture_output=True,

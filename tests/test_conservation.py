@@ -101,3 +101,4 @@ def test_free_target_rotation_keeps_angular_momentum_and_energy(integrator):
     # the axis really turned: about 1 rad about body y in 5 s
     assert abs(np.linalg.norm(st.s.target_quat) - 1.0) < 1e-12
     assert st.s.target_quat[0] < np.cos(0.4)
+

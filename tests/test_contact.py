@@ -46,6 +46,8 @@ def _params(friction=0.3, omega=2000.0, zeta=0.5):
 
 def _ball(pos, vel, p, t_end, push=(0.0, 0.0, 0.0), dt=1e-5, mass=0.01):
     """One sphere (r = 5 cm) against a fixed, unrotated cylinder; returns the history."""
+    p = p.copy()
+    p[K.P_DT] = dt  # the friction cap m·|v_t|/dt reads the step
     x = np.array([pos], float)
     v = np.array([vel], float)
     m = np.array([mass])
@@ -168,3 +170,23 @@ def test_fast_contact_friction_decelerates_sliding_at_mu_g():
     t = (np.arange(len(vy)) + 1) * 1e-3
     slope = np.polyfit(t[50:], vy[50:], 1)[0]
     assert slope == pytest.approx(-mu * g, rel=0.03)
+
+
+@pytest.mark.parametrize("g", [10.0, 4000.0])
+def test_reference_friction_reaches_coulomb_without_chatter(g):
+    """At the reference's own step (0.1 ms) and an impact-sized normal load (4 000 m/s², six times the
+    2·v_slip/(μ·dt) ≈ 670 m/s² above which the uncapped viscous branch turns bang-bang), a sliding
+    block decelerates at μ·g within 2 % and comes to rest without its velocity ever reversing."""
+    mu, m, dt = 0.3, 0.01, 1e-4
+    p = _params(friction=mu)
+    start = (0.0, 0.0, -(R_CYL + 0.05 - g / 2000.0**2))
+    v0 = 1.0 if g > 100 else 0.5
+    t_stop = v0 / (mu * g)
+    hist, _ = _ball(start, (0.0, v0, 0.0), p, 2.0 * t_stop + 0.02, push=(0.0, 0.0, m * g), dt=dt, mass=m)
+    vy = np.array([h[1][1] for h in hist])
+    assert vy.min() >= 0.0, "the tangential velocity reversed (friction chatter)"
+    t = (np.arange(len(vy)) + 1) * dt
+    sliding = (vy > 0.2 * v0) & (vy < 0.8 * v0)
+    slope = np.polyfit(t[sliding], vy[sliding], 1)[0]
+    assert slope == pytest.approx(-mu * g, rel=0.02)
+    assert np.all(np.abs(vy[t > 1.5 * t_stop + 0.01]) < 1e-9), "the block must stay at rest once stopped"

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import kill_when
+from conftest import finish, kill_when, start
 from ocnet import Actions, Scenario, simulate
 from ocnet.files import read_jsonl
 from ocnet.metrics import mission_reward
@@ -60,11 +60,12 @@ def test_campaign_json_files_and_noise(tmp_path):
 
 def test_killed_campaign_resumes_without_repeating_or_losing(tmp_path):
     full = tmp_path / "full"
-    _run("--samples", "8", "--seed", "5", "--workers", "1", "--no-plot", "--out", str(full))
+    uninterrupted = start([*OCNET, "--samples", "8", "--seed", "5", "--workers", "1", "--no-plot", "--out", str(full)])
     part = tmp_path / "part"
     log = part / "evaluations.jsonl"
     kill_when([*OCNET, "--samples", "8", "--seed", "5", "--workers", "1", "--no-plot", "--out", str(part)],
               lambda: len(read_jsonl(log)) >= 3)
+    assert finish(uninterrupted).returncode == 0
     before = read_jsonl(log)
     assert 3 <= len(before) < 8, "the kill should land mid-campaign"
     res = _run("--samples", "8", "--seed", "5", "--workers", "1", "--no-plot", "--out", str(part), "--resume", "--json")

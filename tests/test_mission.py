@@ -92,9 +92,34 @@ def test_deliberate_miss_fails_with_large_cqi(miss):
     assert not miss.success and not miss.diverged
     assert not miss.closing_triggered
     assert miss.cqi_settled > 20.0
-    assert miss.burn_time_s == pytest.approx(30.0, abs=1e-6)
+    # aimed away, the net's centre of mass is nearest the target within a second of ignition: the burn
+    # ends there, not at the 30 s miss cap
+    assert miss.burn_end == "closest_approach" and 0.0 < miss.burn_time_s < 2.0
     assert miss.max_penetration_m == 0.0
     assert "settled CQI" in miss.failure
+
+
+def test_a_near_miss_burns_to_its_closest_approach_not_to_the_cap():
+    """The known-good angles against a target 4 m off in Y: the centre of mass passes 4.2 m from the
+    target's, outside the 2.5 m closing distance. The burn ends as the distance passes its minimum (the
+    minimum found on a recording of the same mission flown to the cap) and its fuel is that burn's, a
+    sixth of the cap's 0.363 kg: no fuel cliff just outside the closing distance."""
+    a = Actions(psi_deg=(60.0, 80.0, -80.0, -60.0), theta_deg=45.0)
+    sc = Scenario().with_changes(target={"position_m": (9.0, 4.0, -50.0)})
+    near = simulate(sc, a)
+    capped = simulate(sc.with_changes(thrusters={"closest_approach_margin_m": 0.0}), a, record=True,
+                      record_interval_s=0.05)
+    assert capped.burn_end == "closing_cap" and capped.burn_time_s == pytest.approx(30.0, abs=1e-6)
+    tr = capped.trajectory
+    burning = (tr.time_s > 15.0) & (tr.time_s <= 15.0 + capped.burn_time_s)
+    i = int(np.argmin(np.where(burning, tr.com_distance_m, np.inf)))
+    assert tr.com_distance_m[i] > sc.thrusters.closing_distance_m
+    assert near.burn_end == "closest_approach" and not near.closing_triggered
+    assert near.burn_time_s == pytest.approx(tr.time_s[i] - 15.0, abs=0.1)
+    # ended just past the minimum: the distance then is the minimum plus about the 1 cm margin
+    assert np.linalg.norm(near.com_offset_at_closing_m) == pytest.approx(tr.com_distance_m[i], abs=0.03)
+    assert near.fuel_per_mu_kg == pytest.approx(0.0121 * near.burn_time_s, rel=1e-9)
+    assert near.fuel_per_mu_kg < capped.fuel_per_mu_kg / 5
 
 
 def test_divergence_is_reported_never_a_capture():
@@ -190,3 +215,21 @@ def test_a_capture_that_burns_below_the_dry_mass_fails_for_that_alone_and_is_sco
     assert not out.success and out.failure == f"final MU mass {out.final_mu_mass_kg:.3f} kg < dry mass 2 kg"
     expected = 2.03 - 1.2 * 0.0121 * out.burn_time_s - np.log((out.final_mu_mass_kg - 2.0) ** 2 + 1.0)
     assert mission_reward(out, a, sc) == pytest.approx(expected, rel=1e-12)  # no +10, no other penalty
+
+
+@pytest.mark.parametrize("model", ["shell", "solid"])
+def test_target_inertia_is_that_of_its_mass_distribution(model):
+    """The principal moments against a Monte Carlo integral over the mass itself: points on the curved
+    wall (a rocket stage's skin, the default) or through the volume (``inertia_model = "solid"``)."""
+    from ocnet.model.system import target_inertia
+
+    m, r, length = 9000.0, 1.95, 11.0
+    rng = np.random.default_rng(0)
+    n = 400_000
+    phi = rng.uniform(0.0, 2 * np.pi, n)
+    rho = np.full(n, r) if model == "shell" else r * np.sqrt(rng.uniform(0.0, 1.0, n))
+    x, z, y = rho * np.cos(phi), rho * np.sin(phi), rng.uniform(-length / 2, length / 2, n)
+    sampled = m * np.array([np.mean(y**2 + z**2), np.mean(x**2 + z**2), np.mean(x**2 + y**2)])
+    np.testing.assert_allclose(target_inertia(m, r, length, model), sampled, rtol=0.01)
+    built = build_model(Scenario().with_changes(target={"inertia_model": model}), m0_kg=2.5, thrust_n=8.9)
+    np.testing.assert_allclose(built.target_inertia, target_inertia(m, r, length, model))

@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import kill_when
+from conftest import finish, kill_when, start
 from ocnet.errors import OcnetInputError
 from ocnet.files import read_jsonl
 from ocnet.metrics import paper_reward
@@ -103,7 +103,7 @@ def test_expert_record_is_what_the_environment_scores(env, tmp_path):
 
 
 def _train_cmd(out, *extra):
-    return [sys.executable, "-m", "ocnet.cli", "train", "--budget", "44", "--expert-samples", "4", "--workers", "1",
+    return [sys.executable, "-m", "ocnet.cli", "train", "--budget", "28", "--expert-samples", "4", "--workers", "1",
             "--n-steps", "8", "--out", str(out), "--json", *extra]
 
 
@@ -113,16 +113,17 @@ def trained(tmp_path_factory):
     phase and again in its PPO phase, each time resumed."""
     base = tmp_path_factory.mktemp("train")
     full = base / "full"
-    res = subprocess.run(_train_cmd(full), capture_output=True, text=True, timeout=900)
-    assert res.returncode == 0, res.stderr
+    uninterrupted = start(_train_cmd(full))  # on the other core while this one is killed and resumed
     out = base / "run"
     log = out / "episodes.jsonl"
     kill_when(_train_cmd(out), lambda: len(read_jsonl(out / "expert.jsonl")) >= 2)
     expert_kept = len(read_jsonl(out / "expert.jsonl"))
-    kill_when(_train_cmd(out, "--resume"), lambda: sum(r["phase"] == "ppo" for r in read_jsonl(log)) >= 12)
+    kill_when(_train_cmd(out, "--resume"), lambda: sum(r["phase"] == "ppo" for r in read_jsonl(log)) >= 10)
     killed_at = sum(r["phase"] == "ppo" for r in read_jsonl(log))
     res = subprocess.run(_train_cmd(out, "--resume"), capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr
+    whole = finish(uninterrupted)
+    assert whole.returncode == 0, whole.stderr
     return json.loads(res.stdout), out, (expert_kept, killed_at), full
 
 
@@ -131,12 +132,12 @@ def test_killed_training_resumes_to_the_uninterrupted_policy(trained):
 
     result, out, (expert_kept, killed_at), full = trained
     assert 2 <= expert_kept < 4, "the first kill lands in the expert phase"
-    assert 12 <= killed_at < result["ppo_episodes"], "the second kill lands in the PPO phase"
+    assert 10 <= killed_at < result["ppo_episodes"], "the second kill lands in the PPO phase"
     eps = read_jsonl(out / "episodes.jsonl")
     ppo = [e["episode"] for e in eps if e["phase"] == "ppo"]
     assert ppo == list(range(1, result["ppo_episodes"] + 1))  # none lost, none twice
     assert sum(e["phase"] == "expert" for e in eps) == 4 and len(read_jsonl(out / "expert.jsonl")) == 4
-    assert result["full_model_episodes"] == result["expert_flights"] + result["ppo_episodes"] <= 44
+    assert result["full_model_episodes"] == result["expert_flights"] + result["ppo_episodes"] <= 28
     # the same run: every episode (target, action, reward) and the final policy, to the bit
     assert eps == read_jsonl(full / "episodes.jsonl")
     a = PPO.load(out / "policy.zip", device="cpu").policy.state_dict()

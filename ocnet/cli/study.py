@@ -1,5 +1,7 @@
 """``ocnet study``: the closed-loop studies — ``tumbling`` (success over tumbling axis × rate) and
-``sensing`` (success against the sensing noise level) for open loop, PID and LQR."""
+``sensing`` (success against the sensing noise level) for open loop, PID and LQR — and ``sensitivity``
+(Sobol' indices of the capture with respect to the paper-silent defaults and the mission's
+uncertainties)."""
 
 from __future__ import annotations
 
@@ -9,6 +11,7 @@ import json
 from . import common
 
 AXES = ("x", "y", "z", "xz", "xy", "yz")  # ocnet.solvers.closed_loop.AXES, kept import-free here
+AROUND = ("known-good", "case1-optimum")
 
 
 def add_parser(sub) -> None:
@@ -41,6 +44,30 @@ def add_parser(sub) -> None:
                     help="the target parameters drawn (default z,x,y,spin_x,spin_z: the paper's whole table)")
     _shared(se, samples=20)
     se.set_defaults(func=_sensing)
+    sn = kinds.add_parser(
+        "sensitivity", help="Sobol' indices of CQI, N_L and capture over the paper-silent defaults and uncertainties",
+        description="Vary the defaults the paper leaves open (closing force, contact frequency and damping, friction, "
+                    "node radius, knot mass, tether damping) and the mission's uncertainties (ejection speed and "
+                    "angle, target Z and Y offset and spin about X, MU thrust error) uniformly over their ranges "
+                    "(--list-factors) around one decision, fly Saltelli's design (N x (D + 2) full-model missions for "
+                    "D factors, resumable) and estimate first-order and total Sobol' indices with 95 %% bootstrap "
+                    "intervals (SALib) of log10 CQI, N_L and the capture indicator. Writes summary.json and "
+                    "sensitivity.png.")
+    sn.add_argument("--around", choices=AROUND, default="known-good",
+                    help="the decision the study is centred on: known-good (the shipped capture) or case1-optimum "
+                         "(ocnet's fuel-optimal Case 1 answer, problems/scenarios/case1_optimum.toml; default "
+                         "known-good)")
+    sn.add_argument("--base-samples", type=int, default=256, metavar="N",
+                    help="Saltelli's base sample count, a power of two in [8, 65536] (default 256: 3840 missions "
+                         "for the 13 factors)")
+    sn.add_argument("--factors", nargs="+", metavar="NAME", default=None,
+                    help="vary only these factors (two or more; default all, see --list-factors)")
+    sn.add_argument("--list-factors", action="store_true", help="print the factors and their ranges and exit")
+    sn.add_argument("--seed", type=common.seed, default=0, metavar="S", help="seed of the design (default 0)")
+    common.add_scenario_flags(sn, z_offset=False)
+    common.add_run_flags(sn, "runs/study-sensitivity-<UTC time>", "the study")
+    sn.add_argument("--no-plot", action="store_true", help="skip the figure")
+    sn.set_defaults(func=_sensitivity)
 
 
 def _shared(p: argparse.ArgumentParser, samples: int) -> None:
@@ -111,5 +138,42 @@ def _sensing(args: argparse.Namespace) -> int:
     print("  " + f"{'':10}" + " ".join(f"{k:>6g}" for k in res["scales"]))
     for name, rates in res["curve"].items():
         print(f"  {name:10}" + " ".join(f"{100 * v:>6.0f}" for v in rates))
+    print(f"  run directory {res['run_dir']}")
+    return common.EXIT_OK
+
+
+def _sensitivity(args: argparse.Namespace) -> int:
+    from ocnet.problems import case1_optimum_actions, known_good_actions
+    from ocnet.solvers.sensitivity import check_base_samples, factor_named, sensitivity_study
+
+    factors = factor_named(args.factors)
+    if args.list_factors:
+        for f in factors:
+            print(f"  {f.name:18} [{f.low:g}, {f.high:g}] {f.unit:6} {f.doc}")
+        return common.EXIT_OK
+    check_base_samples(args.base_samples)
+    scenario = common.resolve_scenario(args)
+    around = known_good_actions() if args.around == "known-good" else case1_optimum_actions()
+    out_dir = common.default_out("study-sensitivity-", args)
+    bar, progress = common.progress_bar(args, args.base_samples * (len(factors) + 2), "sensitivity study", "mission")
+    res = sensitivity_study(around, base_samples=args.base_samples, seed=args.seed, factors=factors,
+                            scenario=scenario, out_dir=out_dir, resume=args.resume, workers=args.workers,
+                            progress=progress)
+    if bar is not None:
+        bar.close()
+    if not args.no_plot:
+        from ocnet.viz.sensitivity import sensitivity_figure
+
+        sensitivity_figure(res, res["run_dir"])
+    if args.json:
+        print(json.dumps(res))
+        return common.EXIT_OK
+    print(f"ocnet study sensitivity around {args.around}: {res['missions']} missions (N = {args.base_samples}), "
+          f"seed {args.seed}; capture rate over the design {100 * res['capture_rate']:.0f} %")
+    for output, ix in res["indices"].items():
+        print(f"  {output}: total (first-order) index, ± 95 % half-width")
+        for name in ix.get("ranking", [])[:6]:
+            print(f"    {name:18} {ix['ST'][name]:6.3f} ± {ix['ST_conf'][name]:.3f}  "
+                  f"({ix['S1'][name]:6.3f} ± {ix['S1_conf'][name]:.3f})")
     print(f"  run directory {res['run_dir']}")
     return common.EXIT_OK

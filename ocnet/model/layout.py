@@ -36,7 +36,8 @@ P_CLOSING_DIST = 22
 P_MAX_SPEED = 23
 P_TARGET_BOUND = 24  # bounding-sphere radius of the target for the broad phase (m)
 P_MAX_RADIUS = 25  # largest contact radius of any body
-P_SIZE = 26
+P_CLOSEST_MARGIN = 26  # a burn also ends once the com-target distance exceeds its minimum by this (m); 0: off
+P_SIZE = 27
 
 # ---------------------------------------------------------------- mutable scalars, st[S_*]
 S_STEP = 0  # integer step count since t = 0 (stored as float)
@@ -44,12 +45,14 @@ S_PAYOUT = 1  # paid-out tether rest length (m)
 S_BURN = 2  # time the thrusters have been on (s)
 S_MAX_PEN = 3  # deepest contact penetration so far (m)
 S_MU_BURN = 4  # S_MU_BURN + k: MU k's full-thrust-equivalent burn time, ∫|f_k|/F dt (s)
-S_SIZE = 8
+S_MIN_DIST = 8  # the burn's closest com-target distance so far (m)
+S_SIZE = 9
 
 # ---------------------------------------------------------------- kernel return codes
 RUNNING = 0
 CLOSING_DISTANCE_REACHED = 1
 DIVERGED = 2
+CLOSEST_APPROACH_PASSED = 3
 
 DIVERGENCE_CHECK_EVERY = 50
 """Steps between two divergence checks, counted from t = 0 (so chunking never moves a check)."""

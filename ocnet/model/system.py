@@ -9,7 +9,9 @@ This is where every modelling choice that turns SPEC §1 into numbers lives:
 * **Main tether**: a single tension-only Kelvin–Voigt element from the centre node to the winch on the
   chaser's −Z face. While the winch spools freely its rest length follows the distance (no tension);
   when it locks the rest length is frozen and ``k = E·A/max(L, 1 m)`` (the floor keeps a
-  very short locked tether inside the explicit step's stability limit). Its mass (0.87 kg at the nominal 49 m)
+  very short locked tether inside the explicit step's stability limit) and ``c = 2ζ·sqrt(k·m_red)`` with
+  ``m_red`` pairing the chaser with the whole flying net (nodes and MUs), the mass the tether moves when
+  the winch locks — not with the 10 g centre node it is tied to. Its mass (0.87 kg at the nominal 49 m)
   stays with the chaser, on the drum: the paid-out tether is treated as massless in flight. Lumping it
   on the centre node instead (tried first) turned that node into a 0.4 kg "tent pole" trailing metres
   behind the rest of the net, which no real, distributed tether does.
@@ -17,8 +19,10 @@ This is where every modelling choice that turns SPEC §1 into numbers lives:
   only pulled by the tether). The tether's torque about the chaser's centre is therefore dropped, so
   once the locked tether is taut the system's linear momentum is conserved but its angular momentum
   is not exactly (tests check both where they hold).
-* **Target**: a rigid capped cylinder, principal inertia ``I_axis = m r²/2``,
-  ``I_perp = m(3r² + L²)/12``, oriented so its body y axis lies along ``target.axis``.
+* **Target**: a rigid capped cylinder oriented so its body y axis lies along ``target.axis``, with the
+  principal inertia of a thin-walled shell by default (``I_axis = m r²``, ``I_perp = m(r²/2 + L²/12)``:
+  a rocket stage's mass is in its skin, tanks and engine aside) or of a solid cylinder
+  (``target.inertia_model = "solid"``: ``m r²/2``, ``m(3r² + L²)/12``).
 """
 
 from __future__ import annotations
@@ -92,6 +96,19 @@ def _thread_mass(radius_m: float, density: float, length_m: float) -> float:
     return density * math.pi * radius_m**2 * length_m
 
 
+def target_inertia(mass_kg: float, radius_m: float, length_m: float, model: str) -> np.ndarray:
+    """Principal moments (kg m², body x, y = axis, z) of a cylinder of mass ``mass_kg``: a thin-walled
+    open shell (``"shell"``: I_axis = m r², I_⊥ = m (r²/2 + L²/12), the mass of a rocket stage sits in
+    its skin) or a solid one (``"solid"``: m r²/2 and m (3r² + L²)/12)."""
+    if model == "shell":
+        axial, transverse = mass_kg * radius_m**2, mass_kg * (radius_m**2 / 2.0 + length_m**2 / 12.0)
+    elif model == "solid":
+        axial, transverse = 0.5 * mass_kg * radius_m**2, mass_kg * (3 * radius_m**2 + length_m**2) / 12.0
+    else:
+        raise OcnetInputError("target.inertia_model", f"{model!r} is not allowed; allowed: shell, solid")
+    return np.array([transverse, axial, transverse])
+
+
 def build_model(scenario: Scenario, *, m0_kg: float, thrust_n: float) -> SystemModel:
     """Build the lumped-mass system of ``scenario`` with MUs of initial mass ``m0_kg`` whose thrust
     magnitude is at most ``thrust_n`` (N); the thrust itself is a control input of the kernels."""
@@ -156,13 +173,7 @@ def build_model(scenario: Scenario, *, m0_kg: float, thrust_n: float) -> SystemM
     ring[ring < 0] = n_net + (-ring[ring < 0] - 1)
 
     r_t = 0.5 * tgt.diameter_m
-    inertia = np.array(
-        [
-            tgt.mass_kg * (3 * r_t**2 + tgt.length_m**2) / 12.0,
-            0.5 * tgt.mass_kg * r_t**2,
-            tgt.mass_kg * (3 * r_t**2 + tgt.length_m**2) / 12.0,
-        ]
-    )
+    inertia = target_inertia(tgt.mass_kg, r_t, tgt.length_m, tgt.inertia_model)
     q0 = quat_from_y_to(tgt.axis)
     w_world = np.asarray(tgt.angular_velocity_rad_s, float)
     w_body = quat_matrix(q0).T @ w_world
@@ -194,9 +205,11 @@ def build_model(scenario: Scenario, *, m0_kg: float, thrust_n: float) -> SystemM
     p[K.P_MAX_SPEED] = scenario.mission.max_speed_m_s
     p[K.P_TARGET_BOUND] = math.hypot(r_t, 0.5 * tgt.length_m)
     p[K.P_MAX_RADIUS] = float(radius.max())
+    p[K.P_CLOSEST_MARGIN] = scenario.thrusters.closest_approach_margin_m
 
     scalars = np.zeros(K.S_SIZE)
     scalars[K.S_PAYOUT] = float(np.linalg.norm(pos[topo.centre] - np.array([0.0, 0.0, winch_z])))
+    scalars[K.S_MIN_DIST] = math.inf
     initial = SystemState(
         pos=pos,
         vel=vel,

@@ -22,7 +22,7 @@ import os
 import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
-from typing import Callable, Iterable, Iterator, Sequence
+from typing import Callable, Hashable, Iterable, Iterator, Sequence
 
 from ..actions import Actions
 from ..outcome import Outcome
@@ -149,3 +149,41 @@ def simulate_many(
         if on_result is not None:
             on_result(i, res)
     return results  # type: ignore[return-value]
+
+
+def fly_logged(
+    run,
+    log: str,
+    keys: Sequence[Hashable],
+    job: Callable[[Hashable], tuple],
+    record: Callable[[Hashable, Outcome | MissionError], dict],
+    key_of: Callable[[dict], Hashable],
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[Hashable, dict]:
+    """Fly every member of ``keys`` not yet in ``run``'s (an :class:`~ocnet.runs.RunDir`) log ``log``,
+    appending each record as its mission finishes, so a killed run resumes with nothing lost or doubled.
+
+    ``job(key)`` builds the member's ``(scenario, plan[, controller, sensor])`` (only for those still to
+    fly), ``record(key, result)`` its log record, ``key_of(record)`` reads the key back from the log.
+    Returns every record by key; ``progress(done, total)`` is called as they land."""
+    from .mission import ensure_compiled
+
+    done = {key_of(r): r for r in run.records(log)}
+    todo = [k for k in keys if k not in done]
+    if progress is not None:
+        progress(len(keys) - len(todo), len(keys))
+    if not todo:
+        return done
+    ensure_compiled()
+    finished = len(keys) - len(todo)
+    for i, res in iter_simulate([job(k) for k in todo], workers=workers, scheduler=scheduler):
+        rec = record(todo[i], res)
+        run.append(log, rec)
+        done[todo[i]] = rec
+        finished += 1
+        if progress is not None:
+            progress(finished, len(keys))
+    return done

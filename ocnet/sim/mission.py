@@ -5,7 +5,9 @@ Phases (SPEC §1):
 
 1. **deploy** ``0 <= t < ignition_time_s``: MUs ejected, net opens, tether spools freely.
 2. **burn** from ignition until the net's centre of mass comes within ``closing_distance_m`` of the
-   target's, the miss cap ``closing_cap_s`` after ignition, or the controller ends it. At ignition the
+   target's (the paper's rule), or — on a miss — it has passed its closest approach to the target's
+   (``closest_approach_margin_m`` above the minimum), or the miss cap ``closing_cap_s`` after ignition,
+   or the controller ends it. At ignition the
    :class:`~ocnet.controller.Controller` is reset with the scenario and the plan; it is then called
    with the :class:`~ocnet.sensing.Sensor`'s observation every control period, and its command (each
    MU's thrust vector) is held until the next call. MU mass falls as each MU burns.
@@ -319,6 +321,7 @@ class _Mission:
         self.sensor.reset(self.scenario)
         period = self.control_steps()
         end = ignition_step + self.cap_steps
+        runner.s.scalars[L.S_MIN_DIST] = math.inf
         status, burn_end = L.RUNNING, None
         while True:
             cmd = self.decide(ignition_step)
@@ -332,6 +335,9 @@ class _Mission:
                 break
             if status == L.CLOSING_DISTANCE_REACHED:
                 burn_end = "closing_distance"
+                break
+            if status == L.CLOSEST_APPROACH_PASSED:
+                burn_end = "closest_approach"
                 break
             if runner.step >= end:
                 burn_end = "closing_cap"

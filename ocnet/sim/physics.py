@@ -18,9 +18,11 @@ import math
 from numba import njit
 
 from ..model.layout import (
+    CLOSEST_APPROACH_PASSED,
     CLOSING_DISTANCE_REACHED,
     DIVERGED,
     DIVERGENCE_CHECK_EVERY,
+    P_CLOSEST_MARGIN,
     P_CLOSING_DIST,
     P_LOCK_DIST,
     P_LOCK_EA,
@@ -33,6 +35,7 @@ from ..model.layout import (
     P_THRUST,
     RUNNING,
     S_BURN,
+    S_MIN_DIST,
     S_MU_BURN,
     S_PAYOUT,
     S_STEP,
@@ -187,11 +190,19 @@ def tether_gap(pos, centre, chaser, winch_z):
 
 
 @njit(cache=True, inline="always")
-def locked_tether_law(s, mass, centre, chaser, p):
+def locked_tether_law(s, mass, n_flying, chaser, p):
     """``(k, c)`` of the locked tether of rest length ``s``: ``k = EA/max(s, 1 m)`` (below 1 m the real
-    stiffness would outrun the explicit step; a real mission locks at ~38 m) and ``c = 2ζ√(k·m_red)``."""
+    stiffness would outrun the explicit step; a real mission locks at ~38 m) and ``c = 2ζ√(k·m_red)``.
+
+    ``m_red`` pairs the chaser with the mass the tether actually moves — the whole flying net, its
+    nodes and MUs (the first ``n_flying`` bodies) — not with the centre node it is tied to: the mode
+    that matters is the ~15 kg net snapping on the tether when the winch locks, and a damping sized for
+    the 10 g centre node gave that mode a damping ratio of ≈ 0.003 instead of the tether's ζ."""
     k = p[P_TETHER_EA] / max(s, 1.0)
-    mred = mass[centre] * mass[chaser] / (mass[centre] + mass[chaser])
+    m_fly = 0.0
+    for i in range(n_flying):
+        m_fly += mass[i]
+    mred = m_fly * mass[chaser] / (m_fly + mass[chaser])
     return k, 2.0 * p[P_TETHER_ZETA] * math.sqrt(k * mred)
 
 
@@ -277,9 +288,17 @@ def net_com_distance(pos, mass, n_bodies, tx) -> float:
 @njit(cache=True, inline="always")
 def step_status(st, step, vel, vmax2, burning, stop_at_closing_distance, pos, mass, n_mu_end, tx, p) -> int:
     """What ends a kernel call after step ``step``: divergence (checked every 50 steps from t = 0), the
-    closing distance reached during a burn (when asked to stop there), or nothing (``RUNNING``)."""
+    closing distance reached during a burn (when asked to stop there), the closest approach passed
+    (the distance risen ``P_CLOSEST_MARGIN`` above the burn's minimum ``st[S_MIN_DIST]``, when that
+    margin is positive), or nothing (``RUNNING``)."""
     if divergence_due(st, step) and too_fast(vel, vmax2):
         return DIVERGED
-    if burning and stop_at_closing_distance and net_com_distance(pos, mass, n_mu_end, tx) <= p[P_CLOSING_DIST]:
-        return CLOSING_DISTANCE_REACHED
+    if burning and stop_at_closing_distance:
+        d = net_com_distance(pos, mass, n_mu_end, tx)
+        if d <= p[P_CLOSING_DIST]:
+            return CLOSING_DISTANCE_REACHED
+        if d < st[S_MIN_DIST]:
+            st[S_MIN_DIST] = d
+        elif p[P_CLOSEST_MARGIN] > 0.0 and d > st[S_MIN_DIST] + p[P_CLOSEST_MARGIN]:
+            return CLOSEST_APPROACH_PASSED
     return RUNNING

@@ -114,6 +114,7 @@ def contact_forces(pos, vel, mass, radius, force, tx, tv, R, w_world, p, t_force
     zeta = p[P_CONTACT_ZETA]
     mu = p[P_MU_FRICTION]
     vslip = p[P_SLIP_SPEED]
+    dt = p[P_DT]
     bound = p[P_TARGET_BOUND] + p[P_MAX_RADIUS]
     bound2 = bound * bound
     deepest = 0.0
@@ -143,7 +144,10 @@ def contact_forces(pos, vel, mass, radius, force, tx, tv, R, w_world, p, t_force
         tvz = vz - vn * wz
         s = math.sqrt(tvx * tvx + tvy * tvy + tvz * tvz)
         if s > 1e-12 and mu > 0.0:
-            ft = mu * fn * min(1.0, s / vslip)
+            # Coulomb, scaled down linearly below the slip speed, and never more than stops the slip in
+            # this step (m·s/dt): without that cap the viscous branch turns bang-bang once the normal
+            # acceleration exceeds 2·v_slip/(μ·dt) (≈ 670 m/s² at 0.1 ms; impacts reach ~4 000 m/s²)
+            ft = min(mu * fn * min(1.0, s / vslip), m * s / dt)
             fx -= ft * tvx / s
             fy -= ft * tvy / s
             fz -= ft * tvz / s
@@ -205,7 +209,7 @@ def advance_reference(
         if tether_locked:
             s = st[S_PAYOUT]
             if l_t > s:
-                k, c = locked_tether_law(s, mass, centre, chaser, p)
+                k, c = locked_tether_law(s, mass, n_mu_end, chaser, p)
                 ex = dx / l_t
                 ey = dy / l_t
                 ez = dz / l_t

@@ -300,7 +300,7 @@ def advance_fast(
         dx, dy, dz, l_t = tether_gap(pos, centre, chaser, wz_off)
         if tether_locked:
             s = st[S_PAYOUT]
-            k, c = locked_tether_law(s, mass, centre, chaser, p)
+            k, c = locked_tether_law(s, mass, n_mu_end, chaser, p)
             _pull(pos, prev, inv_mass, chaser, centre, s, k, c, h, 0.0, 0.0, -wz_off)
         else:
             spool_freely(st, l_t)

@@ -85,7 +85,7 @@ def cqi_history(tr: Trajectory, path: str | Path, limit: float) -> Path:
     ax.plot(tr.time_s, tr.cqi, label="CQI")
     ax.axhline(limit, color="k", ls="--", lw=0.8, label=f"success limit {limit:g}")
     for e in tr.events:
-        if e.kind in ("ignition", "closing_distance", "closing_cap"):
+        if e.kind in ("ignition", "closing_distance", "closing_cap", "closest_approach"):
             ax.axvline(e.time_s, color="tab:gray", ls=":", lw=0.8)
             ax.text(e.time_s, ax.get_ylim()[1] * 0.95, e.kind.replace("_", " "), rotation=90, va="top", fontsize=7)
     ax.set_yscale("log")

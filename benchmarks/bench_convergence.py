@@ -1,0 +1,77 @@
+"""Does the fast integrator converge to the reference as its step shrinks? Prints one JSON object.
+
+For each net (the default 22 m deployment to ignition at 15 s, and small, stiff, violent ones: a
+3.5 m net of 0.25 m mesh, 15 × 15 nodes, snapping taut from a 0.35 m stowed square, flown 3 s), the
+deployment is flown by the reference at 0.1 ms and 0.05 ms and by the fast integrator at 1, 0.5, 0.25,
+0.1 and 0.05 ms (small nets: the reference at 25, 12.5 and 6.25 µs, the fast one down to 10 µs).
+Reported: the RMS distance of the net's nodes from the reference's at its finest step (m and % of the
+net's deployed span), the reference's own gap at its coarser steps (does the truth itself converge?),
+and the order between successive fast steps (log2 of the ratio of gaps per halving of the step).
+
+    python benchmarks/bench_convergence.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import time
+
+import numpy as np
+
+from ocnet import Scenario
+from ocnet.model.system import build_model
+from ocnet.sim.mission import Stepper, ensure_compiled
+
+SMALL = {"side_length_m": 3.5, "mesh_length_m": 0.25, "stowed_side_length_m": 0.35}
+# name: (scenario changes, seconds flown, reference steps (the last is the truth), fast steps). The
+# explicit reference is stable only below ≈ 1.5e-4 s × the mesh (m), hence its smaller steps on 0.25 m.
+NETS = {
+    "default_22m": ({}, 15.0, (1e-4, 5e-5, 2.5e-5), (1e-3, 5e-4, 2.5e-4, 1e-4, 5e-5)),
+    "small_violent_15x15": ({"net": SMALL}, 3.0, (2.5e-5, 1.25e-5, 6.25e-6), (1e-3, 5e-4, 2.5e-4, 1e-4, 5e-5, 1e-5)),
+    "small_violent_fast_ejection": ({"net": SMALL, "mu": {"ejection_speed_m_s": 6.0}}, 2.0, (2.5e-5, 1.25e-5, 6.25e-6),
+                                    (1e-3, 5e-4, 2.5e-4, 1e-4, 5e-5, 1e-5)),
+}
+
+
+def deploy(changes: dict, seconds: float, integrator: str, h: float) -> tuple[np.ndarray, float]:
+    """Node positions after ``seconds`` of free deployment (tether spooling, no thrust), and the wall time."""
+    key = "fast_time_step_s" if integrator == "fast" else "reference_time_step_s"
+    sc = Scenario().with_changes(**changes, mission={"integrator": integrator, key: h})
+    model = build_model(sc, m0_kg=2.5, thrust_n=8.9)
+    r = Stepper(model, sc)
+    t0 = time.perf_counter()
+    r.advance(int(round(seconds / h)), burning=False, closing=False, tether_locked=False, stop=False)
+    return r.s.pos[: model.n_net].copy(), time.perf_counter() - t0
+
+
+def study(changes: dict, seconds: float, reference_steps: tuple, fast_steps: tuple) -> dict:
+    ref = {h: deploy(changes, seconds, "reference", h)[0] for h in reference_steps}
+    truth = ref[reference_steps[-1]]
+    span = float(np.ptp(truth[:, 0]))
+    rms = lambda a: float(np.sqrt(np.mean(np.sum((a - truth) ** 2, axis=1))))  # noqa: E731
+    rows, prev = [], None
+    for h in fast_steps:
+        pos, wall = deploy(changes, seconds, "fast", h)
+        gap = rms(pos)
+        rows.append({"step_s": h, "node_rms_m": gap, "node_rms_pct_span": 100 * gap / span, "wall_s": wall,
+                     "order_vs_previous": None if prev is None or gap == 0 else math.log2(prev / gap)})
+        prev = gap
+    halving = {f"{h:g}": rms(ref[h]) for h in reference_steps[:-1]}
+    return {"seconds": seconds, "span_m": span, "truth": f"reference at {reference_steps[-1]:g} s",
+            "reference_rms_m": halving, "fast": rows}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--nets", nargs="+", choices=list(NETS), default=list(NETS))
+    args = ap.parse_args()
+    ensure_compiled()
+    out = {"machine": platform.platform(), "nets": {n: study(*NETS[n]) for n in args.nets}}
+    print(json.dumps(out, indent=1))
+
+
+if __name__ == "__main__":
+    main()
