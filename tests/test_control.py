@@ -30,8 +30,9 @@ def _digest(tr) -> str:
 @pytest.mark.parametrize("name", list(GOLDEN["missions"]))
 def test_open_loop_reproduces_the_missions_recorded_before_the_hook(name):
     """Bit for bit: every outcome field and the recorded trajectory of four reference-integrator
-    missions (a capture, a miss, Case 3's m₀ and F, an MU ending below its dry mass) as the code
-    before the control hook flew them (tests/data/record_golden_missions.py)."""
+    missions (a capture, a miss, Case 3's m₀ and F, an MU ending below its dry mass) as recorded by
+    tests/data/record_golden_missions.py (before the control hook, and again on the fidelity changes
+    of issue 15, which changed the physics on purpose)."""
     g = GOLDEN["missions"][name]
     if name in ("capture", "miss"):
         out = flight(name, "reference")  # the suite's own fixtures, flown once

@@ -1,12 +1,16 @@
 """Record the missions that ``tests/test_control.py`` holds the current code to, bit for bit.
 
-They were recorded on commit 7a91745, the last one before the control hook, with the reference
-integrator (strict IEEE arithmetic, so the bits do not depend on the CPU):
+They were first recorded on commit 7a91745, the last one before the control hook, and the hook was
+shown to reproduce them bit for bit. The fidelity changes of issue 15 (commit 4ae480b: the tether's
+damping sized on the flying net, the reference's friction cap, the thin-shell target, a missed burn
+ending at its closest approach) change every capture phase on purpose, so they were re-recorded on
+that commit with the reference integrator (strict IEEE arithmetic, so the bits do not depend on the
+CPU):
 
-    git worktree add /tmp/ocnet-7a91745 7a91745
-    PYTHONPATH=/tmp/ocnet-7a91745 python tests/data/record_golden_missions.py > tests/data/golden_missions.json
+    git worktree add /tmp/ocnet-4ae480b 4ae480b
+    PYTHONPATH=/tmp/ocnet-4ae480b python tests/data/record_golden_missions.py > tests/data/golden_missions.json
 
-The script uses only the API that commit and today's share (``simulate(scenario, actions, ...)``).
+The script uses only the API both commits share (``simulate(scenario, actions, ...)``).
 """
 
 from __future__ import annotations
