@@ -34,7 +34,7 @@ MISSIONS = {
     "case3_like": ({}, Actions(psi_deg=(40.9, 78.8, -87.9, -38.2), theta_deg=40.8, m0_kg=2.07, thrust_n=5.12), 1.0),
     "dry_floor": ({}, Actions(psi_deg=(60.0, 80.0, -80.0, -60.0), theta_deg=45.0, m0_kg=2.03), 1.0),
 }
-VOLATILE = ("wall_time_s", "deployment_cached")
+VOLATILE = ("wall_time_s", "deployment_cached", "controller_time_s")  # the last only exists after the hook
 
 
 def trajectory_digest(tr) -> str:
