@@ -7,6 +7,7 @@ deployment is flown by the reference at 0.1 ms and 0.05 ms and by the fast integ
 Reported: the RMS distance of the net's nodes from the reference's at its finest step (m and % of the
 net's deployed span), the reference's own gap at its coarser steps (does the truth itself converge?),
 and the order between successive fast steps (log2 of the ratio of gaps per halving of the step).
+First, ``tether_snap``: the restitution of the net-on-tether snap probe per integrator and step.
 
     python benchmarks/bench_convergence.py
 """
@@ -24,6 +25,7 @@ import numpy as np
 from ocnet import Scenario
 from ocnet.model.system import build_model
 from ocnet.sim.mission import Stepper, ensure_compiled
+from ocnet.sim.probes import tether_snap
 
 SMALL = {"side_length_m": 3.5, "mesh_length_m": 0.25, "stowed_side_length_m": 0.35}
 # name: (scenario changes, seconds flown, reference steps (the last is the truth), fast steps). The
@@ -64,12 +66,26 @@ def study(changes: dict, seconds: float, reference_steps: tuple, fast_steps: tup
             "reference_rms_m": halving, "fast": rows}
 
 
+def snap_table() -> dict:
+    """Restitution of the net-on-tether snap (:func:`ocnet.sim.probes.tether_snap`, 2 m/s) per integrator
+    and step, at the tether's ζ = 0.106 and at the ζ ≈ 0.0028 the old damping law (sized on the 10 g
+    centre node) gave this mode."""
+    rows = {}
+    for zeta in (0.106, 0.0028):
+        for integrator, steps in (("reference", (1e-4, 5e-5)), ("fast", (1e-3, 5e-4, 2.5e-4, 1e-4, 1e-5))):
+            for h in steps:
+                v, omega = tether_snap(integrator, h, zeta=zeta)
+                rows[f"zeta={zeta:g} {integrator} {h:g}"] = {"restitution": v / 2.0, "omega_h": omega * h}
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--nets", nargs="+", choices=list(NETS), default=list(NETS))
     args = ap.parse_args()
     ensure_compiled()
-    out = {"machine": platform.platform(), "nets": {n: study(*NETS[n]) for n in args.nets}}
+    out = {"machine": platform.platform(), "tether_snap": snap_table(),
+           "nets": {n: study(*NETS[n]) for n in args.nets}}
     print(json.dumps(out, indent=1))
 
 

@@ -76,47 +76,6 @@ def test_damping_from_ratio_and_reduced_mass():
     assert len(model.thread_k) == 1012 + 4
 
 
-def _snap(integrator: str, dt: float, speed: float = 2.0):
-    """A net-like assembly snapping on the locked tether: the light centre node (10.6 g) tied to the
-    tether, four 3.7 kg 'MUs' behind it on stiff threads, all flying away from a 1600 kg chaser at
-    ``speed`` with the tether just at its rest length (38 m). Returns (speed back, ω of the mode)."""
-    from ocnet.model import layout as L
-    from ocnet.sim.integrators import INTEGRATORS
-
-    s_rest, winch_z, l_ct = 38.0, -0.75, 1.0
-    n = 6  # centre node, 4 MUs, chaser
-    mass = np.array([0.0106, 3.7, 3.7, 3.7, 3.7, 1600.0])
-    pos = np.zeros((n, 3))
-    pos[0, 2] = winch_z - s_rest
-    pos[1:5, 2] = pos[0, 2] - l_ct
-    vel = np.zeros((n, 3))
-    vel[:5, 2] = -speed
-    ti, tj = np.zeros(4, np.int64), np.arange(1, 5, dtype=np.int64)
-    k_ct = 2.0e5
-    l0, kk = np.full(4, l_ct), np.full(4, k_ct)
-    cc = 2 * ZETA * np.sqrt(kk * mass[0] * mass[1] / (mass[0] + mass[1]))
-    p = np.zeros(L.P_SIZE)
-    p[L.P_DT], p[L.P_N_NET], p[L.P_CENTRE], p[L.P_CHASER] = dt, 1, 0, 5
-    p[L.P_TETHER_EA] = 70e9 * math.pi * 0.002**2
-    p[L.P_TETHER_ZETA] = ZETA
-    p[L.P_WINCH_OFFSET_Z] = winch_z
-    p[L.P_TARGET_MASS], p[L.P_TARGET_RADIUS], p[L.P_TARGET_HALF_LENGTH] = 1.0, 0.1, 0.1
-    p[L.P_MAX_SPEED], p[L.P_THRUST], p[L.P_M0], p[L.P_M_DRY] = 1e3, 1.0, 3.7, 1.0
-    p[L.P_CONTACT_OMEGA], p[L.P_SLIP_SPEED] = 2000.0, 0.01
-    st = np.zeros(L.S_SIZE)
-    st[L.S_PAYOUT] = s_rest
-    ring = np.zeros(12, np.int64)
-    locks = [np.zeros(12, np.int8), np.zeros(12), np.zeros(12), np.zeros(12), np.full(12, -1.0)]
-    target = [np.array([1e3, 0.0, 0.0]), np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(3), np.ones(3)]
-    m_fly = mass[:5].sum()
-    omega = math.sqrt(p[L.P_TETHER_EA] / s_rest * (1 / m_fly + 1 / mass[5]))
-    steps = int(round(2.0 * math.pi / omega / dt))  # one period: the snap and the way back
-    INTEGRATORS[integrator](pos, vel, mass, np.zeros(n), np.zeros((n, 3)), ti, tj, l0, kk, cc, ring, *locks,
-                            *target, np.zeros((4, 3)), np.zeros(4), st, p, steps, False, False, True, False)
-    v_com = (mass[:5, None] * vel[:5]).sum(0) / m_fly
-    return float(v_com[2] - vel[5, 2]), omega
-
-
 def test_tether_damps_the_net_snap_at_its_own_ratio():
     """The locked tether's damping is sized for the mass it moves: the assembly comes back from the
     snap at the restitution of a tension-only spring-damper of ratio ζ = 0.106 on that mass (0.72;
@@ -126,9 +85,11 @@ def test_tether_damps_the_net_snap_at_its_own_ratio():
     (restitution 1.37; recorded in BENCHMARKS.md with the fidelity study)."""
     from test_contact import clipped_kelvin_voigt_impact
 
+    from ocnet.sim.probes import tether_snap
+
     speed = 2.0
     for integrator, dt in (("reference", 1e-4), ("fast", 1e-4)):
-        v_back, omega = _snap(integrator, dt, speed)
+        v_back, omega = tether_snap(integrator, dt, speed=speed, zeta=ZETA)
         _, v_out = clipped_kelvin_voigt_impact(speed, omega, ZETA)
         restitution = v_back / speed
         assert restitution == pytest.approx(v_out / speed, abs=0.03), integrator
