@@ -83,7 +83,8 @@ class TetherParams:
 
     The winch spools freely (no tension) during deployment and approach and locks when closing
     starts. Mass model (ocnet default): the tether's mass at its nominal deployed length (winch to
-    target centre) is lumped half on the net's centre node, half on the chaser, as for the threads.
+    target centre) stays with the chaser, on the drum — the paid-out tether is massless in flight
+    (see :mod:`ocnet.model.system`). Locked, its damping ratio is that of the net snapping on it.
     """
 
     radius_m: float = _p(0.002, 0.0, 0.05, "m", lo_open=True)
