@@ -116,33 +116,30 @@ def _fly(run: RunDir, missions: list[dict[str, Any]], plan: Plan, controllers: l
          sensing: SensingParams | None, workers: int | None, progress: Callable[[int, int], None] | None,
          options: dict[str, Any] | None) -> dict[tuple[str, str], dict[str, Any]]:
     """Fly every (controller, mission) not yet in the log; return all records by (controller, key)."""
-    from ocnet.sim.batch import iter_simulate
-    from ocnet.sim.mission import ensure_compiled
+    from ocnet.sim.batch import fly_logged
 
-    done = {(r["controller"], r["key"]): r for r in run.records(LOG_NAME)}
-    total = len(missions) * len(controllers)
-    if progress is not None:
-        progress(len(done), total)
-    todo = [(c, m) for c in controllers for m in missions if (c, m["key"]) not in done]
-    if not todo:
-        return done
-    ensure_compiled()
-    designed = {c: design_controller(c, scenario, plan, (options or {}).get(c))
-                for c in controllers if any(t[0] == c for t in todo)}
-    jobs = [(m["scenario"], plan, designed[c], _sensor(m.get("sensing", sensing), m["sensor_seed"])) for c, m in todo]
-    for k, res in iter_simulate(jobs, workers=workers):
-        c, m = todo[k]
-        rec: dict[str, Any] = {"controller": c, "key": m["key"], "cell": m["cell"], "index": m["index"],
+    by_key = {m["key"]: m for m in missions}
+    designed: dict[str, Any] = {}  # each controller designed once, and only if it still has missions to fly
+
+    def job(key: tuple[str, str]) -> tuple:
+        c, m = key[0], by_key[key[1]]
+        if c not in designed:
+            designed[c] = design_controller(c, scenario, plan, (options or {}).get(c))
+        return m["scenario"], plan, designed[c], _sensor(m.get("sensing", sensing), m["sensor_seed"])
+
+    def record(key: tuple[str, str], res) -> dict[str, Any]:
+        m = by_key[key[1]]
+        rec: dict[str, Any] = {"controller": key[0], "key": m["key"], "cell": m["cell"], "index": m["index"],
                                "params": m["params"]}
         if hasattr(res, "cqi_settled"):
             rec["outcome"] = res.to_dict()
         else:
             rec["error"] = res.to_dict()
-        run.append(LOG_NAME, rec)
-        done[(c, m["key"])] = rec
-        if progress is not None:
-            progress(len(done), total)
-    return done
+        return rec
+
+    keys = [(c, m["key"]) for c in controllers for m in missions]
+    return fly_logged(run, LOG_NAME, keys, job, record, lambda r: (r["controller"], r["key"]), workers=workers,
+                      progress=progress)
 
 
 def closed_loop_campaign(
