@@ -82,6 +82,25 @@ def _shared(p: argparse.ArgumentParser, samples: int) -> None:
     p.add_argument("--no-plot", action="store_true", help="skip the figure")
 
 
+FIGURES = {"tumbling_map": "ocnet.viz.closed_loop", "sensing_curve": "ocnet.viz.closed_loop",
+           "sensitivity_figure": "ocnet.viz.sensitivity"}
+
+
+def _finished(args: argparse.Namespace, bar, res: dict, figure: str) -> bool:
+    """What every study does once it has flown: close the bar, draw ``figure`` into the run directory
+    (unless --no-plot) and, with --json, print the result (then True: nothing else to print)."""
+    if bar is not None:
+        bar.close()
+    if not args.no_plot:
+        import importlib
+
+        getattr(importlib.import_module(FIGURES[figure]), figure)(res, res["run_dir"])
+    if args.json:
+        print(json.dumps(res))
+        return True
+    return False
+
+
 def _tumbling(args: argparse.Namespace) -> int:
     from ocnet.solvers.closed_loop import tumbling_study
 
@@ -93,14 +112,7 @@ def _tumbling(args: argparse.Namespace) -> int:
     res = tumbling_study(plan, args.controller, axes=args.axes, rates_deg_s=args.rates, samples=args.samples,
                          seed=args.seed, scenario=scenario, sensing=scenario.sensing, out_dir=out_dir,
                          resume=args.resume, workers=args.workers, progress=progress)
-    if bar is not None:
-        bar.close()
-    if not args.no_plot:
-        from ocnet.viz.closed_loop import tumbling_map
-
-        tumbling_map(res, res["run_dir"])
-    if args.json:
-        print(json.dumps(res))
+    if _finished(args, bar, res, "tumbling_map"):
         return common.EXIT_OK
     print(f"ocnet study tumbling: {args.samples} held-out targets per cell, seed {args.seed}; captures in %")
     head = " ".join(f"{r:>6g}" for r in res["rates_deg_s"])
@@ -125,14 +137,7 @@ def _sensing(args: argparse.Namespace) -> int:
     res = sensing_study(plan, args.controller, scales=args.scales, samples=args.samples, seed=args.seed,
                         scenario=scenario, distribution=distribution, out_dir=out_dir, resume=args.resume,
                         workers=args.workers, progress=progress)
-    if bar is not None:
-        bar.close()
-    if not args.no_plot:
-        from ocnet.viz.closed_loop import sensing_curve
-
-        sensing_curve(res, res["run_dir"])
-    if args.json:
-        print(json.dumps(res))
+    if _finished(args, bar, res, "sensing_curve"):
         return common.EXIT_OK
     print(f"ocnet study sensing: {args.samples} held-out targets, seed {args.seed}; captures in % per noise multiple")
     print("  " + f"{'':10}" + " ".join(f"{k:>6g}" for k in res["scales"]))
@@ -159,14 +164,7 @@ def _sensitivity(args: argparse.Namespace) -> int:
     res = sensitivity_study(around, base_samples=args.base_samples, seed=args.seed, factors=factors,
                             scenario=scenario, out_dir=out_dir, resume=args.resume, workers=args.workers,
                             progress=progress)
-    if bar is not None:
-        bar.close()
-    if not args.no_plot:
-        from ocnet.viz.sensitivity import sensitivity_figure
-
-        sensitivity_figure(res, res["run_dir"])
-    if args.json:
-        print(json.dumps(res))
+    if _finished(args, bar, res, "sensitivity_figure"):
         return common.EXIT_OK
     print(f"ocnet study sensitivity around {args.around}: {res['missions']} missions (N = {args.base_samples}), "
           f"seed {args.seed}; capture rate over the design {100 * res['capture_rate']:.0f} %")
