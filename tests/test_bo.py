@@ -135,14 +135,19 @@ def test_killed_runs_on_two_workers_resume_to_the_uninterrupted_answer(tmp_path)
         return len(recs) >= second and bool(flying)
 
     kept = [_kill_when(_solve("--out", str(part)), log, lambda recs: len(recs) >= first)]
-    kept.append(_kill_when(_solve("--out", str(part), "--resume"), log, mid_round))
-    assert len(kept[0]) < 12 and len(kept[1]) < 12, "each kill should land before the end"
-    assert max(r["index"] for r in kept[1]) >= 6 and mid_round(kept[1]), "the second kill lands inside a BO round"
+    # the kill follows the poll by a few ms, so a mission may land in between: kill the resumed run again
+    for _ in range(3):
+        kept.append(_kill_when(_solve("--out", str(part), "--resume"), log, mid_round))
+        if mid_round(kept[-1]):
+            break
+    assert all(len(k) < 12 for k in kept), "each kill should land before the end"
+    assert max(r["index"] for r in kept[-1]) >= 6 and mid_round(kept[-1]), "the last kill lands inside a BO round"
     # (a resume that repeats or skips indices never ends: the issue-11 bug; a correct one takes seconds)
     res = subprocess.run(_solve("--out", str(part), "--resume"), capture_output=True, text=True, timeout=180)
     assert res.returncode == 0, res.stderr
     after = read_jsonl(log)
-    assert after[: len(kept[1])] == kept[1] and kept[1][: len(kept[0])] == kept[0]  # finished records untouched
+    for before, later in zip(kept, [*kept[1:], after]):
+        assert later[: len(before)] == before  # finished records untouched
     assert sorted(r["index"] for r in after) == list(range(12))  # each index exactly once
     by_index = lambda recs: {r["index"]: r["u"] for r in recs}  # noqa: E731
     assert by_index(after) == by_index(read_jsonl(full / "evaluations.jsonl"))
