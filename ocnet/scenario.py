@@ -82,9 +82,10 @@ class TetherParams:
     """The main tether and its winch on the chaser.
 
     The winch spools freely (no tension) during deployment and approach and locks when closing
-    starts. Mass model (ocnet default): the tether's mass at its nominal deployed length (winch to
-    target centre) stays with the chaser, on the drum — the paid-out tether is massless in flight
-    (see :mod:`ocnet.model.system`). Locked, its damping ratio is that of the net snapping on it.
+    starts. Mass model (ocnet default, ``mass_model = "inertial"``): the unlocked winch pays out
+    against the inertia of the paid-out line (its mass moves at the payout rate) and of the drum, and
+    the pull that takes the stored line up to that rate; ``"massless"`` pays out with no tension (see
+    :mod:`ocnet.model.system`). Locked, its damping ratio is that of the net snapping on it.
     """
 
     radius_m: float = _p(0.002, 0.0, 0.05, "m", lo_open=True)
@@ -94,6 +95,9 @@ class TetherParams:
     winch_radius_m: float = _p(0.05, 0.0, 1.0, "m", lo_open=True)
     winch_height_m: float = _p(0.02, 0.0, 1.0, "m", lo_open=True)
     winch_mass_kg: float = _p(0.1, 0.0, 100.0, "kg")
+    mass_model: str = _choice("inertial", ("inertial", "massless"),
+                              doc="ocnet default: the payout drags the paid-out line's and the drum's "
+                                  "inertia; 'massless' pays out with no tension")
 
 
 @dataclass(frozen=True)

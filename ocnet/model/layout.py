@@ -2,7 +2,7 @@
 
 The kernels see only flat numpy arrays and scalars. Constant scalars travel in one float64 vector
 ``p`` whose layout is given by the ``P_*`` indices; the mutable scalars of the state (step count,
-tether payout, burn time, deepest penetration) travel in ``st`` (``S_*``). Point bodies are laid out
+tether payout and its rate, burn time, deepest penetration) travel in ``st`` (``S_*``). Point bodies are laid out
 as ``[net nodes | 4 MUs | chaser]``. Both :mod:`ocnet.model.system` (which fills them) and
 :mod:`ocnet.sim` (which integrates them) import this module and nothing else of each other.
 """
@@ -37,7 +37,9 @@ P_MAX_SPEED = 23
 P_TARGET_BOUND = 24  # bounding-sphere radius of the target for the broad phase (m)
 P_MAX_RADIUS = 25  # largest contact radius of any body
 P_CLOSEST_MARGIN = 26  # a burn also ends once the com-target distance exceeds its minimum by this (m); 0: off
-P_SIZE = 27
+P_LINE_DENSITY = 27  # kg/m of the paid-out tether moving at the payout rate; 0 with P_WINCH_INERTIA 0: massless
+P_WINCH_INERTIA = 28  # the winch drum's rotational inertia over its radius squared, I/r² (kg)
+P_SIZE = 29
 
 # ---------------------------------------------------------------- mutable scalars, st[S_*]
 S_STEP = 0  # integer step count since t = 0 (stored as float)
@@ -46,7 +48,8 @@ S_BURN = 2  # time the thrusters have been on (s)
 S_MAX_PEN = 3  # deepest contact penetration so far (m)
 S_MU_BURN = 4  # S_MU_BURN + k: MU k's full-thrust-equivalent burn time, ∫|f_k|/F dt (s)
 S_MIN_DIST = 8  # the burn's closest com-target distance so far (m)
-S_SIZE = 9
+S_PAYOUT_RATE = 9  # the unlocked winch's payout rate (m/s): the speed of the paid-out line and the drum's rim
+S_SIZE = 10
 
 # ---------------------------------------------------------------- kernel return codes
 RUNNING = 0

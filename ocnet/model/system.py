@@ -11,10 +11,20 @@ This is where every modelling choice that turns SPEC §1 into numbers lives:
   when it locks the rest length is frozen and ``k = E·A/max(L, 1 m)`` (the floor keeps a
   very short locked tether inside the explicit step's stability limit) and ``c = 2ζ·sqrt(k·m_red)`` with
   ``m_red`` pairing the chaser with the whole flying net (nodes and MUs), the mass the tether moves when
-  the winch locks — not with the 10 g centre node it is tied to. Its mass (0.87 kg at the nominal 49 m)
-  stays with the chaser, on the drum: the paid-out tether is treated as massless in flight. Lumping it
-  on the centre node instead (tried first) turned that node into a 0.4 kg "tent pole" trailing metres
-  behind the rest of the net, which no real, distributed tether does.
+  the winch locks — not with the 10 g centre node it is tied to.
+* **The tether's mass in flight** (``tether.mass_model = "inertial"``, the default): a taut,
+  inextensible line paid out from a chaser that barely moves travels along itself at the payout rate
+  ``u`` over its whole paid-out length ``s``, and the drum's rim turns at ``u`` too. So the payout is a
+  one-dimensional body of inertia ``m_line = ρ·s + I_w/r_w²`` (ρ the line's mass per metre; the winch a
+  solid cylinder, ``I_w/r_w² = m_w/2``) tied to the centre node by an inextensible, tension-only
+  constraint, and the stored line, at rest on the chaser until it is paid out, is taken up to ``u`` by
+  a pull of ``ρ·u²`` (``m_line·u' = T − ρ·u²``). Coasting, this shares the net's momentum with the line:
+  ``v(s) = M·v₀/(M + m_line(s))`` (tested). The reaction goes to the chaser, so the bodies' linear
+  momentum is conserved; the paid-out line's own sideways swing is not modelled. ``"massless"`` pays
+  out whatever is pulled with no tension (the model before). The tether's mass at its nominal length
+  (0.87 kg at 49 m) also stays in the chaser's mass either way (1600 kg: it changes nothing). Lumping
+  the paid-out mass on the centre node instead (tried first) turned that node into a 0.4 kg "tent pole"
+  trailing metres behind the rest of the net, which no real, distributed tether does.
 * **Chaser**: a translating point mass (its attitude is not modelled: it is uncontrolled, 1600 kg, and
   only pulled by the tether). The tether's torque about the chaser's centre is therefore dropped, so
   once the locked tether is taut the system's linear momentum is conserved but its angular momentum
@@ -206,6 +216,11 @@ def build_model(scenario: Scenario, *, m0_kg: float, thrust_n: float) -> SystemM
     p[K.P_TARGET_BOUND] = math.hypot(r_t, 0.5 * tgt.length_m)
     p[K.P_MAX_RADIUS] = float(radius.max())
     p[K.P_CLOSEST_MARGIN] = scenario.thrusters.closest_approach_margin_m
+    if teth.mass_model == "inertial":
+        p[K.P_LINE_DENSITY] = teth.density_kg_m3 * math.pi * teth.radius_m**2
+        p[K.P_WINCH_INERTIA] = 0.5 * teth.winch_mass_kg
+    elif teth.mass_model != "massless":
+        raise OcnetInputError("tether.mass_model", f"{teth.mass_model!r} is not allowed; allowed: inertial, massless")
 
     scalars = np.zeros(K.S_SIZE)
     scalars[K.S_PAYOUT] = float(np.linalg.norm(pos[topo.centre] - np.array([0.0, 0.0, winch_z])))

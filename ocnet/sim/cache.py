@@ -26,7 +26,7 @@ from ..model import layout as K
 from ..model.system import SystemState
 from ..scenario import Scenario
 
-CACHE_FORMAT = 3  # 2: per-MU burn times in the scalars; 3: the burn's closest approach too
+CACHE_FORMAT = 4  # 2: per-MU burn times in the scalars; 3: the burn's closest approach too; 4: payout rate
 
 
 def default_cache_dir() -> Path:

@@ -2,7 +2,7 @@
 
 Only the time integration differs between :mod:`ocnet.sim.reference` and :mod:`ocnet.sim.xpbd`; the
 geometry and the rules of the model are written once, here: the target's attitude and Euler's
-equations, the capped-cylinder contact geometry, the tether's geometry and locked law, the closing
+equations, the capped-cylinder contact geometry, the tether's geometry, its payout and its locked law, the closing
 pairs and their locks, the thrusters and their propellant, and the divergence and closing-distance
 checks. Each helper keeps the exact arithmetic of the kernel it came from, so moving it here changed
 no result by a single bit (a test compares missions with ones recorded before the move).
@@ -24,6 +24,7 @@ from ..model.layout import (
     DIVERGENCE_CHECK_EVERY,
     P_CLOSEST_MARGIN,
     P_CLOSING_DIST,
+    P_LINE_DENSITY,
     P_LOCK_DIST,
     P_LOCK_EA,
     P_LOCK_ZETA,
@@ -33,11 +34,14 @@ from ..model.layout import (
     P_TETHER_EA,
     P_TETHER_ZETA,
     P_THRUST,
+    P_WINCH_INERTIA,
+    P_WINCH_OFFSET_Z,
     RUNNING,
     S_BURN,
     S_MIN_DIST,
     S_MU_BURN,
     S_PAYOUT,
+    S_PAYOUT_RATE,
     S_STEP,
 )
 
@@ -207,10 +211,56 @@ def locked_tether_law(s, mass, n_flying, chaser, p):
 
 
 @njit(cache=True, inline="always")
-def spool_freely(st, l_t) -> None:
-    """The unlocked winch pays out whatever is pulled, with no tension."""
-    if l_t > st[S_PAYOUT]:
-        st[S_PAYOUT] = l_t
+def pay_out(pos, vel, mass, st, p, centre, chaser, h, with_velocity) -> None:
+    """The unlocked winch over one step ``h``, on positions already advanced by the step.
+
+    The line and the drum are one body of inertia ``m_line = ρ·s + I_w/r_w²`` moving at the payout
+    rate ``u`` (``st[S_PAYOUT_RATE]``); first the stored line taken up to ``u`` slows it
+    (``m_line·u' = −ρ·u²``, integrated implicitly), then it pays out ``u·h``, and if the centre node
+    is further from the winch than the paid-out length the inextensible line is projected back to it,
+    the correction shared by the centre node, the chaser and the line in proportion to their inverse
+    masses (an inelastic, tension-only constraint). ``with_velocity``: an integrator that carries
+    velocities (the explicit reference) gets the same correction divided by ``h`` on them; XPBD takes
+    its velocities from the positions. With no line density and no drum inertia (``"massless"``) the
+    winch pays out whatever is pulled, with no tension."""
+    dx, dy, dz, l_t = tether_gap(pos, centre, chaser, p[P_WINCH_OFFSET_Z])
+    rho = p[P_LINE_DENSITY]
+    s = st[S_PAYOUT]
+    m_line = rho * s + p[P_WINCH_INERTIA]
+    if m_line <= 0.0:
+        if l_t > s:
+            st[S_PAYOUT] = l_t
+        return
+    u = st[S_PAYOUT_RATE]
+    if u > 0.0:
+        u = u / (1.0 + rho * u * h / m_line)
+    s_new = s + u * h
+    gap = l_t - s_new
+    if gap > 0.0:
+        w_c = 1.0 / mass[centre]
+        w_ch = 1.0 / mass[chaser]
+        w_l = 1.0 / m_line
+        dlam = gap / (w_c + w_ch + w_l)
+        ex = dx / l_t
+        ey = dy / l_t
+        ez = dz / l_t
+        pos[centre, 0] -= w_c * dlam * ex
+        pos[centre, 1] -= w_c * dlam * ey
+        pos[centre, 2] -= w_c * dlam * ez
+        pos[chaser, 0] += w_ch * dlam * ex
+        pos[chaser, 1] += w_ch * dlam * ey
+        pos[chaser, 2] += w_ch * dlam * ez
+        if with_velocity:
+            vel[centre, 0] -= w_c * dlam / h * ex
+            vel[centre, 1] -= w_c * dlam / h * ey
+            vel[centre, 2] -= w_c * dlam / h * ez
+            vel[chaser, 0] += w_ch * dlam / h * ex
+            vel[chaser, 1] += w_ch * dlam / h * ey
+            vel[chaser, 2] += w_ch * dlam / h * ez
+        s_new += w_l * dlam
+        u = (s_new - s) / h
+    st[S_PAYOUT] = s_new
+    st[S_PAYOUT_RATE] = u
 
 
 @njit(cache=True)

@@ -11,6 +11,29 @@ from ..model import layout as L
 from .integrators import INTEGRATORS
 
 
+def _line_params(dt: float, winch_z: float, zeta: float) -> np.ndarray:
+    """``p`` for a hand-built assembly on the paper's tether (2 mm, 70 GPa) far from any target."""
+    p = np.zeros(L.P_SIZE)
+    p[L.P_DT], p[L.P_N_NET], p[L.P_CENTRE], p[L.P_CHASER] = dt, 1, 0, 5
+    p[L.P_TETHER_EA] = 70e9 * math.pi * 0.002**2
+    p[L.P_TETHER_ZETA] = zeta
+    p[L.P_WINCH_OFFSET_Z] = winch_z
+    p[L.P_TARGET_MASS], p[L.P_TARGET_RADIUS], p[L.P_TARGET_HALF_LENGTH] = 1.0, 0.1, 0.1
+    p[L.P_MAX_SPEED], p[L.P_THRUST], p[L.P_M0], p[L.P_M_DRY] = 1e3, 1.0, 3.7, 1.0
+    p[L.P_CONTACT_OMEGA], p[L.P_SLIP_SPEED] = 2000.0, 0.01
+    return p
+
+
+def _fly(integrator, pos, vel, mass, ti, tj, l0, kk, cc, st, p, steps, tether_locked) -> None:
+    """Run the kernel on a six-body assembly (centre node, four MUs, chaser), thrusters and closing off."""
+    n = pos.shape[0]
+    locks = [np.zeros(12, np.int8), np.zeros(12), np.zeros(12), np.zeros(12), np.full(12, -1.0)]
+    target = [np.array([1e3, 0.0, 0.0]), np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(3), np.ones(3)]
+    INTEGRATORS[integrator](pos, vel, mass, np.zeros(n), np.zeros((n, 3)), ti, tj, l0, kk, cc,
+                            np.zeros(12, np.int64), *locks, *target, np.zeros((4, 3)), np.zeros(4), st, p, steps,
+                            False, False, tether_locked, False)
+
+
 def tether_snap(integrator: str, dt: float, *, speed: float = 2.0, zeta: float = 0.106) -> tuple[float, float]:
     """A net-like assembly snapping on the locked tether (38 m, the paper's 2 mm, 70 GPa line): the
     light centre node (10.6 g) tied to the tether and four 3.7 kg "MUs" behind it on stiff threads,
@@ -28,23 +51,38 @@ def tether_snap(integrator: str, dt: float, *, speed: float = 2.0, zeta: float =
     ti, tj = np.zeros(4, np.int64), np.arange(1, 5, dtype=np.int64)
     l0, kk = np.full(4, l_ct), np.full(4, 2.0e5)
     cc = 2 * zeta * np.sqrt(kk * mass[0] * mass[1] / (mass[0] + mass[1]))
-    p = np.zeros(L.P_SIZE)
-    p[L.P_DT], p[L.P_N_NET], p[L.P_CENTRE], p[L.P_CHASER] = dt, 1, 0, 5
-    p[L.P_TETHER_EA] = 70e9 * math.pi * 0.002**2
-    p[L.P_TETHER_ZETA] = zeta
-    p[L.P_WINCH_OFFSET_Z] = winch_z
-    p[L.P_TARGET_MASS], p[L.P_TARGET_RADIUS], p[L.P_TARGET_HALF_LENGTH] = 1.0, 0.1, 0.1
-    p[L.P_MAX_SPEED], p[L.P_THRUST], p[L.P_M0], p[L.P_M_DRY] = 1e3, 1.0, 3.7, 1.0
-    p[L.P_CONTACT_OMEGA], p[L.P_SLIP_SPEED] = 2000.0, 0.01
+    p = _line_params(dt, winch_z, zeta)
     st = np.zeros(L.S_SIZE)
     st[L.S_PAYOUT] = s_rest
-    ring = np.zeros(12, np.int64)
-    locks = [np.zeros(12, np.int8), np.zeros(12), np.zeros(12), np.zeros(12), np.full(12, -1.0)]
-    target = [np.array([1e3, 0.0, 0.0]), np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(3), np.ones(3)]
     m_fly = mass[:5].sum()
     omega = math.sqrt(p[L.P_TETHER_EA] / s_rest * (1 / m_fly + 1 / mass[5]))
     steps = int(round(2.0 * math.pi / omega / dt))  # one period: the snap and the way back
-    INTEGRATORS[integrator](pos, vel, mass, np.zeros(n), np.zeros((n, 3)), ti, tj, l0, kk, cc, ring, *locks,
-                            *target, np.zeros((4, 3)), np.zeros(4), st, p, steps, False, False, True, False)
+    _fly(integrator, pos, vel, mass, ti, tj, l0, kk, cc, st, p, steps, True)
     v_com = (mass[:5, None] * vel[:5]).sum(0) / m_fly
     return float(v_com[2] - vel[5, 2]), omega
+
+
+def tether_payout(integrator: str, dt: float, *, duration: float = 10.0, body_kg: float = 15.0,
+                  speed: float = 2.0, s0: float = 1.0) -> tuple[float, float, float]:
+    """A body of ``body_kg`` leaving the chaser at ``speed`` on the unlocked winch of the paper's tether
+    (ρ = 17.5 g/m, a 0.1 kg drum), the line paid out to ``s0`` and still, flown ``duration`` seconds by
+    ``integrator`` at step ``dt``. Returns (paid-out length, its rate, the body's speed away from the
+    chaser). Its analytic answer: the line's first pull shares the momentum ``M·v₀`` with the drum and
+    the paid-out line, and from then on ``(M + m_line(s))·v`` stays ``M·v₀`` with
+    ``m_line(s) = ρ·s + m_w/2``, so ``(M + m_w/2)·s + ρ·s²/2`` grows as ``M·v₀·t``."""
+    winch_z = -0.75
+    mass = np.array([body_kg, 1.0, 1.0, 1.0, 1.0, 1e12])  # the four "MUs" fly free, far off the line
+    pos = np.zeros((6, 3))
+    pos[0, 2] = winch_z - s0
+    pos[1:5, 0] = 100.0 * np.arange(1, 5)
+    vel = np.zeros((6, 3))
+    vel[0, 2] = -speed
+    p = _line_params(dt, winch_z, 0.106)
+    p[L.P_LINE_DENSITY] = 1390.0 * math.pi * 0.002**2
+    p[L.P_WINCH_INERTIA] = 0.5 * 0.1
+    st = np.zeros(L.S_SIZE)
+    st[L.S_PAYOUT] = s0
+    none = np.zeros(0, np.int64)
+    _fly(integrator, pos, vel, mass, none, none, np.zeros(0), np.zeros(0), np.zeros(0), st, p,
+         int(round(duration / dt)), False)
+    return float(st[L.S_PAYOUT]), float(st[L.S_PAYOUT_RATE]), float(-vel[0, 2])

@@ -46,8 +46,8 @@ from .physics import (
     lock_if_close,
     locked_tether_law,
     pair_gap,
+    pay_out,
     quat_to_matrix,
-    spool_freely,
     step_status,
     taut_thread,
     tether_gap,
@@ -205,8 +205,8 @@ def advance_reference(
         thread_forces(pos, vel, force, ti, tj, l0, kk, cc)
 
         # main tether between the winch on the chaser's -Z face and the centre node
-        dx, dy, dz, l_t = tether_gap(pos, centre, chaser, wz_off)
         if tether_locked:
+            dx, dy, dz, l_t = tether_gap(pos, centre, chaser, wz_off)
             s = st[S_PAYOUT]
             if l_t > s:
                 k, c = locked_tether_law(s, mass, n_mu_end, chaser, p)
@@ -223,8 +223,6 @@ def advance_reference(
                     force[chaser, 0] += t * ex
                     force[chaser, 1] += t * ey
                     force[chaser, 2] += t * ez
-        else:
-            spool_freely(st, l_t)
 
         # contact with the target
         quat_to_matrix(tq, R)
@@ -271,6 +269,8 @@ def advance_reference(
             pos[i, 0] += vel[i, 0] * dt
             pos[i, 1] += vel[i, 1] * dt
             pos[i, 2] += vel[i, 2] * dt
+        if not tether_locked:
+            pay_out(pos, vel, mass, st, p, centre, chaser, dt, True)
 
         # integrate the target (translation; rotation in the body frame)
         mt = p[P_TARGET_MASS]

@@ -58,11 +58,10 @@ from .physics import (
     lock_if_close,
     locked_tether_law,
     pair_gap,
+    pay_out,
     quat_to_matrix,
-    spool_freely,
     step_status,
     taut_thread,
-    tether_gap,
     world_rate,
 )
 
@@ -297,13 +296,12 @@ def advance_fast(
                 if locked[q]:
                     _pull(pos, prev, inv_mass, ring[q], ring[(q + 1) % n_ring], lock_len[q], lock_k[q],
                           lock_c[q], h, 0.0, 0.0, 0.0)
-        dx, dy, dz, l_t = tether_gap(pos, centre, chaser, wz_off)
         if tether_locked:
             s = st[S_PAYOUT]
             k, c = locked_tether_law(s, mass, n_mu_end, chaser, p)
             _pull(pos, prev, inv_mass, chaser, centre, s, k, c, h, 0.0, 0.0, -wz_off)
         else:
-            spool_freely(st, l_t)
+            pay_out(pos, vel, mass, st, p, centre, chaser, h, False)
 
         # ---- contact: compliant non-penetration + positional Coulomb friction
         t_imp[:] = 0.0
