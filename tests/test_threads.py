@@ -97,3 +97,32 @@ def test_tether_damps_the_net_snap_at_its_own_ratio():
         zetas = np.linspace(0.001, 0.5, 500)
         e = np.array([clipped_kelvin_voigt_impact(speed, omega, z)[1] / speed for z in zetas])
         assert zetas[np.argmin(np.abs(e - restitution))] >= 0.05
+
+
+@pytest.mark.parametrize("integrator", ["reference", "fast"])
+def test_the_unlocked_winch_pays_out_against_the_lines_and_drums_inertia(integrator):
+    """A body leaving on the unlocked winch drags the paid-out line (17.5 g/m) and the drum (0.1 kg) up
+    to its own speed and takes the stored line up from rest: (M + ρ·s + m_w/2)·v = M·v₀, whose path
+    (M + m_w/2)(s − s₀) + ρ(s² − s₀²)/2 = M·v₀·t it follows to first order in the step (measured: 6e-6
+    at 1 ms, 6e-7 at 0.1 ms; 10 s, 19 m of payout, the speed 2.7 % below the massless line's v₀). On
+    a light centre node tied by stiff threads to the rest of the assembly the pull stays internal: the
+    assembly's and the payout's momenta add up to M·v₀ to the same order."""
+    from ocnet.sim.probes import tether_payout
+
+    M, v0, s0, T = 0.0106 + 4 * 3.7, 2.0, 1.0, 10.0
+    rho, m_w = 1390 * math.pi * 0.002**2, 0.05
+    b = M + m_w
+    s_exact = (-b + math.sqrt(b * b + 2 * rho * (b * s0 + rho * s0**2 / 2 + M * v0 * T))) / rho
+    v_exact = M * v0 / (M + m_w + rho * s_exact)
+    errors = []
+    for dt in (1e-3, 1e-4):
+        p_fly, p_line, v, s = tether_payout(integrator, dt, rigid=True, duration=T)
+        errors.append(abs(v / v_exact - 1))
+        assert errors[-1] < 2e-5 and abs(s / s_exact - 1) < 2e-5, dt
+        assert p_line == pytest.approx(p_fly * (rho * s + m_w) / M, rel=1e-9)  # they move together
+    assert errors[1] < 0.2 * errors[0], "first order in the step"
+    assert 1 - v_exact / v0 > 0.02
+    p_fly, p_line, v, s = tether_payout(integrator, 1e-4, rigid=False, duration=T)
+    assert p_fly + p_line == pytest.approx(M * v0, rel=1e-5) and p_line > 0.02 * M * v0
+    p_fly, p_line, v, s = tether_payout(integrator, 1e-4, rigid=False, duration=T, massless=True)
+    assert p_line == 0.0 and v == pytest.approx(v0, rel=1e-9) and s == pytest.approx(s0 + v0 * T, rel=1e-9)

@@ -62,27 +62,41 @@ def tether_snap(integrator: str, dt: float, *, speed: float = 2.0, zeta: float =
     return float(v_com[2] - vel[5, 2]), omega
 
 
-def tether_payout(integrator: str, dt: float, *, duration: float = 10.0, body_kg: float = 15.0,
-                  speed: float = 2.0, s0: float = 1.0) -> tuple[float, float, float]:
-    """A body of ``body_kg`` leaving the chaser at ``speed`` on the unlocked winch of the paper's tether
-    (ρ = 17.5 g/m, a 0.1 kg drum), the line paid out to ``s0`` and still, flown ``duration`` seconds by
-    ``integrator`` at step ``dt``. Returns (paid-out length, its rate, the body's speed away from the
-    chaser). Its analytic answer: the line's first pull shares the momentum ``M·v₀`` with the drum and
-    the paid-out line, and from then on ``(M + m_line(s))·v`` stays ``M·v₀`` with
-    ``m_line(s) = ρ·s + m_w/2``, so ``(M + m_w/2)·s + ρ·s²/2`` grows as ``M·v₀·t``."""
-    winch_z = -0.75
-    mass = np.array([body_kg, 1.0, 1.0, 1.0, 1.0, 1e12])  # the four "MUs" fly free, far off the line
+def tether_payout(integrator: str, dt: float, *, rigid: bool, duration: float = 10.0, speed: float = 2.0,
+                  massless: bool = False, s0: float = 1.0) -> tuple[float, float, float, float]:
+    """A flying assembly leaving a chaser that does not move at ``speed``, on the unlocked winch of the
+    paper's tether (17.5 g/m) and drum (0.1 kg), the line paid out to ``s0`` and at rest; flown
+    ``duration`` seconds by ``integrator`` at step ``dt``. ``rigid``: the assembly is one 14.8 kg body
+    on the tether; otherwise the assembly of :func:`tether_snap` (a 10.6 g centre node on the tether,
+    four 3.7 kg "MUs" behind it on stiff threads). Returns (the assembly's momentum away from the
+    chaser, the payout's momentum ``m_line(s)·u``, both kg m/s; the assembly's centre-of-mass speed,
+    m/s; the paid-out length, m). The line's pull is internal to the assembly and the payout, so their
+    momenta add up to the assembly's initial ``M·v₀`` (the stored line joins the payout from rest);
+    a rigid body and the payout move together, ``(M + ρ·s + m_w/2)·v = M·v₀``, so
+    ``(M + m_w/2)·(s − s₀) + ρ·(s² − s₀²)/2 = M·v₀·t``."""
+    winch_z, l_ct = -0.75, 1.0
+    mass = np.array([0.0106, 3.7, 3.7, 3.7, 3.7, 1e12])  # a chaser that does not move: u is the rate
     pos = np.zeros((6, 3))
     pos[0, 2] = winch_z - s0
-    pos[1:5, 0] = 100.0 * np.arange(1, 5)
+    pos[1:5, 2] = pos[0, 2] - l_ct
     vel = np.zeros((6, 3))
-    vel[0, 2] = -speed
+    vel[:5, 2] = -speed
+    ti, tj = np.zeros(4, np.int64), np.arange(1, 5, dtype=np.int64)
+    l0, kk = np.full(4, l_ct), np.full(4, 2.0e5)
+    cc = 2 * 0.106 * np.sqrt(kk * mass[0] * mass[1] / (mass[0] + mass[1]))
+    n_fly = 5
+    if rigid:  # the whole mass on the tether's end; the "MUs" weigh nothing and fly free, off the line
+        mass[0], mass[1:5] = mass[:5].sum(), 1e-9
+        pos[1:5, 0] = 100.0 * np.arange(1, 5)
+        ti, tj, l0, kk, cc = ti[:0], tj[:0], l0[:0], kk[:0], cc[:0]
+        n_fly = 1
     p = _line_params(dt, winch_z, 0.106)
-    p[L.P_LINE_DENSITY] = 1390.0 * math.pi * 0.002**2
-    p[L.P_WINCH_INERTIA] = 0.5 * 0.1
+    if not massless:
+        p[L.P_LINE_DENSITY], p[L.P_WINCH_INERTIA] = 1390.0 * math.pi * 0.002**2, 0.5 * 0.1
     st = np.zeros(L.S_SIZE)
     st[L.S_PAYOUT] = s0
-    none = np.zeros(0, np.int64)
-    _fly(integrator, pos, vel, mass, none, none, np.zeros(0), np.zeros(0), np.zeros(0), st, p,
-         int(round(duration / dt)), False)
-    return float(st[L.S_PAYOUT]), float(st[L.S_PAYOUT_RATE]), float(-vel[0, 2])
+    _fly(integrator, pos, vel, mass, ti, tj, l0, kk, cc, st, p, int(round(duration / dt)), False)
+    p_fly = float(-(mass[:n_fly] * vel[:n_fly, 2]).sum())
+    s = float(st[L.S_PAYOUT])
+    m_line = p[L.P_LINE_DENSITY] * s + p[L.P_WINCH_INERTIA]
+    return p_fly, m_line * float(st[L.S_PAYOUT_RATE]), p_fly / mass[:n_fly].sum(), s
