@@ -82,10 +82,11 @@ class TetherParams:
     """The main tether and its winch on the chaser.
 
     The winch spools freely (no tension) during deployment and approach and locks when closing
-    starts. Mass model (ocnet default, ``mass_model = "inertial"``): the unlocked winch pays out
-    against the inertia of the paid-out line (its mass moves at the payout rate) and of the drum, and
-    the pull that takes the stored line up to that rate; ``"massless"`` pays out with no tension (see
-    :mod:`ocnet.model.system`). Locked, its damping ratio is that of the net snapping on it.
+    starts. Mass model: ``mass_model = "massless"`` (ocnet default) pays out whatever is pulled with no
+    tension; ``"inertial"`` pays out against the inertia of the paid-out line (its mass moves at the
+    payout rate) and of the drum, and the pull that takes the stored line up to that rate (see
+    :mod:`ocnet.model.system` for both, and RESULTS.md for what the choice does to the captures).
+    Locked, its damping ratio is that of the net snapping on it.
     """
 
     radius_m: float = _p(0.002, 0.0, 0.05, "m", lo_open=True)
@@ -95,9 +96,9 @@ class TetherParams:
     winch_radius_m: float = _p(0.05, 0.0, 1.0, "m", lo_open=True)
     winch_height_m: float = _p(0.02, 0.0, 1.0, "m", lo_open=True)
     winch_mass_kg: float = _p(0.1, 0.0, 100.0, "kg")
-    mass_model: str = _choice("inertial", ("inertial", "massless"),
-                              doc="ocnet default: the payout drags the paid-out line's and the drum's "
-                                  "inertia; 'massless' pays out with no tension")
+    mass_model: str = _choice("massless", ("massless", "inertial"),
+                              doc="ocnet default: the winch pays out with no tension; 'inertial': the "
+                                  "payout drags the paid-out line's and the drum's inertia")
 
 
 @dataclass(frozen=True)

@@ -12,19 +12,22 @@ This is where every modelling choice that turns SPEC §1 into numbers lives:
   very short locked tether inside the explicit step's stability limit) and ``c = 2ζ·sqrt(k·m_red)`` with
   ``m_red`` pairing the chaser with the whole flying net (nodes and MUs), the mass the tether moves when
   the winch locks — not with the 10 g centre node it is tied to.
-* **The tether's mass in flight** (``tether.mass_model = "inertial"``, the default): a taut,
-  inextensible line paid out from a chaser that barely moves travels along itself at the payout rate
-  ``u`` over its whole paid-out length ``s``, and the drum's rim turns at ``u`` too. So the payout is a
-  one-dimensional body of inertia ``m_line = ρ·s + I_w/r_w²`` (ρ the line's mass per metre; the winch a
-  solid cylinder, ``I_w/r_w² = m_w/2``) tied to the centre node by an inextensible, tension-only
-  constraint, and the stored line, at rest on the chaser until it is paid out, is taken up to ``u`` by
-  a pull of ``ρ·u²`` (``m_line·u' = T − ρ·u²``). Coasting, this shares the net's momentum with the line:
-  ``v(s) = M·v₀/(M + m_line(s))`` (tested). The reaction goes to the chaser, so the bodies' linear
-  momentum is conserved; the paid-out line's own sideways swing is not modelled. ``"massless"`` pays
-  out whatever is pulled with no tension (the model before). The tether's mass at its nominal length
-  (0.87 kg at 49 m) also stays in the chaser's mass either way (1600 kg: it changes nothing). Lumping
-  the paid-out mass on the centre node instead (tried first) turned that node into a 0.4 kg "tent pole"
-  trailing metres behind the rest of the net, which no real, distributed tether does.
+* **The tether's mass in flight.** ``tether.mass_model = "massless"`` (the default): the paid-out
+  tether is massless and the free winch pays out whatever is pulled, with no tension; the tether's
+  mass at its nominal length (0.87 kg at 49 m) stays with the chaser, on the drum. ``"inertial"``: a
+  taut, inextensible line paid out from a chaser that barely moves travels along itself at the payout
+  rate ``u`` over its whole paid-out length ``s`` (the paper's tether is a chain of rigid bodies), and
+  the drum's rim turns at ``u`` too; so the payout is a one-dimensional body of inertia
+  ``m_line = ρ·s + I_w/r_w²`` (ρ the line's mass per metre, 17.5 g/m; the winch a solid cylinder,
+  ``I_w/r_w² = m_w/2``) tied to the centre node by an inextensible, tension-only constraint, and the
+  stored line, at rest until it is paid out, is taken up to ``u`` by a pull of ``ρ·u²``
+  (``m_line·u' = T − ρ·u²``). A rigid body coasting on it keeps ``(M + m_line(s))·v = M·v₀`` (tested).
+  The reaction goes to the chaser, so the bodies' linear momentum is conserved; the line's sideways
+  swing is not modelled. It adds 1–2 % to the paper's optima's fuel and pulls the net's centre metres
+  further back into a deeper bag, which flips captures (RESULTS.md); the reduced model, the shipped
+  plans and policies were all made on the massless tether, so it is an option, not yet the default.
+  Lumping the paid-out mass on the centre node (tried first) turned that node into a 0.4 kg "tent
+  pole" trailing metres behind the rest of the net, which no real, distributed tether does.
 * **Chaser**: a translating point mass (its attitude is not modelled: it is uncontrolled, 1600 kg, and
   only pulled by the tether). The tether's torque about the chaser's centre is therefore dropped, so
   once the locked tether is taut the system's linear momentum is conserved but its angular momentum

@@ -211,6 +211,19 @@ def locked_tether_law(s, mass, n_flying, chaser, p):
 
 
 @njit(cache=True, inline="always")
+def payout_is_massless(p) -> bool:
+    """``tether.mass_model = "massless"``: no line density and no drum inertia."""
+    return p[P_LINE_DENSITY] == 0.0 and p[P_WINCH_INERTIA] == 0.0
+
+
+@njit(cache=True, inline="always")
+def spool_freely(st, l_t) -> None:
+    """The unlocked, massless winch pays out whatever is pulled, with no tension."""
+    if l_t > st[S_PAYOUT]:
+        st[S_PAYOUT] = l_t
+
+
+@njit(cache=True, inline="always")
 def pay_out(pos, vel, mass, st, p, centre, chaser, h, with_velocity) -> None:
     """The unlocked winch over one step ``h``, on positions already advanced by the step.
 
@@ -221,16 +234,11 @@ def pay_out(pos, vel, mass, st, p, centre, chaser, h, with_velocity) -> None:
     the correction shared by the centre node, the chaser and the line in proportion to their inverse
     masses (an inelastic, tension-only constraint). ``with_velocity``: an integrator that carries
     velocities (the explicit reference) gets the same correction divided by ``h`` on them; XPBD takes
-    its velocities from the positions. With no line density and no drum inertia (``"massless"``) the
-    winch pays out whatever is pulled, with no tension."""
+    its velocities from the positions. Only for an inertial payout (:func:`payout_is_massless` false)."""
     dx, dy, dz, l_t = tether_gap(pos, centre, chaser, p[P_WINCH_OFFSET_Z])
     rho = p[P_LINE_DENSITY]
     s = st[S_PAYOUT]
     m_line = rho * s + p[P_WINCH_INERTIA]
-    if m_line <= 0.0:
-        if l_t > s:
-            st[S_PAYOUT] = l_t
-        return
     u = st[S_PAYOUT_RATE]
     if u > 0.0:
         u = u / (1.0 + rho * u * h / m_line)

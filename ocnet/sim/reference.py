@@ -47,7 +47,9 @@ from .physics import (
     locked_tether_law,
     pair_gap,
     pay_out,
+    payout_is_massless,
     quat_to_matrix,
+    spool_freely,
     step_status,
     taut_thread,
     tether_gap,
@@ -194,6 +196,7 @@ def advance_reference(
     t_torque = np.empty(3)
     vmax2 = p[P_MAX_SPEED] * p[P_MAX_SPEED]
     wz_off = p[P_WINCH_OFFSET_Z]
+    massless_payout = payout_is_massless(p)
     for step in range(n_steps):
         for i in range(n_bodies):
             force[i, 0] = 0.0
@@ -205,8 +208,8 @@ def advance_reference(
         thread_forces(pos, vel, force, ti, tj, l0, kk, cc)
 
         # main tether between the winch on the chaser's -Z face and the centre node
+        dx, dy, dz, l_t = tether_gap(pos, centre, chaser, wz_off)
         if tether_locked:
-            dx, dy, dz, l_t = tether_gap(pos, centre, chaser, wz_off)
             s = st[S_PAYOUT]
             if l_t > s:
                 k, c = locked_tether_law(s, mass, n_mu_end, chaser, p)
@@ -223,6 +226,8 @@ def advance_reference(
                     force[chaser, 0] += t * ex
                     force[chaser, 1] += t * ey
                     force[chaser, 2] += t * ez
+        elif massless_payout:
+            spool_freely(st, l_t)
 
         # contact with the target
         quat_to_matrix(tq, R)
@@ -269,7 +274,7 @@ def advance_reference(
             pos[i, 0] += vel[i, 0] * dt
             pos[i, 1] += vel[i, 1] * dt
             pos[i, 2] += vel[i, 2] * dt
-        if not tether_locked:
+        if not tether_locked and not massless_payout:
             pay_out(pos, vel, mass, st, p, centre, chaser, dt, True)
 
         # integrate the target (translation; rotation in the body frame)

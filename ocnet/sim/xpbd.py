@@ -59,9 +59,12 @@ from .physics import (
     locked_tether_law,
     pair_gap,
     pay_out,
+    payout_is_massless,
     quat_to_matrix,
+    spool_freely,
     step_status,
     taut_thread,
+    tether_gap,
     world_rate,
 )
 
@@ -300,6 +303,9 @@ def advance_fast(
             s = st[S_PAYOUT]
             k, c = locked_tether_law(s, mass, n_mu_end, chaser, p)
             _pull(pos, prev, inv_mass, chaser, centre, s, k, c, h, 0.0, 0.0, -wz_off)
+        elif payout_is_massless(p):
+            dx, dy, dz, l_t = tether_gap(pos, centre, chaser, wz_off)
+            spool_freely(st, l_t)
         else:
             pay_out(pos, vel, mass, st, p, centre, chaser, h, False)
 
