@@ -6,10 +6,10 @@ Prints one JSON line per case and one JSON object at the end.
 For each of the paper's three optima (mirrored reading, SPEC §3) at the nominal target:
 
 * the burn flown with the paid-out tether's inertia (the default) and without it (``"massless"``);
-* the state at ignition, flown by hand to 15 s: the flying mass M (net and MUs), the distance from
+* the state at ignition, flown by hand to 15 s on both tether models: the flying mass M (net and MUs), the distance from
   the centre of mass to the target's and the closing speed along it, and the thrust's acceleration of
   the centre of mass along that line;
-* the burn time those three predict for a point mass, constant thrust, straight line (how much of the
+* the burn time those three predict (default tether) for a point mass, constant thrust, straight line (how much of the
   flown burn is plain kinematics);
 * what the paper's burn time, t_p = its fuel / 0.0121 kg/s (scaled with F), would need instead: the
   closing speed at ignition, or the acceleration (as an extra flying mass), holding the rest at ocnet's;
@@ -64,28 +64,31 @@ def main() -> None:
     base = Scenario().with_changes(mission={"integrator": args.integrator})
     rows = []
     for n, a in PAPER_OPTIMA.items():
-        flown = {}
-        for model in ("inertial", "massless"):
-            o = simulate(base.with_changes(tether={"mass_model": model}), a)
+        flown, ignition = {}, {}
+        for model in ("massless", "inertial"):
+            sc = base.with_changes(tether={"mass_model": model})
+            o = simulate(sc, a)
             flown[model] = {"fuel_per_mu_kg": o.fuel_per_mu_kg, "burn_time_s": o.burn_time_s,
                             "success": o.success, "cqi_settled": o.cqi_settled, "locked_pairs": o.locked_pairs,
                             "fuel_ratio_to_paper": o.fuel_per_mu_kg / PAPER_OPTIMUM_KG[n]}
-        ign = ignition_state(base, a)
+            ignition[model] = ignition_state(sc, a)
+        ign = ignition["massless"]  # the default model: what the paper's burn would need instead of it
         run = ign["distance_m"] - base.thrusters.closing_distance_m
         t_kin = kinematic_burn(run, ign["closing_speed_m_s"], ign["accel_m_s2"])
         rate = base.thrusters.propellant_rate_kg_s(a.thrust_n)
         t_paper = PAPER_OPTIMUM_KG[n] / rate
         accel_needed = 2.0 * (run - ign["closing_speed_m_s"] * t_paper) / t_paper**2
         rows.append({
-            "case": n, "flown": flown, "ignition": ign,
+            "case": n, "flown": flown, "ignition": ignition,
             "tether_inertia_fuel_change": flown["inertial"]["fuel_per_mu_kg"] / flown["massless"]["fuel_per_mu_kg"] - 1,
             "kinematic_burn_s": t_kin,
-            "kinematic_over_flown": t_kin / flown["inertial"]["burn_time_s"],
+            "kinematic_over_flown": t_kin / flown["massless"]["burn_time_s"],
             "paper_burn_s": t_paper,
             "paper_needs_closing_speed_m_s": (run - 0.5 * ign["accel_m_s2"] * t_paper**2) / t_paper,
             "paper_needs_accel_ratio": accel_needed / ign["accel_m_s2"],
             "paper_needs_extra_flying_mass_kg": ign["thrust_along_n"] / accel_needed - ign["flying_mass_kg"],
-            "ratio_if_paper_fuel_has_safety_factor": REWARD_SAFETY_FACTOR * flown["inertial"]["fuel_ratio_to_paper"],
+            "ratio_if_paper_fuel_has_safety_factor": {m: REWARD_SAFETY_FACTOR * f["fuel_ratio_to_paper"]
+                                                      for m, f in flown.items()},
         })
         print(json.dumps(rows[-1]), flush=True)
     print(json.dumps({"integrator": args.integrator, "rows": rows, "machine": platform.platform(),
