@@ -55,12 +55,13 @@ def finish(proc: subprocess.Popen, timeout_s: float = 900.0) -> subprocess.Compl
 
 
 def kill_when(cmd: list[str], ready, deadline_s: float = 400.0) -> None:
-    """Start ``cmd`` and SIGKILL it as soon as ``ready()`` holds (or it ends, or the deadline passes)."""
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    """Start ``cmd`` and SIGKILL it as soon as ``ready()`` holds (or it ends, or the deadline passes),
+    with its process group: its pool workers die with it, as on a crashed machine, not left orphaned."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     deadline = time.time() + deadline_s
     while time.time() < deadline and proc.poll() is None and not ready():
         time.sleep(0.02)
-    os.kill(proc.pid, signal.SIGKILL)
+    os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
 
 
