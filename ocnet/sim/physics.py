@@ -211,6 +211,18 @@ def locked_tether_law(s, mass, n_flying, chaser, p):
 
 
 @njit(cache=True, inline="always")
+def shift_pair(x, a, b, ca, cb, ex, ey, ez) -> None:
+    """A constraint's correction along its axis ``e``: body ``a`` moves by −ca·e, body ``b`` by +cb·e
+    (``x`` positions, or velocities)."""
+    x[a, 0] -= ca * ex
+    x[a, 1] -= ca * ey
+    x[a, 2] -= ca * ez
+    x[b, 0] += cb * ex
+    x[b, 1] += cb * ey
+    x[b, 2] += cb * ez
+
+
+@njit(cache=True, inline="always")
 def payout_is_massless(p) -> bool:
     """``tether.mass_model = "massless"``: no line density and no drum inertia."""
     return p[P_LINE_DENSITY] == 0.0 and p[P_WINCH_INERTIA] == 0.0
@@ -252,19 +264,9 @@ def pay_out(pos, vel, mass, st, p, centre, chaser, h, with_velocity) -> None:
         ex = dx / l_t
         ey = dy / l_t
         ez = dz / l_t
-        pos[centre, 0] -= w_c * dlam * ex
-        pos[centre, 1] -= w_c * dlam * ey
-        pos[centre, 2] -= w_c * dlam * ez
-        pos[chaser, 0] += w_ch * dlam * ex
-        pos[chaser, 1] += w_ch * dlam * ey
-        pos[chaser, 2] += w_ch * dlam * ez
+        shift_pair(pos, centre, chaser, w_c * dlam, w_ch * dlam, ex, ey, ez)
         if with_velocity:
-            vel[centre, 0] -= w_c * dlam / h * ex
-            vel[centre, 1] -= w_c * dlam / h * ey
-            vel[centre, 2] -= w_c * dlam / h * ez
-            vel[chaser, 0] += w_ch * dlam / h * ex
-            vel[chaser, 1] += w_ch * dlam / h * ey
-            vel[chaser, 2] += w_ch * dlam / h * ez
+            shift_pair(vel, centre, chaser, w_c * dlam / h, w_ch * dlam / h, ex, ey, ez)
         s_new += w_l * dlam
         u = (s_new - s) / h
     st[S_PAYOUT] = s_new

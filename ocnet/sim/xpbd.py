@@ -61,6 +61,7 @@ from .physics import (
     pay_out,
     payout_is_massless,
     quat_to_matrix,
+    shift_pair,
     spool_freely,
     step_status,
     taut_thread,
@@ -98,12 +99,7 @@ def _pull(pos, prev, inv_mass, a, b, rest, k, c, h, ox, oy, oz):
     dl = (-(l - rest) - gamma * rel) / ((1.0 + gamma) * (wa + wb) + alpha)
     if dl >= 0.0:
         return 0.0  # a thread never pushes
-    pos[a, 0] -= wa * dl * ex
-    pos[a, 1] -= wa * dl * ey
-    pos[a, 2] -= wa * dl * ez
-    pos[b, 0] += wb * dl * ex
-    pos[b, 1] += wb * dl * ey
-    pos[b, 2] += wb * dl * ez
+    shift_pair(pos, a, b, wa * dl, wb * dl, ex, ey, ez)
     return dl
 
 
@@ -133,14 +129,7 @@ def solve_threads(pos, prev, inv_mass, ti, tj, l0, gamma, inv_den) -> None:
         dl = (rest - l - gamma[e] * rel) * inv_den[e]
         if dl >= 0.0:
             continue  # a thread never pushes
-        ca = inv_mass[a] * dl
-        cb = inv_mass[b] * dl
-        pos[a, 0] -= ca * ex
-        pos[a, 1] -= ca * ey
-        pos[a, 2] -= ca * ez
-        pos[b, 0] += cb * ex
-        pos[b, 1] += cb * ey
-        pos[b, 2] += cb * ez
+        shift_pair(pos, a, b, inv_mass[a] * dl, inv_mass[b] * dl, ex, ey, ez)
 
 
 @njit(cache=True, fastmath=_FAST_MATH)
