@@ -212,8 +212,8 @@ def locked_tether_law(s, mass, n_flying, chaser, p):
 
 @njit(cache=True, inline="always")
 def shift_pair(x, a, b, ca, cb, ex, ey, ez) -> None:
-    """A constraint's correction along its axis ``e``: body ``a`` moves by −ca·e, body ``b`` by +cb·e
-    (``x`` positions, or velocities)."""
+    """Equal and opposite along an axis ``e``: body ``a``'s row of ``x`` (positions, velocities or
+    forces) changes by −ca·e, body ``b``'s by +cb·e — a constraint's correction or a pair's force."""
     x[a, 0] -= ca * ex
     x[a, 1] -= ca * ey
     x[a, 2] -= ca * ez

@@ -49,6 +49,7 @@ from .physics import (
     pay_out,
     payout_is_massless,
     quat_to_matrix,
+    shift_pair,
     spool_freely,
     step_status,
     taut_thread,
@@ -70,12 +71,7 @@ def thread_forces(pos, vel, force, ti, tj, l0, kk, cc) -> None:
         t = kk[e] * (l - l0[e]) + cc[e] * vr
         if t <= 0.0:
             continue
-        force[a, 0] += t * ex
-        force[a, 1] += t * ey
-        force[a, 2] += t * ez
-        force[b, 0] -= t * ex
-        force[b, 1] -= t * ey
-        force[b, 2] -= t * ez
+        shift_pair(force, b, a, t, t, ex, ey, ez)
 
 
 
@@ -93,12 +89,7 @@ def pair_tension(pos, vel, force, a, b, rest, k, c) -> float:
         vr = (vel[b, 0] - vel[a, 0]) * ex + (vel[b, 1] - vel[a, 1]) * ey + (vel[b, 2] - vel[a, 2]) * ez
         t = k * (l - rest) + c * vr
         if t > 0.0:
-            force[a, 0] += t * ex
-            force[a, 1] += t * ey
-            force[a, 2] += t * ez
-            force[b, 0] -= t * ex
-            force[b, 1] -= t * ey
-            force[b, 2] -= t * ez
+            shift_pair(force, b, a, t, t, ex, ey, ez)
     return l
 
 
@@ -220,12 +211,7 @@ def advance_reference(
                     + (vel[centre, 2] - vel[chaser, 2]) * ez
                 t = k * (l_t - s) + c * vr
                 if t > 0.0:
-                    force[centre, 0] -= t * ex
-                    force[centre, 1] -= t * ey
-                    force[centre, 2] -= t * ez
-                    force[chaser, 0] += t * ex
-                    force[chaser, 1] += t * ey
-                    force[chaser, 2] += t * ez
+                    shift_pair(force, centre, chaser, t, t, ex, ey, ez)
         elif massless_payout:
             spool_freely(st, l_t)
 
@@ -249,12 +235,7 @@ def advance_reference(
                 if lock_if_close(q, a, b, l, mass, locked, lock_len, lock_k, lock_c, lock_step, p, st[S_STEP] + step):
                     continue
                 f = p[P_CLOSE_FORCE] / l
-                force[a, 0] += f * dx
-                force[a, 1] += f * dy
-                force[a, 2] += f * dz
-                force[b, 0] -= f * dx
-                force[b, 1] -= f * dy
-                force[b, 2] -= f * dz
+                shift_pair(force, b, a, f, f, dx, dy, dz)
 
         # thrusters
         if burning:
