@@ -67,8 +67,9 @@ def test_fast_and_reference_capture_statistics_agree():
 def test_deployment_state_agrees_with_reference():
     """During deployment the MUs and the net's centre of mass agree with the reference to about 1 cm
     after 4 s (8 m of flight) and a few cm after 15 s, at every fast step from 2 ms down. (Measured:
-    the gap stays ~1 cm at 4 s as the fast step shrinks to 0.1 ms, against 0.8 mm between reference
-    steps of 0.1 and 0.05 ms: the two schemes converge to solutions 0.1 % apart; see BENCHMARKS.md.)"""
+    the gap stays ~1 cm at 4 s from 2 ms to 0.1 ms: a step that does not resolve the threads,
+    h·ω > 1, leaves an error at the first snaps that the deployment's chaos then carries; the next
+    test shows the convergence once the step resolves them; BENCHMARKS.md.)"""
     def deployed(T, integrator, **mission):
         sc = Scenario().with_changes(mission={"integrator": integrator, **mission})
         st = Stepper.holding(sc, KG)
@@ -82,6 +83,27 @@ def test_deployment_state_agrees_with_reference():
             mu, com = deployed(T, "fast", fast_time_step_s=h)
             assert np.linalg.norm(mu - ref_mu, axis=1).max() < tol
             assert np.linalg.norm(com - ref_com) < tol
+
+
+def test_fast_deployment_converges_to_the_reference_at_first_order_once_the_step_resolves_the_threads():
+    """A 6 m net of the default mesh at its first snaps (0.6 s, before the deployment's chaos grows
+    differences): once h·ω of its threads (ω ≈ 7 400 rad/s) is below 0.4 the nodes' RMS gap from the
+    reference halves with the step (measured orders 1.00, 0.94, 0.95 from 50 µs to 6.25 µs; 0.1–0.6 at
+    1 ms–0.1 ms, where XPBD holds the threads nearly rigid). The truth (reference at 3.125 µs) sits
+    ≥ 10× below the smallest gap (its own step-halving gap: 0.035 mm against 1.1 mm)."""
+    def nodes(integrator, h):
+        key = "fast_time_step_s" if integrator == "fast" else "reference_time_step_s"
+        sc = Scenario().with_changes(net={"side_length_m": 6.0, "stowed_side_length_m": 0.6},
+                                     mission={"integrator": integrator, key: h})
+        st = Stepper.holding(sc, KG)
+        st.advance(int(round(0.6 / h)), burning=False, closing=False, tether_locked=False, stop=False)
+        return st.s.pos[: st.model.n_net].copy()
+
+    truth = nodes("reference", 3.125e-6)
+    gap = lambda pos: float(np.sqrt(np.mean(np.sum((pos - truth) ** 2, axis=1))))  # noqa: E731
+    gaps = [gap(nodes("fast", h)) for h in (5e-5, 2.5e-5, 1.25e-5, 6.25e-6)]
+    assert all(coarse / fine >= 1.8 for coarse, fine in zip(gaps, gaps[1:])), gaps
+    assert gap(nodes("reference", 6.25e-6)) < gaps[-1] / 10
 
 
 def test_burn_time_converges_as_the_fast_step_halves():

@@ -82,7 +82,8 @@ def test_tether_damps_the_net_snap_at_its_own_ratio():
     damping sized for the centre node alone gave ζ ≈ 0.003 and a restitution of 0.99). The fast
     integrator is checked at 0.1 ms: at its default 1 ms one Gauss–Seidel pass over a 10 g node between
     the tether and 15 kg of MUs (ω·h ≈ 9 for the node) does not converge and this snap gains energy
-    (restitution 1.37; recorded in BENCHMARKS.md with the fidelity study)."""
+    (restitution 1.37; recorded in BENCHMARKS.md with the fidelity study). The whole net's snap, with
+    its mass spread over light nodes, does not: next test."""
     from test_contact import clipped_kelvin_voigt_impact
 
     from ocnet.sim.probes import tether_snap
@@ -97,6 +98,27 @@ def test_tether_damps_the_net_snap_at_its_own_ratio():
         zetas = np.linspace(0.001, 0.5, 500)
         e = np.array([clipped_kelvin_voigt_impact(speed, omega, z)[1] / speed for z in zetas])
         assert zetas[np.argmin(np.abs(e - restitution))] >= 0.05
+
+
+def test_the_whole_net_snaps_on_the_locked_tether_alike_on_both_integrators():
+    """The snap that happens in a mission: the known-good net locked on the tether at its closing
+    (10 m/s away from the chaser, nothing to hit) comes back with less energy than it brought, and the
+    fast integrator at its default 1 ms agrees with the reference from the same state (measured
+    restitutions 0.775 and 0.767, 1 % apart; 2 ms gives 0.807, 0.04 off) and converges to it as its step
+    shrinks (0.767 at 0.25 ms). Unlike the one-node probe above, the whole net does not gain energy at
+    1 ms: its mass is spread over light nodes, not lumped behind one (BENCHMARKS.md)."""
+    from ocnet.problems import known_good_actions
+    from ocnet.sim.probes import closing_snap, closing_state
+
+    plan, sc = known_good_actions(), Scenario()
+    state = closing_state(sc, plan)
+    ref = closing_snap(sc, plan, state, "reference", 1e-4)
+    fast = closing_snap(sc, plan, state, "fast", 1e-3)
+    fine = closing_snap(sc, plan, state, "fast", 2.5e-4)
+    assert ref.speed_in == fast.speed_in == pytest.approx(10.0, abs=0.5)
+    assert 0.5 < ref.restitution < 0.9 and 0.5 < fast.restitution < 0.9
+    assert fast.restitution == pytest.approx(ref.restitution, abs=0.02)
+    assert abs(fine.restitution - ref.restitution) < abs(fast.restitution - ref.restitution) / 2
 
 
 @pytest.mark.parametrize("integrator", ["reference", "fast"])

@@ -4,10 +4,14 @@
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
+from ..actions import Plan
 from ..model import layout as L
+from ..model.system import SystemState
+from ..scenario import Scenario
 from .integrators import INTEGRATORS
 
 
@@ -100,3 +104,61 @@ def tether_payout(integrator: str, dt: float, *, rigid: bool, duration: float = 
     s = float(st[L.S_PAYOUT])
     m_line = p[L.P_LINE_DENSITY] * s + p[L.P_WINCH_INERTIA]
     return p_fly, m_line * float(st[L.S_PAYOUT_RATE]), p_fly / mass[:n_fly].sum(), s
+
+
+class Snap(NamedTuple):
+    """The net's centre of mass on the locked tether: its speed away from the chaser when the winch
+    locks, the fastest it then comes back (both relative to the chaser, m/s), and when (s after the lock)."""
+
+    speed_in: float
+    speed_back: float
+    turnaround_s: float
+
+    @property
+    def restitution(self) -> float:
+        return self.speed_back / self.speed_in
+
+
+def closing_state(scenario: Scenario, plan: Plan) -> SystemState:
+    """The full model's state at the closing instant of ``plan`` (flown by ``scenario``'s integrator,
+    deployment from this process's cache), with the target moved 10 km aside so the net meets nothing."""
+    from .mission import Stepper, ignition_state
+
+    model, state = ignition_state(scenario, plan.m0_kg)
+    runner = Stepper.holding(scenario, plan, state)
+    status, _ = runner.advance(int(round(scenario.thrusters.closing_cap_s / model.dt)), burning=True,
+                               closing=False, tether_locked=False, stop=True)
+    if status != L.CLOSING_DISTANCE_REACHED:
+        raise ValueError(f"the plan does not reach the closing distance (kernel status {status})")
+    state = runner.s.copy()
+    state.target_pos[0] += 1e4
+    return state
+
+
+def closing_snap(scenario: Scenario, plan: Plan, state: SystemState, integrator: str, dt: float, *,
+                 duration_s: float = 6.0, sample_s: float = 0.002) -> Snap:
+    """The whole flying net snapping on the tether as the winch locks at closing — the mode
+    :func:`tether_snap` isolates on one node, here with the net's own shape and mass — flown from
+    ``state`` (:func:`closing_state`) by ``integrator`` at step ``dt``: thrusters off, winch locked,
+    closing mechanism idle, nothing to hit, for ``duration_s``. The centre of mass's speed along the
+    line from the chaser is sampled every ``sample_s``."""
+    from .mission import Stepper
+
+    key = "fast_time_step_s" if integrator == "fast" else "reference_time_step_s"
+    sc = scenario.with_changes(mission={"integrator": integrator, key: dt})
+    runner = Stepper.holding(sc, plan, state)
+    n, chaser = runner.model.n_net + 4, runner.model.chaser_index
+
+    def speed_away() -> float:
+        s = runner.s
+        w = s.mass[:n, None]
+        line = (w * s.pos[:n]).sum(0) / w.sum() - s.pos[chaser]
+        return float(((w * s.vel[:n]).sum(0) / w.sum() - s.vel[chaser]) @ line / np.linalg.norm(line))
+
+    every = max(1, int(round(sample_s / runner.model.dt)))
+    speeds = [speed_away()]
+    for _ in range(int(round(duration_s / (every * runner.model.dt)))):
+        runner.advance(every, burning=False, closing=False, tether_locked=True, stop=False)
+        speeds.append(speed_away())
+    k = int(np.argmin(speeds))
+    return Snap(speeds[0], -speeds[k], k * every * runner.model.dt)
