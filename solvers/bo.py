@@ -38,6 +38,12 @@ What it does, step by step:
 7. **Verification**: the best feasible evaluation is flown again; the answer is ``verified`` only if
    that flight captures with the logged fuel, else it is reported ``unverified``, never as the optimum.
 
+**Robust mode** (``targets``: several scenarios, e.g. the target at K positions along Z): one
+evaluation flies the same decision against every one of them; its fuel is their mean, its margin
+their worst (feasible exactly when every target is captured), and the evaluation is logged once all
+of its missions are back (a kill loses at most the missions of the evaluations in flight, which a
+resume flies again whole). Verification flies every target again.
+
 The caller draws the figures (:func:`ocnet.viz.optimisation.convergence_figure` of
 ``BOResult.history_best_fuel``).
 """
@@ -59,6 +65,7 @@ from ocnet.errors import OcnetInputError
 from ocnet.outcome import Outcome
 from ocnet.problems.cases import CaseStudy
 from ocnet.runs import RunDir
+from ocnet.scenario import Scenario
 
 LOG_NAME = "evaluations.jsonl"
 PROPOSALS = "proposals.jsonl"
@@ -190,6 +197,8 @@ class BOResult:
     answer: str = "none"
     """``verified`` (the best point flown again captured, with the logged fuel), ``unverified`` (it
     did not: the point is reported, not offered as the optimum) or ``none`` (nothing feasible)."""
+    verified_targets: list[Outcome] | None = None
+    """Robust mode: the best point flown again against every target (``verified`` is then ``None``)."""
 
     def to_dict(self) -> dict[str, Any]:
         a = self.best_actions
@@ -210,6 +219,8 @@ class BOResult:
             "init_points": self.init_points,
             "answer": self.answer,
             "run_dir": str(self.out_dir),
+            **({} if self.verified_targets is None else
+               {"verified_targets": [o.to_dict() for o in self.verified_targets]}),
         }
 
 
@@ -222,7 +233,7 @@ class _Data:
     feasible: list[bool] = field(default_factory=list)
 
     def add(self, rec: dict[str, Any]) -> None:
-        if "outcome" not in rec:
+        if "outcome" not in rec and "outcomes" not in rec:
             return  # a member that could not be flown teaches the surrogates nothing
         self.index.append(int(rec["index"]))
         self.u.append(np.asarray(rec["u"], float))
@@ -253,10 +264,12 @@ class BayesianOptimisation:
     """
 
     def __init__(self, case: CaseStudy, options: BOOptions | None = None,
-                 warm_start: Sequence[Actions | Sequence[float]] = ()):
+                 warm_start: Sequence[Actions | Sequence[float]] = (), targets: Sequence[Scenario] = ()):
         self.case = case
         self.options = options or BOOptions()
         self.options.check()
+        self.targets = list(targets)
+        """The scenarios every evaluation flies in robust mode (empty: ``case.scenario`` alone)."""
         self.warm_start = [self._as_x(w) for w in warm_start]
         if len(self.warm_start) > self.options.init_points:
             raise OcnetInputError("warm_start", f"{len(self.warm_start)} points exceed init_points")
@@ -280,11 +293,19 @@ class BayesianOptimisation:
                                                          random_state=self.options.seed)]
         return np.array(pts)
 
+    @property
+    def scenarios(self) -> list[Scenario]:
+        """What one evaluation flies: the robust targets, or the case's scenario."""
+        return self.targets or [self.case.scenario]
+
     def settings(self) -> dict[str, Any]:
         """What defines this optimisation (a resumed run must match it)."""
-        return {"case": self.case.describe(), **self.options.settings(),
-                "warm_start": [list(map(float, x)) for x in self.warm_start],
-                "scenario": self.case.scenario.to_dict()}
+        out = {"case": self.case.describe(), **self.options.settings(),
+               "warm_start": [list(map(float, x)) for x in self.warm_start],
+               "scenario": self.case.scenario.to_dict()}
+        if self.targets:
+            out["targets"] = [sc.to_dict() for sc in self.targets]
+        return out
 
     def open(self, out_dir: str | Path, resume: bool = False) -> RunDir:
         """The run directory of ``ocnet solve --method bo`` (refused or resumed by :class:`~ocnet.runs.RunDir`)."""
@@ -319,10 +340,20 @@ class BayesianOptimisation:
                 best = [f for f, ok in zip(data.fuel, data.feasible) if ok]
                 progress(len(records), total, min(best) if best else None)
 
+        scenarios = self.scenarios
+
         def fly(indices: list[int], us: list[np.ndarray], phase: str) -> None:
-            jobs = [(case.scenario, case.to_actions(case.denormalise(u))) for u in us]
-            for k, res in iter_simulate(jobs, workers=opts.workers):
-                rec = self._record(indices[k], us[k], phase, res)
+            k_sc = len(scenarios)
+            jobs = [(sc, case.to_actions(case.denormalise(u))) for u in us for sc in scenarios]
+            back: dict[int, dict[int, Any]] = {}
+            for j, res in iter_simulate(jobs, workers=opts.workers):
+                k = j // k_sc
+                back.setdefault(k, {})[j % k_sc] = res
+                if len(back[k]) < k_sc:
+                    continue
+                done = back.pop(k)
+                results = [done[t] for t in range(k_sc)]
+                rec = self._record(indices[k], us[k], phase, results)
                 run.append(LOG_NAME, rec)
                 records[rec["index"]] = rec
                 data.add(rec)
@@ -360,15 +391,25 @@ class BayesianOptimisation:
         return self._finish(run, data, records, t_start, surrogate_times, overexploits[0], simulate)
 
     # ---------------------------------------------------------------- pieces
-    def _record(self, index: int, u: np.ndarray, phase: str, res) -> dict[str, Any]:
-        x = self.case.denormalise(u)
+    def _record(self, index: int, u: np.ndarray, phase: str, results: list) -> dict[str, Any]:
+        """The log record of one evaluation: one mission per scenario (robust mode: their mean fuel,
+        worst margin, and how many captured)."""
+        case = self.case
+        x = case.denormalise(u)
         rec: dict[str, Any] = {"index": index, "phase": phase, "u": [float(v) for v in u],
-                               "x": dict(zip(self.case.names, map(float, x)))}
-        if isinstance(res, Outcome):
-            rec.update(outcome=res.to_dict(), fuel_per_mu_kg=self.case.objective_value(self.case.quantities(res)),
-                       margin=self.case.margin(res), feasible=self.case.is_feasible(res))
+                               "x": dict(zip(case.names, map(float, x)))}
+        failed = [r for r in results if not isinstance(r, Outcome)]
+        if failed:
+            rec["error"] = failed[0].to_dict()
+            return rec
+        fuel = [case.objective_value(case.quantities(r)) for r in results]
+        rec.update(fuel_per_mu_kg=float(np.mean(fuel)) if self.targets else fuel[0],
+                   margin=max(case.margin(r) for r in results),
+                   feasible=all(case.is_feasible(r) for r in results))
+        if self.targets:
+            rec.update(outcomes=[r.to_dict() for r in results], captures=sum(case.is_feasible(r) for r in results))
         else:
-            rec["error"] = res.to_dict()
+            rec["outcome"] = results[0].to_dict()
         return rec
 
     def _propose(self, data: _Data, f_gp: _Surrogate, c_gp: _Surrogate, q: int, n: int,
@@ -425,12 +466,16 @@ class BayesianOptimisation:
         best_rec = min(feasible, key=lambda r: (r["fuel_per_mu_kg"], r["index"])) if feasible else None
         verified = actions = x = None
         answer = "none"
+        flights: list[Outcome] = []
         if best_rec is not None:
             x = best_rec["x"]
             actions = case.to_actions([x[nm] for nm in case.names])
-            verified = simulate(case.scenario, actions)
-            same = verified.fuel_per_mu_kg == best_rec["fuel_per_mu_kg"]
-            answer = "verified" if verified.success and same and case.is_feasible(verified) else "unverified"
+            flights = [simulate(sc, actions) for sc in self.scenarios]
+            fuel = [case.objective_value(case.quantities(o)) for o in flights]
+            same = (float(np.mean(fuel)) if self.targets else fuel[0]) == best_rec["fuel_per_mu_kg"]
+            ok = all(o.success and case.is_feasible(o) for o in flights)
+            answer = "verified" if ok and same else "unverified"
+            verified = None if self.targets else flights[0]
         st = np.array(surrogate_times) if surrogate_times else np.array([0.0])
         result = BOResult(
             case=case.number, best_x=x, best_actions=actions,
@@ -441,6 +486,7 @@ class BayesianOptimisation:
                               "median_last_50_rounds": float(np.median(st[-50:])), "rounds": len(surrogate_times)},
             overexploit_events=overexploits, out_dir=run.path, first_feasible_evaluation=first,
             init_points=self.options.init_points, answer=answer,
+            verified_targets=flights if self.targets else None,
         )
         run.write_json("result.json", result.to_dict())
         return result

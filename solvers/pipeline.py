@@ -42,20 +42,27 @@ from ocnet.solvers.ipopt import IpoptOptions, IpoptResult, ReducedProblem
 
 METHODS = ("pipeline", "ipopt", "bo")
 COMMANDS = {m: f"solve --method {m}" for m in METHODS}
-COMMANDS["robust"] = "solve --robust"
+COMMANDS["robust"] = "solve --robust"  # the multi-target NLP (method ipopt)
+COMMANDS["robust-bo"] = "solve --robust --method bo"
+COMMANDS["robust-pipeline"] = "solve --robust --method pipeline"
 
 
 @dataclass
 class RobustOptions:
-    """Settings of a robust plan (``ocnet solve --robust``): one fixed decision flown by the reduced model
-    against ``targets`` targets spread evenly over ``z_range_m`` (offsets from the nominal Z), each
-    with the learned capture constraints; then verified on the full model over ``samples`` held-out
-    targets drawn uniformly over the same range."""
+    """Settings of a robust plan (``ocnet solve --robust``): one fixed decision for every target Z offset
+    in ``z_range_m``, found by the multi-target NLP (the reduced model flies it against ``targets``
+    targets spread evenly over the range, each with the learned capture constraints), by robust BO on
+    the full model (every evaluation flies it against ``flights`` targets over the range and must
+    capture them all) or by both in turn (the NLP's answer seeds the BO); then verified on the full
+    model over ``samples`` held-out targets drawn uniformly over the same range."""
 
     z_range_m: tuple[float, float] = (-5.0, 5.0)
     """Target Z offsets the plan must capture over, m (the paper's noise: ± 5 m)."""
     targets: int = 5
     """Targets of the multi-scenario NLP (K), evenly spaced over ``z_range_m``, ends included."""
+    flights: int = 11
+    """Targets every robust-BO evaluation flies on the full model, evenly spaced over ``z_range_m``,
+    ends included (11: every metre of the paper's ± 5 m)."""
     samples: int = 50
     """Held-out full-model targets of the verification."""
     seed: int = 0
@@ -72,12 +79,16 @@ class RobustOptions:
         check_range("--z-range max", self.z_range_m[1], lo, 100.0, unit="m")
         if not isinstance(self.targets, int) or not 1 <= self.targets <= MAX_TARGETS:
             raise OcnetInputError("--robust-targets", f"{self.targets!r} is out of range; allowed [1, {MAX_TARGETS}]")
+        if not isinstance(self.flights, int) or isinstance(self.flights, bool) or not 1 <= self.flights <= 1000:
+            raise OcnetInputError("--robust-flights", f"{self.flights!r} is out of range; allowed [1, 1000]")
         check_samples(self.samples)
         check_range("min_success_rate", self.min_success_rate, 0.0, 1.0)
 
-    def offsets_m(self) -> np.ndarray:
+    def offsets_m(self, n: int | None = None) -> np.ndarray:
+        """``n`` (default ``targets``) Z offsets evenly spaced over the range, ends included."""
+        n = self.targets if n is None else n
         lo, hi = self.z_range_m
-        return np.linspace(lo, hi, self.targets) if self.targets > 1 else np.array([0.5 * (lo + hi)])
+        return np.linspace(lo, hi, n) if n > 1 else np.array([0.5 * (lo + hi)])
 
 
 @dataclass
@@ -281,44 +292,83 @@ class Pipeline:
 
 
 def run_robust(case: CaseStudy, options: PipelineOptions, robust: RobustOptions, out_dir: str | Path, *,
-               resume: bool = False, progress: Callable[[int, int], None] | None = None,
+               method: str = "ipopt", resume: bool = False, progress: Callable[[int, int], None] | None = None,
+               bo_progress: Callable[[int, int, float | None], None] | None = None,
                on_ipopt: Callable[[IpoptResult], None] | None = None) -> dict[str, Any]:
-    """``ocnet solve --robust``: the multi-target NLP's answer with the learned capture constraints
-    (``ipopt.json``), then its full-model verification over held-out targets (``campaign/``, resumable)
-    and ``result.json``."""
+    """``ocnet solve --robust``: one plan for the Z range, by ``method`` — ``ipopt``: the multi-target
+    NLP's answer with the learned capture constraints (``ipopt.json``); ``bo``: robust BO on the full
+    model (``bo/``, resumable; cold start); ``pipeline``: the NLP's answer and a seed cloud around it
+    as the robust BO's first points — then the plan's full-model verification over held-out targets
+    (``campaign/``, resumable) and ``result.json``."""
     from ocnet.problems.targets import TargetDistribution
     from ocnet.solvers.robustness import robustness_campaign
 
+    if method not in METHODS:
+        raise OcnetInputError("--method", f"{method!r} is not allowed; allowed {', '.join(METHODS)}")
     robust.check()
-    options = replace(options, ipopt=replace(options.ipopt, capture_constraints="learned"))
-    options.ipopt.check()
-    settings = {"case": case.describe(), "ipopt": asdict(options.ipopt), "robust": asdict(robust),
-                "scenario": case.scenario.to_dict()}
-    run = RunDir.open(out_dir, COMMANDS["robust"], settings, resume=resume, seed=robust.seed,
-                      scenario=case.scenario)
-    centre = np.asarray(case.scenario.target.centre_m, float)
-    targets = [centre + [0.0, 0.0, dz] for dz in robust.offsets_m()]
-    if run.exists("ipopt.json"):
-        ip = _ipopt_from_dict(case, run.read_json("ipopt.json"))
-    else:
-        ip = ReducedProblem(case, options.ipopt, n_targets=len(targets)).solve(targets)
-        run.write_json("ipopt.json", ip.to_dict())
-    if on_ipopt is not None:
-        on_ipopt(ip)
-    out: dict[str, Any] = {"case": case.number, "method": "robust", "robust": asdict(robust),
-                           "actions": ip.to_dict()["actions"], "fuel_per_mu_kg": None, "verified": None,
-                           "answer": "none", "ipopt": ip.to_dict(), "run_dir": str(run.path)}
-    if ip.success:
+    nlp = method in ("ipopt", "pipeline")
+    settings: dict[str, Any] = {"case": case.describe(), "robust": asdict(robust), "scenario": case.scenario.to_dict()}
+    if nlp:
+        options = replace(options, ipopt=replace(options.ipopt, capture_constraints="learned"))
+        options.ipopt.check()
+        settings["ipopt"] = asdict(options.ipopt)
+    if method != "ipopt":
+        options.bo.check()
+        settings.update(bo=options.bo.settings(), seed_points=options.seed_points, seed_spread=options.seed_spread)
+    command = COMMANDS["robust" if method == "ipopt" else f"robust-{method}"]
+    run = RunDir.open(out_dir, command, settings, resume=resume, seed=robust.seed, scenario=case.scenario,
+                      details={"budget": options.bo.budget, "workers": options.bo.workers})
+    out: dict[str, Any] = {"case": case.number, "method": method, "robust": asdict(robust), "actions": None,
+                           "fuel_per_mu_kg": None, "verified": None, "answer": "none", "ipopt": None,
+                           "run_dir": str(run.path)}
+    ip = None
+    if nlp:
+        centre = np.asarray(case.scenario.target.centre_m, float)
+        if run.exists("ipopt.json"):
+            ip = _ipopt_from_dict(case, run.read_json("ipopt.json"))
+        else:
+            targets = [centre + [0.0, 0.0, dz] for dz in robust.offsets_m()]
+            ip = ReducedProblem(case, options.ipopt, n_targets=len(targets)).solve(targets)
+            run.write_json("ipopt.json", ip.to_dict())
+        if on_ipopt is not None:
+            on_ipopt(ip)
+        out["ipopt"] = ip.to_dict()
+    actions = ip.actions if method == "ipopt" and ip.success else None
+    if method != "ipopt":
+        z0 = case.scenario.target.z_offset_m
+        flights = [case.scenario.with_changes(target={"z_offset_m": float(z0 + dz)})
+                   for dz in robust.offsets_m(robust.flights)]
+        warm = []
+        if ip is not None and ip.success:
+            warm = seed_cloud(case, np.array([ip.x[n] for n in case.names]), options.seed_points,
+                              options.seed_spread, options.bo.seed, ip.fuel_per_mu_kg)
+        bo = BayesianOptimisation(case, options.bo, warm_start=warm, targets=flights)
+        bo_run = run.child("bo", f"{command} (bo stage)", bo.settings(), seed=options.bo.seed,
+                           details={"budget": options.bo.budget, "workers": options.bo.workers})
+        res = bo.run(bo_run, progress=bo_progress)
+        out["bo"] = res.to_dict()
+        if res.answer == "verified":
+            actions = res.best_actions
+    if actions is not None:
+        out["actions"] = {"psi": list(actions.psi_deg), "theta": actions.theta_deg, "m0": actions.m0_kg,
+                          "thrust": actions.thrust_n}
         dist = TargetDistribution(ranges={"z_position_m": tuple(robust.z_range_m)})
-        camp = robustness_campaign(ip.actions, samples=robust.samples, seed=robust.seed, scenario=case.scenario,
+        camp = robustness_campaign(actions, samples=robust.samples, seed=robust.seed, scenario=case.scenario,
                                    distribution=dist, out_dir=run.path / "campaign",
                                    resume=run.resumed and (run.path / "campaign" / "manifest.json").exists(),
                                    workers=options.bo.workers, progress=progress)
         summ = camp.summary
         out.update(fuel_per_mu_kg=summ["mean_fuel_per_mu_kg"], verified=summ,
                    answer="verified" if summ["success_rate"] >= robust.min_success_rate else "unverified")
+    elif nlp and not ip.success:
+        out["actions"] = out["ipopt"]["actions"]
     run.write_json("result.json", out)
     return out
+
+
+def default_robust_options() -> PipelineOptions:
+    """A robust BO's documented budget: 20 + 60 evaluations of ``flights`` missions each."""
+    return PipelineOptions(bo=BOOptions(budget=60, init_points=20))
 
 
 def default_options(method: str) -> PipelineOptions:

@@ -174,7 +174,7 @@ def test_the_robust_problem_refuses_targets_it_was_not_built_for():
 
 
 @pytest.mark.parametrize("args, field", [
-    (["--robust", "--method", "bo"], "--robust"),
+    (["--robust", "--robust-flights", "0"], "--robust-flights"),
     (["--robust", "--z-range", "5", "-5"], "--z-range max"),
     (["--robust", "--robust-targets", "0"], "--robust-targets"),
     (["--robust", "--samples", "0"], "--samples"),
@@ -188,7 +188,7 @@ def test_solve_refuses_bad_robust_input_in_one_line(tmp_path, args, field):
 
 
 def test_a_killed_robust_solve_resumes_to_the_uninterrupted_result(tmp_path):
-    """``ocnet solve --robust`` (two targets over Z −51 … −49 m): IPOPT's plan is written first, then each
+    """``ocnet solve --robust --method ipopt`` (two targets over Z −51 … −49 m): IPOPT's plan is written first, then each
     verification mission as it finishes; a run killed during the verification resumes without solving
     again, to what an uninterrupted verification of the same plan gives."""
     from conftest import kill_when
@@ -196,8 +196,8 @@ def test_a_killed_robust_solve_resumes_to_the_uninterrupted_result(tmp_path):
     from ocnet.problems.targets import TargetDistribution
     from ocnet.solvers.robustness import robustness_campaign
 
-    args = ["solve", "--case", "1", "--robust", "--robust-targets", "2", "--z-range", "-1", "1", "--samples", "3",
-            "--seed", "3", "--workers", "1", "--json"]
+    args = ["solve", "--case", "1", "--robust", "--method", "ipopt", "--robust-targets", "2", "--z-range", "-1", "1",
+            "--samples", "3", "--seed", "3", "--workers", "1", "--json"]
     log = tmp_path / "b" / "campaign" / "evaluations.jsonl"
     kill_when(OCNET + args + ["--out", str(tmp_path / "b")], lambda: log.exists() and len(log.read_text().splitlines()) >= 1)
     assert 1 <= len(log.read_text().splitlines()) < 3

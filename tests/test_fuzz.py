@@ -44,7 +44,8 @@ COMMANDS = {
                                 "--seed": (INT, 1), "--workers": (INT, 1), "--z-offset": (FLOAT, 1),
                                 "--budget-after-capture": (INT, 1)}),
     "solve --robust": (["solve", "--case", "1", "--robust"], {"--z-range": (FLOAT, 2), "--robust-targets": (INT, 1),
-                                                           "--samples": (INT, 1), "--seed": (INT, 1), "--workers": (INT, 1)}),
+                                                           "--robust-flights": (INT, 1), "--samples": (INT, 1),
+                                                           "--seed": (INT, 1), "--workers": (INT, 1)}),
     "solve --method bo": (["solve", "--method", "bo", "--case", "1"], {"--budget": (INT, 1), "--init-points": (INT, 1), "--seed": (INT, 1),
                                             "--workers": (INT, 1), "--z-offset": (FLOAT, 1)}),
     "solve --case": (["solve"], {"--case": (INT, 1)}),
@@ -57,7 +58,7 @@ NAMES = {"--psi": ["--psi", "psi_deg"], "--theta": ["--theta", "theta_deg"], "--
          "--expert-samples": ["--expert-samples", "--budget"], "--learning-rate": ["--learning-rate"],
          "--n-steps": ["--n-steps"], "--init-points": ["--init-points", "--init_points"],
          "--seed-points": ["--seed-points"], "--case": ["--case"], "--budget-after-capture": ["--budget-after-capture"],
-         "--robust-targets": ["--robust-targets"]}
+         "--robust-targets": ["--robust-targets"], "--robust-flights": ["--robust-flights"]}
 
 
 def run_cli(argv: list[str]) -> tuple[int, str]:

@@ -21,7 +21,9 @@ def add_parser(sub) -> None:
             "full model warm-started with seed points around it — only a short local refinement when IPOPT's "
             "answer already captures — and re-flies the best point; ipopt stops after IPOPT and the full-model "
             "flight of its answer; bo is Bayesian optimisation alone (cold start, the paper's method). --robust "
-            "plans one fixed decision for a range of target positions instead. Every full-model evaluation is "
+            "plans one fixed decision for a range of target positions instead (ipopt: the multi-target NLP; bo: "
+            "robust BO on the full model, every evaluation flown against --robust-flights targets; pipeline: the "
+            "NLP's answer seeds the robust BO), verified on held-out targets. Every full-model evaluation is "
             "appended to DIR/.../evaluations.jsonl as it finishes; --resume continues a killed run. "
             "Cases: 1 thrust angles; 2 + initial MU mass; 3 + thrust. Exit code 0 when the answer is a verified "
             "capture, 1 when there is none (IPOPT failed, or no feasible point), 2 for bad input."
@@ -51,16 +53,22 @@ def add_parser(sub) -> None:
                     help="how IPOPT sees the settled CQI and N_L, which the reduced model cannot compute: stand-ins "
                          "(hand-set geometric bounds; the default) or learned (models of the full model's outcome "
                          "over the reduced model's closing state, shipped in problems/models/capture_model.json; "
-                         "the default and the only choice with --robust)")
+                         "the default and the only choice with --robust, where IPOPT is used)")
     so.add_argument("--robust", action="store_true",
-                    help="one fixed plan for a range of target Z positions: IPOPT flies the decision against "
-                         "--robust-targets targets spread over --z-range, each with the learned constraints, then "
-                         "the plan is verified on the full model over --samples held-out targets; exit 0 when "
-                         "at least 95 %% of them capture")
+                    help="one fixed plan for a range of target Z positions. --method ipopt: IPOPT flies the decision "
+                         "against --robust-targets targets spread over --z-range, each with the learned "
+                         "constraints; bo: robust BO on the full model, each evaluation the decision flown against "
+                         "--robust-flights targets over --z-range, feasible when it captures them all, its fuel "
+                         "their mean (default budget 20 + 60 evaluations); pipeline (default): IPOPT's answer and "
+                         "--seed-points around it start the robust BO. The plan is then verified on the full model "
+                         "over --samples held-out targets; exit 0 when at least 95 %% of them capture")
     so.add_argument("--z-range", type=common.number, nargs=2, metavar=("LO", "HI"), default=(-5.0, 5.0),
                     help="--robust: target Z offsets from the nominal, m (default -5 5, the paper's noise)")
     so.add_argument("--robust-targets", type=int, default=5, metavar="K",
                     help="--robust: targets of the multi-target NLP, evenly spaced over --z-range (default 5)")
+    so.add_argument("--robust-flights", type=int, default=11, metavar="K",
+                    help="--robust with bo or pipeline: full-model targets every BO evaluation flies, evenly spaced "
+                         "over --z-range, ends included (default 11: every metre of -5 ... 5)")
     so.add_argument("--samples", type=int, default=50, metavar="N",
                     help="--robust: held-out full-model targets of the verification (default 50)")
     so.add_argument("--seed", type=common.seed, default=0, metavar="S",
@@ -74,15 +82,12 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from ocnet.errors import OcnetInputError
     from ocnet.problems.cases import PAPER_OPTIMUM_KG, case_study
-    from ocnet.solvers.pipeline import default_options, solve
+    from ocnet.solvers.pipeline import default_options, default_robust_options, solve
 
     scenario = common.resolve_scenario(args)
     case = case_study(args.case, args.bounds, scenario)
-    if args.robust and args.method == "bo":
-        raise OcnetInputError("--robust", "a robust plan is solved by IPOPT on the reduced model; not with --method bo")
-    options = default_options(args.method)
+    options = default_robust_options() if args.robust else default_options(args.method)
     constraints = args.capture_constraints or ("learned" if args.robust else "stand-ins")
     options = replace(options, ipopt=replace(options.ipopt, capture_constraints=constraints))
     if args.robust:
@@ -145,34 +150,62 @@ def _run_robust(args: argparse.Namespace, case, options) -> int:
 
     from ocnet.solvers.pipeline import RobustOptions, run_robust
 
-    if args.capture_constraints == "stand-ins":
+    if args.capture_constraints == "stand-ins" and args.method != "bo":
         from ocnet.errors import OcnetInputError
 
         raise OcnetInputError("--robust", "a robust plan is posed with the learned capture constraints, not the stand-ins")
-    robust = RobustOptions(z_range_m=tuple(args.z_range), targets=args.robust_targets, samples=args.samples,
-                           seed=args.seed)
+    robust = RobustOptions(z_range_m=tuple(args.z_range), targets=args.robust_targets, flights=args.robust_flights,
+                           samples=args.samples, seed=args.seed)
     robust.check()
-    options = replace(options, bo=replace(options.bo, workers=args.workers))
+    bo = replace(options.bo, seed=args.seed, workers=args.workers,
+                 **{k: v for k, v in (("budget", args.budget), ("init_points", args.init_points)) if v is not None})
+    options = replace(options, bo=bo, **{k: v for k, v in (("seed_points", args.seed_points),) if v is not None})
+    options.check() if args.method == "pipeline" else options.bo.check()  # seed points: the pipeline's
     out_dir = common.default_out(f"solve-case{args.case}-robust-", args)
     say = (lambda *a: None) if args.json else print
+    how = {"ipopt": f"{args.robust_targets} targets in the NLP",
+           "bo": f"robust BO, {args.robust_flights} full-model targets per evaluation",
+           "pipeline": f"{args.robust_targets} targets in the NLP, then robust BO over {args.robust_flights}"}
     say(f"ocnet solve: {case.title}, a robust plan over Z offsets {args.z_range[0]:g} ... {args.z_range[1]:g} m "
-        f"({args.robust_targets} targets in the NLP, {args.samples} held-out targets to verify)")
-    bar, progress = common.progress_bar(args, args.samples, "verification", "mission")
-    out = run_robust(case, options, robust, out_dir, resume=args.resume, progress=progress,
-                     on_ipopt=lambda ip: _print_ipopt(ip.to_dict(), say))
-    if bar is not None:
-        bar.close()
+        f"({how[args.method]}; {args.samples} held-out targets to verify)")
+    bo_bar, bo_progress = (None, None) if args.method == "ipopt" else \
+        common.progress_bar(args, bo.init_points + bo.budget, "robust BO", "evaluation")
+    verify_bar: list = []  # (bar, callback) of the verification, opened when it starts
+
+    def progress(done: int, total: int) -> None:
+        if not verify_bar:
+            if bo_bar is not None:
+                bo_bar.close()
+            verify_bar.extend(common.progress_bar(args, total, "verification", "mission"))
+        if verify_bar[1] is not None:
+            verify_bar[1](done, total)
+
+    out = run_robust(case, options, robust, out_dir, method=args.method, resume=args.resume, progress=progress,
+                     bo_progress=bo_progress, on_ipopt=lambda ip: _print_ipopt(ip.to_dict(), say))
+    for bar in (bo_bar, verify_bar[0] if verify_bar else None):
+        if bar is not None:
+            bar.close()
     code = common.EXIT_OK if out["answer"] == "verified" else common.EXIT_UNVERIFIED
     if args.json:
         print(json.dumps(out))
         return code
+    b = out.get("bo")
+    if b is not None:
+        say(f"  robust BO: {b['evaluations']} evaluations ({b['feasible_evaluations']} capturing every target) in "
+            f"{b['wall_time_s']:.0f} s; best: " + ("none" if b["actions"] is None else
+                                                    f"{common.actions_text(b['actions'])}, mean fuel "
+                                                    f"{b['fuel_per_mu_kg']:.5f} kg per MU ({b['answer']})"))
     v = out["verified"]
     if v is not None:
         say(f"  full model, {v['samples']} held-out targets: {v['successes']} captures "
             f"({100 * v['success_rate']:.0f} %), mean fuel {v['mean_fuel_per_mu_kg']:.5f} kg per MU, the most "
             f"{v['max_fuel_per_mu_kg']:.5f} kg")
-    say(f"  {'answer' if code == common.EXIT_OK else 'NOT an answer (below 95 % captures)'}: "
-        + (common.actions_text(out["actions"]) if out["actions"] else "none (IPOPT failed)"))
+    if out["actions"] is None:
+        say("  NOT an answer: " + ("IPOPT failed" if args.method == "ipopt" else
+                                    "no decision captured every target within these bounds and budget"))
+    else:
+        say(f"  {'answer' if code == common.EXIT_OK else 'NOT an answer (below 95 % captures)'}: "
+            + common.actions_text(out["actions"]))
     say(f"  run directory {out['run_dir']}")
     return code
 
