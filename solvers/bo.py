@@ -39,8 +39,8 @@ What it does, step by step:
    that flight captures with the logged fuel, else it is reported ``unverified``, never as the optimum.
 
 **Robust mode** (``targets``: several scenarios, e.g. the target at K positions along Z): one
-evaluation flies the same decision against every one of them; its fuel is their mean, its margin
-their worst (feasible exactly when every target is captured), and the evaluation is logged once all
+evaluation flies the same decision against every one of them; its fuel is their mean, it is feasible
+exactly when every target is captured, its margin is :func:`robust_margin` of theirs, and the evaluation is logged once all
 of its missions are back (a kill loses at most the missions of the evaluations in flight, which a
 resume flies again whole). Verification flies every target again.
 
@@ -404,7 +404,7 @@ class BayesianOptimisation:
             return rec
         fuel = [case.objective_value(case.quantities(r)) for r in results]
         rec.update(fuel_per_mu_kg=float(np.mean(fuel)) if self.targets else fuel[0],
-                   margin=max(case.margin(r) for r in results),
+                   margin=robust_margin([case.margin(r) for r in results]),
                    feasible=all(case.is_feasible(r) for r in results))
         if self.targets:
             rec.update(outcomes=[r.to_dict() for r in results], captures=sum(case.is_feasible(r) for r in results))
@@ -490,6 +490,14 @@ class BayesianOptimisation:
         )
         run.write_json("result.json", result.to_dict())
         return result
+
+
+def robust_margin(margins: Sequence[float]) -> float:
+    """One margin for a decision flown at several targets, ≤ 0 exactly when every target's is: the
+    worst when all are met, else the mean violation (how many targets fail and by how much — smoother
+    in the decision than the worst alone, which one chaotic miss decides)."""
+    m = np.asarray(margins, float)
+    return float(m.max()) if np.all(m <= 0.0) else float(np.maximum(m, 0.0).mean())
 
 
 def _cores() -> int:

@@ -173,3 +173,69 @@ def test_solve_refuses_bad_input_naming_the_field(tmp_path):
         assert res.returncode == 2 and field in res.stderr, (args, res.stderr)
         assert len(res.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "x").exists()
+
+
+def test_a_robust_evaluation_flies_every_target_and_scores_their_mean_and_worst(tmp_path):
+    """Robust mode: each evaluation is the decision flown at every target (here Z −52, −50, −48 m); its
+    fuel is their mean, it is feasible only if all three capture, its margin is ≤ 0 exactly then; the
+    known-good warm point's missions are the ones ``simulate`` gives at each target, whatever order
+    the two workers finish them in; the answer is re-flown at every target."""
+    from ocnet.sim.mission import simulate
+
+    case = case_study(1)
+    targets = [case.scenario.with_changes(target={"z_offset_m": dz}) for dz in (-2.0, 0.0, 2.0)]
+    bo = BayesianOptimisation(case, BOOptions(budget=2, init_points=4, workers=2, seed=1),
+                              warm_start=[known_good_actions()], targets=targets)
+    res = bo.run(tmp_path / "r")
+    recs = sorted(read_jsonl(tmp_path / "r" / "evaluations.jsonl"), key=lambda r: r["index"])
+    assert [r["index"] for r in recs] == list(range(6)) and "targets" in bo.settings()
+    for r in recs:
+        outs = r["outcomes"]
+        assert len(outs) == 3
+        assert r["fuel_per_mu_kg"] == pytest.approx(np.mean([o["fuel_per_mu_kg"] for o in outs]), rel=1e-12)
+        assert r["feasible"] == all(o["success"] for o in outs) and r["captures"] == sum(o["success"] for o in outs)
+        assert (r["margin"] <= 0) == r["feasible"]
+        if not r["feasible"]:  # the mean violation over the targets, each target's margin capped at 5
+            assert 0 < r["margin"] <= 5 * (3 - r["captures"]) / 3
+    alone = [simulate(sc, known_good_actions()) for sc in targets]
+    assert [o["burn_time_s"] for o in recs[0]["outcomes"]] == [o.burn_time_s for o in alone]
+    assert len({o.burn_time_s for o in alone}) == 3  # the targets differ, so a mix-up would show
+    assert recs[0]["feasible"] and res.answer == "verified" and res.verified is None
+    assert len(res.verified_targets) == 3 and all(o.success for o in res.verified_targets)
+    assert np.mean([o.fuel_per_mu_kg for o in res.verified_targets]) == res.best_fuel_per_mu_kg
+
+
+def test_a_killed_robust_bo_resumes_to_the_uninterrupted_plan(tmp_path):
+    """``ocnet solve --robust --method bo`` killed (SIGKILL) after its first evaluation landed, with
+    missions of others in flight, then resumed: each evaluation logged once and whole, the same points
+    and the same plan and verification as an uninterrupted run."""
+    def cmd(out, *extra):
+        return [sys.executable, "-m", "ocnet.cli", "solve", "--case", "1", "--robust", "--method", "bo",
+                "--robust-flights", "3", "--z-range", "-2", "2", "--init-points", "4", "--budget", "2",
+                "--samples", "3", "--seed", "1", "--workers", "2", "--json", "--out", str(out), *extra]
+
+    whole = subprocess.run(cmd(tmp_path / "whole"), capture_output=True, text=True, timeout=600)
+    assert whole.returncode in (0, 1), whole.stderr
+    log = tmp_path / "part" / "bo" / "evaluations.jsonl"
+    kept = _kill_when(cmd(tmp_path / "part"), log, lambda recs: len(recs) >= 1)
+    assert 1 <= len(kept) < 6
+    res = subprocess.run(cmd(tmp_path / "part", "--resume"), capture_output=True, text=True, timeout=600)
+    after = read_jsonl(log)
+    assert after[: len(kept)] == kept and sorted(r["index"] for r in after) == list(range(6))
+    assert all(len(r["outcomes"]) == 3 for r in after if "outcomes" in r)
+    u = lambda recs: {r["index"]: r["u"] for r in recs}  # noqa: E731
+    assert u(after) == u(read_jsonl(tmp_path / "whole" / "bo" / "evaluations.jsonl"))
+    a, b = json.loads(whole.stdout), json.loads(res.stdout)
+    assert a["actions"] == b["actions"] and a["bo"]["fuel_per_mu_kg"] == b["bo"]["fuel_per_mu_kg"]
+    assert res.returncode == whole.returncode
+    if a["verified"] is not None:
+        assert a["verified"]["successes"] == b["verified"]["successes"]
+        assert a["verified"]["mean_fuel_per_mu_kg"] == b["verified"]["mean_fuel_per_mu_kg"]
+
+
+def test_the_robust_margin_is_the_worst_when_all_are_met_else_the_mean_violation():
+    from ocnet.solvers.bo import robust_margin
+
+    assert robust_margin([-0.5, -0.1, -0.3]) == -0.1
+    assert robust_margin([-0.5, 0.3, 0.9]) == pytest.approx(0.4)
+    assert robust_margin([0.0, -1.0]) == 0.0
