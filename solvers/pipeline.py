@@ -60,9 +60,12 @@ class RobustOptions:
     """Target Z offsets the plan must capture over, m (the paper's noise: ± 5 m)."""
     targets: int = 5
     """Targets of the multi-scenario NLP (K), evenly spaced over ``z_range_m``, ends included."""
-    flights: int = 11
+    flights: int = 21
     """Targets every robust-BO evaluation flies on the full model, evenly spaced over ``z_range_m``,
-    ends included (11: every metre of the paper's ± 5 m)."""
+    ends included. The capture is chaotic in the target's position (a plan that captures at −1 m can
+    miss at −0.98 m), so these are a sample of the plan's capture probability rather than a cover of
+    the range: requiring all K to capture passes a plan of probability P with chance P^K. Measured on
+    Case 1: 11 gave a plan capturing 90 % of held-out targets, 21 one capturing 96–98 % (RESULTS.md)."""
     samples: int = 50
     """Held-out full-model targets of the verification."""
     seed: int = 0

@@ -66,9 +66,9 @@ def add_parser(sub) -> None:
                     help="--robust: target Z offsets from the nominal, m (default -5 5, the paper's noise)")
     so.add_argument("--robust-targets", type=int, default=5, metavar="K",
                     help="--robust: targets of the multi-target NLP, evenly spaced over --z-range (default 5)")
-    so.add_argument("--robust-flights", type=int, default=11, metavar="K",
+    so.add_argument("--robust-flights", type=int, default=21, metavar="K",
                     help="--robust with bo or pipeline: full-model targets every BO evaluation flies, evenly spaced "
-                         "over --z-range, ends included (default 11: every metre of -5 ... 5)")
+                         "over --z-range, ends included (default 21: every half metre of -5 ... 5)")
     so.add_argument("--samples", type=int, default=50, metavar="N",
                     help="--robust: held-out full-model targets of the verification (default 50)")
     so.add_argument("--seed", type=common.seed, default=0, metavar="S",
