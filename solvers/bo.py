@@ -52,7 +52,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -95,6 +95,11 @@ class BOOptions:
     """Random candidate points per proposal (plus as many local ones again around the best feasible)."""
     refit_every: int = 20
     """Re-optimise the GP hyperparameters each time the data reach a multiple of this."""
+    budget_after_feasible_warm_start: int | None = None
+    """When a warm-start point turns out feasible, refine locally: the warm points are the whole
+    initial design (no Latin hypercube) and at most this many evaluations follow them. ``None``: the
+    full design and budget regardless. The warm points are flown first, so the choice is made on
+    them (and made again identically on resume)."""
 
     @classmethod
     def paper(cls, **changes: Any) -> "BOOptions":
@@ -114,6 +119,9 @@ class BOOptions:
             v = getattr(self, name)
             if not isinstance(v, int) or not lo <= v <= hi:
                 raise OcnetInputError(f"--{name.replace('_', '-')}", f"{v!r} is out of range; allowed [{lo}, {hi}]")
+        b = self.budget_after_feasible_warm_start
+        if b is not None and (not isinstance(b, int) or isinstance(b, bool) or not 0 <= b <= 100_000):
+            raise OcnetInputError("--budget-after-capture", f"{b!r} is out of range; allowed [0, 100000]")
         if self.workers is not None and not 1 <= self.workers <= 1024:
             raise OcnetInputError("--workers", f"{self.workers!r} is out of range; allowed [1, 1024]")
         if not 0.0 <= self.exploration_ratio <= 1e4:
@@ -270,6 +278,8 @@ class BayesianOptimisation:
         self.options.check()
         self.targets = list(targets)
         """The scenarios every evaluation flies in robust mode (empty: ``case.scenario`` alone)."""
+        self.design_size = self.options.init_points
+        """The initial design's size in the last run (the warm points alone when they refined locally)."""
         self.warm_start = [self._as_x(w) for w in warm_start]
         if len(self.warm_start) > self.options.init_points:
             raise OcnetInputError("warm_start", f"{len(self.warm_start)} points exceed init_points")
@@ -361,6 +371,16 @@ class BayesianOptimisation:
 
         report()
         design = self.initial_design()
+        n_warm = len(self.warm_start)
+        if opts.budget_after_feasible_warm_start is not None and n_warm:
+            missing = [i for i in range(n_warm) if i not in records]
+            if missing:
+                fly(missing, [design[i] for i in missing], "init")
+            if any(records[i].get("feasible") for i in range(n_warm)):  # refine around a capture
+                opts = replace(opts, init_points=n_warm, budget=min(opts.budget, opts.budget_after_feasible_warm_start))
+                total = opts.init_points + opts.budget
+                report()
+        self.design_size = opts.init_points
         missing = [i for i in range(opts.init_points) if i not in records]
         if missing:
             fly(missing, [design[i] for i in missing], "init")
@@ -485,7 +505,7 @@ class BayesianOptimisation:
             surrogate_time_s={"median_per_point": float(np.median(st)), "max_per_point": float(st.max()),
                               "median_last_50_rounds": float(np.median(st[-50:])), "rounds": len(surrogate_times)},
             overexploit_events=overexploits, out_dir=run.path, first_feasible_evaluation=first,
-            init_points=self.options.init_points, answer=answer,
+            init_points=self.design_size, answer=answer,
             verified_targets=flights if self.targets else None,
         )
         run.write_json("result.json", result.to_dict())

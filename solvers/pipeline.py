@@ -8,9 +8,9 @@ then Bayesian optimisation on the full model warm-started from IPOPT's answer, t
    the unit box, seeded) and a maximin Latin hypercube over the whole box for the rest. Seeds rather
    than a trust region: the reduced model is only a model, so the search keeps the whole box; the GP
    then starts with a dense picture of the region IPOPT found, and the acquisition's local candidates
-   refine around its best feasible points. When IPOPT's answer already captures (the learned capture
-   constraints make that the rule), the BO stage only refines it: the seed cloud is the whole initial
-   design and ``budget_after_capture`` (20) evaluations follow.
+   refine around its best feasible points. When a point of the seed cloud — IPOPT's answer or one of
+   its neighbours — captures, the BO stage only refines around it: the seed cloud, flown first, is
+   the whole initial design and ``budget_after_capture`` (20) evaluations follow.
 3. **Gap**: the reduced model's prediction against that full-model flight — burn time, fuel, the
    centre of mass at the closing instant and the MUs' positions there.
 4. **Verification**: the best feasible point is re-flown on the full model (as in plain BO).
@@ -105,9 +105,11 @@ class PipelineOptions:
     seed_spread: float = 0.05
     """Standard deviation of the seed cloud in the unit box (0.05: ±5 % of each range)."""
     budget_after_capture: int | None = 20
-    """When IPOPT's answer is already a verified capture on the full model, the BO stage refines it
-    locally: its initial design is the seed cloud alone and it runs this many evaluations after it, at
-    most ``bo.budget`` (``None``: the full design and budget regardless)."""
+    """When a point of the seed cloud captures on the full model (IPOPT's answer or one of its
+    neighbours: the reduced model places the answer near the captures even where the answer itself
+    just misses, as in Case 3), the BO stage refines locally: its initial design is the seed cloud
+    alone and it runs this many evaluations after it, at most ``bo.budget`` (``None``: the full design
+    and budget regardless)."""
     ipopt: IpoptOptions = field(default_factory=IpoptOptions)
 
     def check(self) -> None:
@@ -246,14 +248,12 @@ class Pipeline:
         ipopt = self._ipopt(run)
         if on_ipopt is not None:
             on_ipopt(ipopt)
-        warm, full, gap, bo_options = [], None, None, o.bo
+        warm, full, gap = [], None, None
+        bo_options = replace(o.bo, budget_after_feasible_warm_start=o.budget_after_capture)
         if ipopt.success:
             full = self._ipopt_flight(run, ipopt)
             gap = reduced_full_gap(ipopt, full, case.scenario.target.centre_m)
             x = np.array([ipopt.x[n] for n in case.names])
-            captured = full["success"] and not full["diverged"]
-            if captured and o.budget_after_capture is not None:  # refine locally around a capture
-                bo_options = replace(o.bo, init_points=o.seed_points, budget=min(o.bo.budget, o.budget_after_capture))
             warm = seed_cloud(case, x, o.seed_points, o.seed_spread, o.bo.seed, ipopt.fuel_per_mu_kg)
         bo = BayesianOptimisation(case, bo_options, warm_start=warm)
         bo_run = run.child("bo", "solve --method pipeline (bo stage)", bo.settings(), seed=o.bo.seed,

@@ -239,3 +239,20 @@ def test_the_robust_margin_is_the_worst_when_all_are_met_else_the_mean_violation
     assert robust_margin([-0.5, -0.1, -0.3]) == -0.1
     assert robust_margin([-0.5, 0.3, 0.9]) == pytest.approx(0.4)
     assert robust_margin([0.0, -1.0]) == 0.0
+
+
+def test_a_feasible_warm_point_makes_the_run_a_local_refinement(tmp_path):
+    """With ``budget_after_feasible_warm_start``, the warm points are flown first: one of them feasible,
+    they are the whole initial design and at most that many evaluations follow; none feasible, the
+    full design (warm points + Latin hypercube) and budget run as usual."""
+    from ocnet import Actions
+
+    miss = Actions((5.0, 5.0, -5.0, -5.0), 15.0)
+    opts = BOOptions(budget=3, init_points=4, workers=2, seed=1, budget_after_feasible_warm_start=1)
+    local = BayesianOptimisation(case_study(1), opts, warm_start=[miss, known_good_actions()]).run(tmp_path / "a")
+    recs = read_jsonl(tmp_path / "a" / "evaluations.jsonl")
+    assert [r["feasible"] for r in sorted(recs, key=lambda r: r["index"])][:2] == [False, True]
+    assert local.evaluations == 3 and local.init_points == 2 and local.answer == "verified"
+    assert sorted(r["phase"] for r in recs) == ["bo", "init", "init"]
+    full = BayesianOptimisation(case_study(1), opts, warm_start=[miss]).run(tmp_path / "b")
+    assert full.evaluations == 7 and full.init_points == 4

@@ -178,7 +178,7 @@ def test_the_robust_problem_refuses_targets_it_was_not_built_for():
     (["--robust", "--z-range", "5", "-5"], "--z-range max"),
     (["--robust", "--robust-targets", "0"], "--robust-targets"),
     (["--robust", "--samples", "0"], "--samples"),
-    (["--robust", "--capture-constraints", "stand-ins"], "--robust"),
+    (["--robust", "--method", "ipopt", "--capture-constraints", "stand-ins"], "--robust"),
 ])
 def test_solve_refuses_bad_robust_input_in_one_line(tmp_path, args, field):
     r = subprocess.run(OCNET + ["solve", "--case", "1", "--out", str(tmp_path / "r"), *args], capture_output=True,

@@ -30,18 +30,19 @@ def add_parser(sub) -> None:
         ),
     )
     so.add_argument("--case", type=int, required=True, metavar="N", help="case study: 1, 2 or 3")
-    so.add_argument("--method", choices=("pipeline", "ipopt", "bo"), default="pipeline",
-                    help="pipeline: IPOPT -> warm-started BO -> verification (default); ipopt: the reduced-order "
-                         "IPOPT answer and its full-model outcome; bo: Bayesian optimisation alone")
+    so.add_argument("--method", choices=("pipeline", "ipopt", "bo"), default=None,
+                    help="pipeline: IPOPT -> warm-started BO -> verification (the default); ipopt: the reduced-order "
+                         "IPOPT answer and its full-model outcome; bo: Bayesian optimisation alone (the default "
+                         "with --robust)")
     so.add_argument("--budget", type=int, metavar="N",
                     help="BO evaluations after the initial design (default 100 for pipeline, 500 for bo, the paper's); "
                          "may be raised on --resume")
     so.add_argument("--init-points", type=int, metavar="N",
                     help="size of the BO initial design, seed points included (default 20 for pipeline, 80 for bo)")
     so.add_argument("--budget-after-capture", type=int, metavar="N",
-                    help="pipeline: when IPOPT's answer already captures on the full model, the BO stage only "
-                         "refines it: the seed points alone as its initial design and at most N evaluations "
-                         "after them (default 20)")
+                    help="pipeline: when one of the seed points (IPOPT's answer or a neighbour) captures on the "
+                         "full model, the BO stage only refines around it: the seed points alone as its initial "
+                         "design and at most N evaluations after them (default 20)")
     so.add_argument("--seed-points", type=int, metavar="N",
                     help="pipeline: initial-design points around IPOPT's answer, the answer included (default 10)")
     so.add_argument("--bounds", choices=("paper", "paper-literal", "default"), default="default",
@@ -57,9 +58,9 @@ def add_parser(sub) -> None:
     so.add_argument("--robust", action="store_true",
                     help="one fixed plan for a range of target Z positions. --method ipopt: IPOPT flies the decision "
                          "against --robust-targets targets spread over --z-range, each with the learned "
-                         "constraints; bo: robust BO on the full model, each evaluation the decision flown against "
-                         "--robust-flights targets over --z-range, feasible when it captures them all, its fuel "
-                         "their mean (default budget 20 + 60 evaluations); pipeline (default): IPOPT's answer and "
+                         "constraints; bo (the default): robust BO on the full model, each evaluation the decision flown "
+                         "against --robust-flights targets over --z-range, feasible when it captures them all, its "
+                         "fuel their mean (default budget 20 + 60 evaluations); pipeline: IPOPT's answer and "
                          "--seed-points around it start the robust BO. The plan is then verified on the full model "
                          "over --samples held-out targets; exit 0 when at least 95 %% of them capture")
     so.add_argument("--z-range", type=common.number, nargs=2, metavar=("LO", "HI"), default=(-5.0, 5.0),
@@ -87,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
 
     scenario = common.resolve_scenario(args)
     case = case_study(args.case, args.bounds, scenario)
+    args.method = args.method or ("bo" if args.robust else "pipeline")
     options = default_robust_options() if args.robust else default_options(args.method)
     constraints = args.capture_constraints or ("learned" if args.robust else "stand-ins")
     options = replace(options, ipopt=replace(options.ipopt, capture_constraints=constraints))
