@@ -247,7 +247,7 @@ def test_a_feasible_warm_point_makes_the_run_a_local_refinement(tmp_path):
     full design (warm points + Latin hypercube) and budget run as usual."""
     from ocnet import Actions
 
-    miss = Actions((5.0, 5.0, -5.0, -5.0), 15.0)
+    miss = Actions((79.8, 0.1, -14.1, -0.6), 55.2)  # no capture at any Z (a robust run's log)
     opts = BOOptions(budget=3, init_points=4, workers=2, seed=1, budget_after_feasible_warm_start=1)
     local = BayesianOptimisation(case_study(1), opts, warm_start=[miss, known_good_actions()]).run(tmp_path / "a")
     recs = read_jsonl(tmp_path / "a" / "evaluations.jsonl")
