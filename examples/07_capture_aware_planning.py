@@ -10,17 +10,23 @@ CasADi expressions inside the NLP. This tutorial
 2. solves Case 1 with the hand-set geometric stand-ins and with the learned constraints, and flies
    both answers on the full model,
 3. solves a robust Case 1 plan — one decision flown by the reduced model against several targets over
-   the paper's ± 5 m Z range — and verifies it on held-out full-model targets.
+   the paper's ± 5 m Z range — and verifies it on held-out full-model targets,
+4. solves the same robust plan by BO on the full model (every evaluation the decision flown against
+   21 targets over the range, feasible when it captures them all) and verifies it the same way: the
+   plan RESULTS.md reports (96–98 % of held-out targets), about 6 minutes on 2 cores.
 
-    python examples/07_capture_aware_planning.py          # robust plan verified on 50 held-out targets
-    python examples/07_capture_aware_planning.py --fast   # what CI runs: 2 NLP targets, 4 held-out targets
+    python examples/07_capture_aware_planning.py          # both robust plans verified on 50 held-out targets
+    python examples/07_capture_aware_planning.py --fast   # what CI runs: 2 NLP targets, a 6-evaluation
+                                                          # BO over 3 targets, 4 held-out targets
 
-From the command line: `ocnet solve --case 1 --method ipopt` and `ocnet solve --case 1 --robust`.
+From the command line: `ocnet solve --case 1 --method ipopt`, `ocnet solve --case 1 --robust --method ipopt`
+and `ocnet solve --case 1 --robust` (robust BO, the default method with --robust).
 """
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +36,7 @@ from ocnet.problems.cases import case_study
 from ocnet.problems.targets import HELD_OUT, TargetDistribution, scenario_for
 from ocnet.solvers.capture_model import shipped_capture_model
 from ocnet.solvers.ipopt import IpoptOptions, ReducedProblem
+from ocnet.solvers.pipeline import RobustOptions, default_robust_options, run_robust
 from ocnet.viz.optimisation import reliability_figure
 
 
@@ -76,6 +83,24 @@ def main(argv: list[str] | None = None) -> None:
     outs = [simulate(scenario_for(case.scenario, p), robust.actions) for p in held_out]
     print(f"  on {samples} held-out targets: {sum(o.success for o in outs)} captures, mean fuel "
           f"{np.mean([o.fuel_per_mu_kg for o in outs]):.4f} kg per MU")
+
+    # 4. The robust plan by BO on the full model: the same problem, another method.
+    robust_opts = RobustOptions(flights=3, samples=samples) if args.fast else RobustOptions(samples=samples)
+    options = default_robust_options()
+    if args.fast:
+        options = replace(options, bo=replace(options.bo, init_points=4, budget=2))
+    run_dir = args.out / ("robust-bo-fast" if args.fast else "robust-bo")  # a second run picks it up again
+    res = run_robust(case, options, robust_opts, run_dir, method="bo", resume=(run_dir / "manifest.json").exists())
+    bo = res["bo"]
+    print(f"robust BO ({robust_opts.flights} targets per evaluation): {bo['evaluations']} evaluations, "
+          f"{bo['feasible_evaluations']} capturing every target")
+    if res["verified"] is None:
+        print("  no decision captured every target within this budget")
+    else:
+        v = res["verified"]
+        print(f"  plan psi = {tuple(round(p, 1) for p in res['actions']['psi'])} deg, theta = "
+              f"{res['actions']['theta']:.1f} deg: on {v['samples']} held-out targets {v['successes']} captures, "
+              f"mean fuel {v['mean_fuel_per_mu_kg']:.4f} kg per MU")
 
 
 if __name__ == "__main__":

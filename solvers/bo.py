@@ -40,9 +40,12 @@ What it does, step by step:
 
 **Robust mode** (``targets``: several scenarios, e.g. the target at K positions along Z): one
 evaluation flies the same decision against every one of them; its fuel is their mean, it is feasible
-exactly when every target is captured, its margin is :func:`robust_margin` of theirs, and the evaluation is logged once all
-of its missions are back (a kill loses at most the missions of the evaluations in flight, which a
-resume flies again whole). Verification flies every target again.
+exactly when every target is captured, its margin is :func:`robust_margin` of theirs, and it is
+logged once all of its missions are back (a kill loses at most the missions of the evaluations in
+flight, which a resume flies again whole). Verification flies every target again.
+
+**Local refinement** (``budget_after_feasible_warm_start``): the warm points are flown first, and when
+one of them is feasible they are the whole initial design and a short budget follows.
 
 The caller draws the figures (:func:`ocnet.viz.optimisation.convergence_figure` of
 ``BOResult.history_best_fuel``).

@@ -65,4 +65,6 @@ def test_07_capture_aware_planning(tmp_path):
     assert res.returncode == 0, res.stdout + res.stderr
     assert "Case 1, learned  " in res.stdout and "robust Case 1 plan (2 targets)" in res.stdout
     assert "on 4 held-out targets" in res.stdout
+    assert "robust BO (3 targets per evaluation): 6 evaluations" in res.stdout
+    assert (tmp_path / "robust-bo-fast" / "bo" / "evaluations.jsonl").exists()
     assert (tmp_path / "reliability.png").stat().st_size > 10_000
