@@ -162,7 +162,10 @@ def _run_robust(args: argparse.Namespace, case, options) -> int:
     bo = replace(options.bo, seed=args.seed, workers=args.workers,
                  **{k: v for k, v in (("budget", args.budget), ("init_points", args.init_points)) if v is not None})
     options = replace(options, bo=bo, **{k: v for k, v in (("seed_points", args.seed_points),) if v is not None})
-    options.check() if args.method == "pipeline" else options.bo.check()  # seed points: the pipeline's
+    if args.method == "pipeline":  # the seed points are the pipeline's
+        options.check()
+    else:
+        options.bo.check()
     out_dir = common.default_out(f"solve-case{args.case}-robust-", args)
     say = (lambda *a: None) if args.json else print
     how = {"ipopt": f"{args.robust_targets} targets in the NLP",
