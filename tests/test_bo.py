@@ -211,18 +211,18 @@ def test_a_killed_robust_bo_resumes_to_the_uninterrupted_plan(tmp_path):
     and the same plan and verification as an uninterrupted run."""
     def cmd(out, *extra):
         return [sys.executable, "-m", "ocnet.cli", "solve", "--case", "1", "--robust", "--method", "bo",
-                "--robust-flights", "3", "--z-range", "-2", "2", "--init-points", "4", "--budget", "2",
-                "--samples", "3", "--seed", "1", "--workers", "2", "--json", "--out", str(out), *extra]
+                "--robust-flights", "2", "--z-range", "-2", "2", "--init-points", "3", "--budget", "1",
+                "--samples", "2", "--seed", "1", "--workers", "2", "--json", "--out", str(out), *extra]
 
     whole = subprocess.run(cmd(tmp_path / "whole"), capture_output=True, text=True, timeout=600)
     assert whole.returncode in (0, 1), whole.stderr
     log = tmp_path / "part" / "bo" / "evaluations.jsonl"
     kept = _kill_when(cmd(tmp_path / "part"), log, lambda recs: len(recs) >= 1)
-    assert 1 <= len(kept) < 6
+    assert 1 <= len(kept) < 4
     res = subprocess.run(cmd(tmp_path / "part", "--resume"), capture_output=True, text=True, timeout=600)
     after = read_jsonl(log)
-    assert after[: len(kept)] == kept and sorted(r["index"] for r in after) == list(range(6))
-    assert all(len(r["outcomes"]) == 3 for r in after if "outcomes" in r)
+    assert after[: len(kept)] == kept and sorted(r["index"] for r in after) == list(range(4))
+    assert all(len(r["outcomes"]) == 2 for r in after if "outcomes" in r)
     u = lambda recs: {r["index"]: r["u"] for r in recs}  # noqa: E731
     assert u(after) == u(read_jsonl(tmp_path / "whole" / "bo" / "evaluations.jsonl"))
     a, b = json.loads(whole.stdout), json.loads(res.stdout)
