@@ -489,15 +489,21 @@ class BayesianOptimisation:
         best_rec = min(feasible, key=lambda r: (r["fuel_per_mu_kg"], r["index"])) if feasible else None
         verified = actions = x = None
         answer = "none"
-        flights: list[Outcome] = []
+        flights: list = []  # Outcomes (a MissionError where a re-flight could not be flown)
         if best_rec is not None:
             x = best_rec["x"]
             actions = case.to_actions([x[nm] for nm in case.names])
-            flights = [simulate(sc, actions) for sc in self.scenarios]
-            fuel = [case.objective_value(case.quantities(o)) for o in flights]
-            same = (float(np.mean(fuel)) if self.targets else fuel[0]) == best_rec["fuel_per_mu_kg"]
-            ok = all(o.success and case.is_feasible(o) for o in flights)
-            answer = "verified" if ok and same else "unverified"
+            if self.targets:  # every target again, on the workers
+                from ocnet.sim.batch import simulate_many
+
+                flights = simulate_many([(sc, actions) for sc in self.targets], workers=self.options.workers)
+            else:
+                flights = [simulate(case.scenario, actions)]
+            ok = all(isinstance(o, Outcome) and o.success and case.is_feasible(o) for o in flights)
+            if ok:
+                fuel = [case.objective_value(case.quantities(o)) for o in flights]
+                ok = (float(np.mean(fuel)) if self.targets else fuel[0]) == best_rec["fuel_per_mu_kg"]
+            answer = "verified" if ok else "unverified"
             verified = None if self.targets else flights[0]
         st = np.array(surrogate_times) if surrogate_times else np.array([0.0])
         result = BOResult(

@@ -13,6 +13,7 @@ from ..model import layout as L
 from ..model.system import SystemState
 from ..scenario import Scenario
 from .integrators import INTEGRATORS
+from .mission import Stepper, ignition_state
 
 
 def _line_params(dt: float, winch_z: float, zeta: float) -> np.ndarray:
@@ -122,8 +123,6 @@ class Snap(NamedTuple):
 def closing_state(scenario: Scenario, plan: Plan) -> SystemState:
     """The full model's state at the closing instant of ``plan`` (flown by ``scenario``'s integrator,
     deployment from this process's cache), with the target moved 10 km aside so the net meets nothing."""
-    from .mission import Stepper, ignition_state
-
     model, state = ignition_state(scenario, plan.m0_kg)
     runner = Stepper.holding(scenario, plan, state)
     status, _ = runner.advance(int(round(scenario.thrusters.closing_cap_s / model.dt)), burning=True,
@@ -142,8 +141,6 @@ def closing_snap(scenario: Scenario, plan: Plan, state: SystemState, integrator:
     ``state`` (:func:`closing_state`) by ``integrator`` at step ``dt``: thrusters off, winch locked,
     closing mechanism idle, nothing to hit, for ``duration_s``. The centre of mass's speed along the
     line from the chaser is sampled every ``sample_s``."""
-    from .mission import Stepper
-
     key = "fast_time_step_s" if integrator == "fast" else "reference_time_step_s"
     sc = scenario.with_changes(mission={"integrator": integrator, key: dt})
     runner = Stepper.holding(sc, plan, state)
