@@ -58,8 +58,7 @@ FIRST_SNAPS = {
 
 
 def _scenario(changes: dict, integrator: str, h: float) -> Scenario:
-    key = "fast_time_step_s" if integrator == "fast" else "reference_time_step_s"
-    return Scenario().with_changes(**changes, mission={"integrator": integrator, key: h})
+    return Scenario().with_changes(**changes).flown_by(integrator, h)
 
 
 def thread_omega(changes: dict) -> float:

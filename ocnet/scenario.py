@@ -276,6 +276,12 @@ class Scenario:
         m = self.mission
         return m.fast_time_step_s if m.integrator == "fast" else m.reference_time_step_s
 
+    def flown_by(self, integrator: str, time_step_s: float) -> "Scenario":
+        """A copy flown by ``integrator`` (``"fast"`` or ``"reference"``) at ``time_step_s``: the
+        counterpart of :attr:`time_step_s`, for studies of the step."""
+        key = "fast_time_step_s" if integrator == "fast" else "reference_time_step_s"
+        return self.with_changes(mission={"integrator": integrator, key: time_step_s})
+
     @property
     def nodes_per_side(self) -> int:
         """Nodes along one edge of the net (23 for the paper's 22 m net with a 1 m mesh)."""

@@ -92,9 +92,7 @@ def test_fast_deployment_converges_to_the_reference_at_first_order_once_the_step
     1 ms–0.1 ms, where XPBD holds the threads nearly rigid). The truth (reference at 3.125 µs) sits
     ≥ 10× below the smallest gap (its own step-halving gap: 0.035 mm against 1.1 mm)."""
     def nodes(integrator, h):
-        key = "fast_time_step_s" if integrator == "fast" else "reference_time_step_s"
-        sc = Scenario().with_changes(net={"side_length_m": 6.0, "stowed_side_length_m": 0.6},
-                                     mission={"integrator": integrator, key: h})
+        sc = Scenario().with_changes(net={"side_length_m": 6.0, "stowed_side_length_m": 0.6}).flown_by(integrator, h)
         st = Stepper.holding(sc, KG)
         st.advance(int(round(0.6 / h)), burning=False, closing=False, tether_locked=False, stop=False)
         return st.s.pos[: st.model.n_net].copy()

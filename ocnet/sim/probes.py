@@ -141,9 +141,7 @@ def closing_snap(scenario: Scenario, plan: Plan, state: SystemState, integrator:
     ``state`` (:func:`closing_state`) by ``integrator`` at step ``dt``: thrusters off, winch locked,
     closing mechanism idle, nothing to hit, for ``duration_s``. The centre of mass's speed along the
     line from the chaser is sampled every ``sample_s``."""
-    key = "fast_time_step_s" if integrator == "fast" else "reference_time_step_s"
-    sc = scenario.with_changes(mission={"integrator": integrator, key: dt})
-    runner = Stepper.holding(sc, plan, state)
+    runner = Stepper.holding(scenario.flown_by(integrator, dt), plan, state)
     n, chaser = runner.model.n_net + 4, runner.model.chaser_index
 
     def speed_away() -> float:
