@@ -426,7 +426,7 @@ class BayesianOptimisation:
             rec["error"] = failed[0].to_dict()
             return rec
         fuel = [case.objective_value(case.quantities(r)) for r in results]
-        rec.update(fuel_per_mu_kg=float(np.mean(fuel)) if self.targets else fuel[0],
+        rec.update(fuel_per_mu_kg=float(np.mean(fuel)),
                    margin=robust_margin([case.margin(r) for r in results]),
                    feasible=all(case.is_feasible(r) for r in results))
         if self.targets:
@@ -502,7 +502,7 @@ class BayesianOptimisation:
             ok = all(isinstance(o, Outcome) and o.success and case.is_feasible(o) for o in flights)
             if ok:
                 fuel = [case.objective_value(case.quantities(o)) for o in flights]
-                ok = (float(np.mean(fuel)) if self.targets else fuel[0]) == best_rec["fuel_per_mu_kg"]
+                ok = float(np.mean(fuel)) == best_rec["fuel_per_mu_kg"]
             answer = "verified" if ok else "unverified"
             verified = None if self.targets else flights[0]
         st = np.array(surrogate_times) if surrogate_times else np.array([0.0])

@@ -336,7 +336,7 @@ def run_robust(case: CaseStudy, options: PipelineOptions, robust: RobustOptions,
         if on_ipopt is not None:
             on_ipopt(ip)
         out["ipopt"] = ip.to_dict()
-    actions = ip.actions if method == "ipopt" and ip.success else None
+    actions, shown = (ip.actions, out["ipopt"]["actions"]) if method == "ipopt" and ip.success else (None, None)
     if method != "ipopt":
         z0 = case.scenario.target.z_offset_m
         flights = [case.scenario.with_changes(target={"z_offset_m": float(z0 + dz)})
@@ -351,10 +351,9 @@ def run_robust(case: CaseStudy, options: PipelineOptions, robust: RobustOptions,
         res = bo.run(bo_run, progress=bo_progress)
         out["bo"] = res.to_dict()
         if res.answer == "verified":
-            actions = res.best_actions
+            actions, shown = res.best_actions, out["bo"]["actions"]
     if actions is not None:
-        out["actions"] = {"psi": list(actions.psi_deg), "theta": actions.theta_deg, "m0": actions.m0_kg,
-                          "thrust": actions.thrust_n}
+        out["actions"] = shown
         dist = TargetDistribution(ranges={"z_position_m": tuple(robust.z_range_m)})
         camp = robustness_campaign(actions, samples=robust.samples, seed=robust.seed, scenario=case.scenario,
                                    distribution=dist, out_dir=run.path / "campaign",
