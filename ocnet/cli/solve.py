@@ -92,13 +92,13 @@ def run(args: argparse.Namespace) -> int:
     options = default_robust_options() if args.robust else default_options(args.method)
     constraints = args.capture_constraints or ("learned" if args.robust else "stand-ins")
     options = replace(options, ipopt=replace(options.ipopt, capture_constraints=constraints))
-    if args.robust:
-        return _run_robust(args, case, options)
     bo = replace(options.bo, seed=args.seed, workers=args.workers,
                  **{k: v for k, v in (("budget", args.budget), ("init_points", args.init_points)) if v is not None})
     options = replace(options, bo=bo, **{k: v for k, v in (("seed_points", args.seed_points),
                                                            ("budget_after_capture", args.budget_after_capture))
                                          if v is not None})
+    if args.robust:
+        return _run_robust(args, case, options)
     out_dir = common.default_out(f"solve-case{args.case}-", args)
     say = (lambda *a: None) if args.json else print
     bar, progress = (None, None) if args.method == "ipopt" else \
@@ -148,8 +148,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run_robust(args: argparse.Namespace, case, options) -> int:
-    from dataclasses import replace
-
     from ocnet.solvers.pipeline import RobustOptions, run_robust
 
     if args.capture_constraints == "stand-ins" and args.method != "bo":
@@ -159,9 +157,7 @@ def _run_robust(args: argparse.Namespace, case, options) -> int:
     robust = RobustOptions(z_range_m=tuple(args.z_range), targets=args.robust_targets, flights=args.robust_flights,
                            samples=args.samples, seed=args.seed)
     robust.check()
-    bo = replace(options.bo, seed=args.seed, workers=args.workers,
-                 **{k: v for k, v in (("budget", args.budget), ("init_points", args.init_points)) if v is not None})
-    options = replace(options, bo=bo, **{k: v for k, v in (("seed_points", args.seed_points),) if v is not None})
+    bo = options.bo
     if args.method == "pipeline":  # the seed points are the pipeline's
         options.check()
     else:
