@@ -113,16 +113,17 @@ class PipelineOptions:
     ipopt: IpoptOptions = field(default_factory=IpoptOptions)
 
     def check(self) -> None:
-        self.bo.check()
+        self.bo_stage().check()
         self.ipopt.check()
         if not isinstance(self.seed_points, int) or not 1 <= self.seed_points <= self.bo.init_points:
             raise OcnetInputError("--seed-points", f"{self.seed_points!r} is out of range; allowed "
                                                    f"[1, init points = {self.bo.init_points}]")
         if not 0.0 < self.seed_spread <= 0.5:
             raise OcnetInputError("seed_spread", f"{self.seed_spread!r} is out of range; allowed (0, 0.5]")
-        b = self.budget_after_capture
-        if b is not None and (not isinstance(b, int) or isinstance(b, bool) or not 0 <= b <= 100_000):
-            raise OcnetInputError("--budget-after-capture", f"{b!r} is out of range; allowed [0, 100000]")
+
+    def bo_stage(self) -> BOOptions:
+        """The BO stage's options: ``bo`` refining locally after ``budget_after_capture`` evaluations."""
+        return replace(self.bo, budget_after_feasible_warm_start=self.budget_after_capture)
 
 
 def seed_cloud(case: CaseStudy, x: np.ndarray, n: int, spread: float, seed: int,
@@ -249,7 +250,7 @@ class Pipeline:
         if on_ipopt is not None:
             on_ipopt(ipopt)
         warm, full, gap = [], None, None
-        bo_options = replace(o.bo, budget_after_feasible_warm_start=o.budget_after_capture)
+        bo_options = o.bo_stage()
         if ipopt.success:
             full = self._ipopt_flight(run, ipopt)
             gap = reduced_full_gap(ipopt, full, case.scenario.target.centre_m)
