@@ -47,8 +47,8 @@ def main() -> None:
            "distilled": run_summary(args.distilled), "from_scratch": run_summary(args.scratch), "evaluations": {}}
     for d in args.evaluations:
         r = json.loads((d / "result.json").read_text())
-        out["evaluations"][str(d)] = {k: {kk: vv for kk, vv in r[k].items() if kk not in ("z_position_m", "success")}
-                                      for k in ("policy", "fixed_optimum", "expert")}
+        out["evaluations"][str(d)] = {k: {kk: vv for kk, vv in r[k].items() if kk != "per_target"}
+                                      for k in r["contenders"]}
     if args.figures is not None:
         reward_curves({"distilled (expert + PPO)": read_jsonl(args.distilled / "episodes.jsonl"),
                        "PPO from scratch": read_jsonl(args.scratch / "episodes.jsonl")},

@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from ocnet.problems import SHIPPED_POLICY_PATH
-from ocnet.solvers.rl.evaluate import file_sha256
+from ocnet.solvers.rl.evaluate import CONTENDERS, file_sha256
 
 
 def main() -> None:
@@ -53,8 +53,7 @@ def main() -> None:
             "command": "ocnet " + " ".join(eval_m["argv"][1:]),
             "git_commit": eval_m["git_commit"],
             "made_utc": eval_m["created_utc"],
-            **{who: {k: v for k, v in evaluation[who].items() if k not in ("z_position_m", "success")}
-               for who in ("policy", "fixed_optimum", "expert")},
+            **{who: {k: v for k, v in evaluation[who].items() if k != "per_target"} for who in CONTENDERS},
             "fixed_actions": evaluation["fixed_actions"],
         },
         "made_by": "python benchmarks/ship_policy.py " + " ".join(sys.argv[1:]),
@@ -62,7 +61,7 @@ def main() -> None:
     SHIPPED_POLICY_PATH.with_suffix(".json").write_text(json.dumps(record, indent=2) + "\n")
     print(json.dumps({"shipped": str(SHIPPED_POLICY_PATH), "policy_sha256": record["policy_sha256"],
                       "held_out": {w: record["held_out_evaluation"][w]["captures"]
-                                   for w in ("policy", "fixed_optimum", "expert")}}))
+                                   for w in CONTENDERS}}))
 
 
 if __name__ == "__main__":

@@ -47,9 +47,12 @@ def main(argv: list[str] | None = None) -> None:
     # 4. The robustness study on held-out targets (their seed stream is not the training one).
     samples = 1 if args.fast else 50
     res = compare(result["policy"], out / "evaluate", samples=samples, seed=0, workers=1 if args.fast else None)
-    for who in ("policy", "fixed_optimum", "expert"):
+    for who, label in res["contenders"].items():
         r = res[who]
-        print(f"  {who:14} {r['captures']}/{r['samples']} captures, mean fuel {r['mean_fuel_per_mu_kg']:.4f} kg")
+        print(f"  {label:22} {r['captures']}/{r['samples']} captures, mean fuel {r['mean_fuel_per_mu_kg']:.4f} kg, "
+              f"mean reward {r['mean_reward']:.2f}")
+    print(f"  best fixed action here: {res['contenders'][res['best_fixed']['who']]}; the policy's mean reward is "
+          f"{'above' if res['best_fixed']['policy_above'] else 'not above'} it")
     print(f"  policy inference {res['policy']['inference_ms']:.3f} ms per decision (paper: 41 ms)")
 
 

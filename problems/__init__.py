@@ -5,6 +5,9 @@
   action flags are given. How it was found is recorded in that file.
 * ``scenarios/case1_optimum.toml`` — ocnet's Case 1 optimum (fixed angles), the baseline of the
   robustness study; how it was found is recorded in that file.
+* ``scenarios/robust_case1.toml`` — ocnet's robust Case 1 plan (fixed angles that capture across the
+  learning task's Z noise; robust Bayesian optimisation on the full model); how it was made is
+  recorded in that file.
 * ``scenarios/guidance_nominal.toml`` — the nominal plan the closed-loop controllers follow (a
   burn-then-coast :class:`~ocnet.ThrustPlan`); how it was chosen is recorded in that file.
 * ``policies/ppo_case1.zip`` — the shipped PPO policy (``ocnet evaluate``'s default), with
@@ -27,6 +30,7 @@ SCENARIO_DIR = Path(str(files(__name__).joinpath("scenarios")))
 DEFAULT_SCENARIO_PATH = SCENARIO_DIR / "default.toml"
 KNOWN_GOOD_PATH = SCENARIO_DIR / "known_good.toml"
 CASE1_OPTIMUM_PATH = SCENARIO_DIR / "case1_optimum.toml"
+ROBUST_CASE1_PATH = SCENARIO_DIR / "robust_case1.toml"
 GUIDANCE_NOMINAL_PATH = SCENARIO_DIR / "guidance_nominal.toml"
 POLICY_DIR = Path(str(files(__name__).joinpath("policies")))
 SHIPPED_POLICY_PATH = POLICY_DIR / "ppo_case1.zip"
@@ -38,16 +42,24 @@ def default_scenario() -> Scenario:
     return Scenario.load(DEFAULT_SCENARIO_PATH)
 
 
+def _shipped_actions(path: Path) -> Actions:
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    return Actions.from_dict(data["actions"], source=str(path))
+
+
 def known_good_actions() -> Actions:
     """The known-good capture of the default scenario (``scenarios/known_good.toml``)."""
-    data = tomllib.loads(KNOWN_GOOD_PATH.read_text(encoding="utf-8"))
-    return Actions.from_dict(data["actions"], source=str(KNOWN_GOOD_PATH))
+    return _shipped_actions(KNOWN_GOOD_PATH)
 
 
 def case1_optimum_actions() -> Actions:
     """ocnet's fixed Case 1 optimum (``scenarios/case1_optimum.toml``)."""
-    data = tomllib.loads(CASE1_OPTIMUM_PATH.read_text(encoding="utf-8"))
-    return Actions.from_dict(data["actions"], source=str(CASE1_OPTIMUM_PATH))
+    return _shipped_actions(CASE1_OPTIMUM_PATH)
+
+
+def robust_case1_actions() -> Actions:
+    """ocnet's robust Case 1 plan (``scenarios/robust_case1.toml``)."""
+    return _shipped_actions(ROBUST_CASE1_PATH)
 
 
 def guidance_nominal_plan() -> ThrustPlan:

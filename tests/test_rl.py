@@ -103,14 +103,15 @@ def test_expert_record_is_what_the_environment_scores(env, tmp_path):
 
 
 def _train_cmd(out, *extra):
-    return [sys.executable, "-m", "ocnet.cli", "train", "--budget", "28", "--expert-samples", "4", "--workers", "1",
-            "--n-steps", "8", "--out", str(out), "--json", *extra]
+    return [sys.executable, "-m", "ocnet.cli", "train", "--case", "2", "--vary", "z,x", "--budget", "28",
+            "--expert-samples", "4", "--workers", "1", "--n-steps", "8", "--out", str(out), "--json", *extra]
 
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
-    """A tiny distilled run flown straight through, and the same run killed (SIGKILL) in its expert
-    phase and again in its PPO phase, each time resumed."""
+    """A tiny distilled Case 2 run (angles and m0) over targets varying in Z and X, flown straight
+    through, and the same run killed (SIGKILL) in its expert phase and again in its PPO phase, each
+    time resumed."""
     base = tmp_path_factory.mktemp("train")
     full = base / "full"
     uninterrupted = start(_train_cmd(full))  # on the other core while this one is killed and resumed
@@ -146,6 +147,26 @@ def test_killed_training_resumes_to_the_uninterrupted_policy(trained):
     assert (out / "manifest.json").exists() and len(json.loads((out / "manifest.json").read_text())["resumes"]) == 2
 
 
+def test_training_decides_the_named_case_over_the_named_targets(trained):
+    """--case 2 --vary z,x: the expert solves Case 2 (its m0 a decision), PPO's episodes draw X as well
+    as Z (and nothing else), and the policy acts in Case 2's six-value space."""
+    from ocnet.solvers.rl.evaluate import Policy
+
+    result, out, _, _ = trained
+    assert result["case"] == 2 and result["vary"] == ["z_position_m", "x_offset_m"]
+    eps = read_jsonl(out / "episodes.jsonl")
+    ppo = [e for e in eps if e["phase"] == "ppo"]
+    for name in ("z_position_m", "x_offset_m"):
+        assert len({e["params"][name] for e in ppo}) == len(ppo)  # drawn afresh each episode
+    assert all(e["params"][n] == 0.0 for e in ppo for n in ("y_offset_m", "spin_x_rad_s", "spin_z_rad_s"))
+    lo, hi = case_study(2).range_of("m0_kg")
+    m0 = {e["actions"]["m0_kg"] for e in ppo}
+    assert len(m0) == len(ppo) and all(lo <= v <= hi for v in m0)  # PPO explores m0: Case 2's variable
+    experts = read_jsonl(out / "expert.jsonl")
+    assert len({round(r["params"]["x_offset_m"], 9) for r in experts}) == len(experts)
+    assert Policy(out / "policy.zip").case.number == 2
+
+
 def test_pretraining_clones_the_expert_and_sets_the_noise(trained):
     from stable_baselines3 import PPO
 
@@ -157,15 +178,15 @@ def test_pretraining_clones_the_expert_and_sets_the_noise(trained):
 
 def _evaluate(policy, out, *extra, seed="7"):
     return [sys.executable, "-m", "ocnet.cli", "evaluate", "--policy", str(policy), "--samples", "2", "--seed", seed,
-            "--workers", "1", "--out", str(out), "--json", *extra]
+            "--vary", "z,x", "--workers", "1", "--out", str(out), "--json", *extra]
 
 
-def test_policy_comparison_reports_the_three_side_by_side(trained, tmp_path):
-    """Each contender's figures are its log's, the policy's actions are the policy's, the targets are the
-    held-out ones a fixed-action campaign with the same seed flies, and a killed evaluation resumes to
-    the uninterrupted one."""
-    from ocnet.problems import case1_optimum_actions
-    from ocnet.solvers.rl.evaluate import Policy
+def test_policy_comparison_reports_every_contender_side_by_side(trained, tmp_path):
+    """Each contender's figures are its log's, the policy's actions are the policy's and the fixed ones
+    the shipped files', the best fixed action is the one of the highest mean reward, the targets are
+    the held-out ones a fixed-action campaign with the same seed flies, and a killed evaluation resumes
+    to the uninterrupted one."""
+    from ocnet.solvers.rl.evaluate import CONTENDERS, FIXED, Policy, fixed_actions
 
     _, out, _, _ = trained
     policy_zip = out / "policy.zip"
@@ -173,34 +194,38 @@ def test_policy_comparison_reports_the_three_side_by_side(trained, tmp_path):
     assert res.returncode == 0, res.stderr
     d = json.loads(res.stdout)
     recs = read_jsonl(tmp_path / "ev" / "evaluations.jsonl")
-    assert sorted(r["who"] for r in recs) == ["expert"] * 2 + ["fixed_optimum"] * 2 + ["policy"] * 2
-    for who in ("policy", "fixed_optimum", "expert"):
+    assert sorted(r["who"] for r in recs) == sorted(list(CONTENDERS) * 2)
+    for who in CONTENDERS:
         mine = [r for r in recs if r["who"] == who]
         assert d[who]["samples"] == 2 and d[who]["captures"] == sum(r["success"] for r in mine)
         assert d[who]["mean_fuel_per_mu_kg"] == pytest.approx(np.mean([r["fuel_per_mu_kg"] for r in mine]), rel=1e-12)
         assert d[who]["mean_reward"] == pytest.approx(np.mean([r["reward"] for r in mine]), rel=1e-12)
-    policy = Policy(policy_zip)
+    policy, shipped = Policy(policy_zip), fixed_actions()
     for r in recs:
         if r["who"] == "policy":
             assert r["actions"] == policy.actions(r["params"]).to_dict()
-        elif r["who"] == "fixed_optimum":
-            assert r["actions"] == case1_optimum_actions().to_dict()
+        elif r["who"] in FIXED:
+            assert r["actions"] == shipped[r["who"]].to_dict()
+    assert d["best_fixed"]["mean_reward"] == max(d[who]["mean_reward"] for who in FIXED)
+    assert d["best_fixed"]["policy_above"] == (d["policy"]["mean_reward"] > d["best_fixed"]["mean_reward"])
     assert 0.0 < d["policy"]["inference_ms"] < 41.0  # the paper's policy took 41 ms per decision
     # held-out targets: not the training ones, and the very targets of a fixed-action campaign
     train_z = {round(e["params"]["z_position_m"], 9) for e in read_jsonl(out / "episodes.jsonl")}
     assert not ({round(r["params"]["z_position_m"], 9) for r in recs} & train_z)
     fixed = subprocess.run([sys.executable, "-m", "ocnet.cli", "evaluate", "--psi", "60", "80", "-80", "-60",
-                            "--theta", "45", "--samples", "2", "--seed", "7", "--workers", "1", "--no-plot",
+                            "--theta", "45", "--samples", "2", "--seed", "7", "--vary", "z,x", "--workers", "1",
+                            "--no-plot",
                             "--out", str(tmp_path / "fixed"), "--json"], capture_output=True, text=True, timeout=600)
     assert fixed.returncode == 0, fixed.stderr
     assert [r["params"] for r in sorted(read_jsonl(tmp_path / "fixed" / "evaluations.jsonl"), key=lambda r: r["index"])] \
         == [r["params"] for r in recs if r["who"] == "policy"]
     assert (tmp_path / "ev" / "captures_vs_z.png").stat().st_size > 10_000
+    assert (tmp_path / "ev" / "capture_map.png").stat().st_size > 10_000
     # killed after its first mission, resumed: the same records and figures as the uninterrupted run
     part = tmp_path / "part"
     kill_when(_evaluate(policy_zip, part, "--no-plot"), lambda: len(read_jsonl(part / "evaluations.jsonl")) >= 1)
     kept = read_jsonl(part / "evaluations.jsonl")
-    assert 1 <= len(kept) < 6
+    assert 1 <= len(kept) < 2 * len(CONTENDERS)
     res = subprocess.run(_evaluate(policy_zip, part, "--no-plot", "--resume"), capture_output=True, text=True,
                          timeout=600)
     assert res.returncode == 0, res.stderr
@@ -209,7 +234,7 @@ def test_policy_comparison_reports_the_three_side_by_side(trained, tmp_path):
     assert after[: len(kept)] == kept and sorted(map(key, after)) == sorted(map(key, recs))
     assert {key(r): r for r in after} == {key(r): r for r in recs}
     again = json.loads(res.stdout)
-    for who in ("policy", "fixed_optimum", "expert"):
+    for who in CONTENDERS:
         assert {k: v for k, v in again[who].items() if k != "inference_ms"} == \
             {k: v for k, v in d[who].items() if k != "inference_ms"}
     # another seed on --resume is another evaluation: refused

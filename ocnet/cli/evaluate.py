@@ -1,5 +1,5 @@
-"""``ocnet evaluate``: the robustness test — a policy against the fixed optimum and the expert, or
-one fixed action — on held-out targets."""
+"""``ocnet evaluate``: the robustness test — a policy beside the shipped fixed actions and the expert,
+or one fixed action, or controllers — on held-out targets."""
 
 from __future__ import annotations
 
@@ -17,9 +17,11 @@ def add_parser(sub) -> None:
         description=(
             "The paper's robustness test on --samples held-out targets whose Z position gets U(-5, +5) m noise "
             "drawn from --seed (the held-out seed stream: the same targets in both modes, never a training one). "
-            "Without action flags it compares, on the same targets, a PPO policy (--policy, default the one "
-            "shipped with ocnet), the fixed Case 1 optimum and the per-target IPOPT expert: success rate, fuel "
-            "and the policy's inference time. With action flags (--psi/--theta/--m0/--thrust) it flies that one "
+            "Without action flags it compares, on the same targets (over --vary, default Z alone), a PPO policy "
+            "(--policy, default the one shipped with ocnet; its case is read from its action size), the shipped "
+            "fixed actions (ocnet's Case 1 optimum, the known-good action, the robust Case 1 plan) and the "
+            "per-target IPOPT expert of the policy's case: success rate, fuel, mean reward, which fixed action "
+            "scores best and the policy's inference time. With action flags (--psi/--theta/--m0/--thrust) it flies that one "
             "fixed action instead. Each finished mission is appended to DIR/evaluations.jsonl at once; a killed "
             "campaign continues with --resume. Writes result.json (policy) or summary.json (fixed action) and "
             "the distribution figures. With --controller it flies the guidance nominal plan (or the action flags) "
@@ -39,7 +41,7 @@ def add_parser(sub) -> None:
                          "(default -5 5)")
     common.add_control_flags(ev, many=True)
     ev.add_argument("--vary", default=None, metavar="LIST",
-                    help="with --controller: the target parameters drawn, comma-separated from z, x, y, spin_x, spin_z "
+                    help="the target parameters drawn, comma-separated from z, x, y, spin_x, spin_z "
                          "(the paper's table: Z -55 ... -45 m, X and Y offsets +-5 m, spins +-0.1 rad/s; default z)")
     common.add_run_flags(ev, "runs/evaluate-<UTC time>", "the campaign")
     ev.add_argument("--scheduler", metavar="ADDR", help="fixed action only: run on this Dask distributed scheduler, "
@@ -56,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
         if args.policy is not None:
             raise OcnetInputError("--policy", "evaluates a policy; --controller evaluates controllers on a nominal plan")
         return _closed_loop(args)
-    for flag, value in (("--vary", args.vary), ("--sensing", args.sensing), ("--control-rate", args.control_rate)):
+    for flag, value in (("--sensing", args.sensing), ("--control-rate", args.control_rate)):
         if value is not None:
             raise OcnetInputError(flag, "applies with --controller")
     if args.policy is not None and fixed:
@@ -65,14 +67,15 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _fixed(args: argparse.Namespace) -> int:
-    from ocnet.problems.targets import TargetDistribution
+    from ocnet.problems.targets import TargetDistribution, parse_vary
     from ocnet.solvers.robustness import check_samples, robustness_campaign
 
     scenario = common.resolve_scenario(args)
     actions = common.resolve_actions(args, scenario)
     check_samples(args.samples)
     ranges = {"z_position_m": tuple(args.z_range)} if args.z_range is not None else {}
-    distribution = TargetDistribution(ranges=ranges)
+    vary = parse_vary(args.vary) if args.vary is not None else ("z_position_m",)
+    distribution = TargetDistribution(vary=vary, ranges=ranges)
     out_dir = common.default_out("evaluate-", args)
     bar, progress = common.progress_bar(args, args.samples, "evaluating", "mission")
     res = robustness_campaign(actions, samples=args.samples, seed=args.seed, scenario=scenario,
@@ -90,7 +93,9 @@ def _fixed(args: argparse.Namespace) -> int:
         return common.EXIT_OK
     s = res.summary
     lo, hi = distribution.offset_range("z_position_m")
-    print(f"ocnet evaluate: {s['samples']} held-out targets, Z offset U({lo:g}, {hi:g}) m, seed {args.seed}")
+    others = [n for n in vary if n != "z_position_m"]
+    print(f"ocnet evaluate: {s['samples']} held-out targets, Z offset U({lo:g}, {hi:g}) m"
+          f"{', varying ' + ', '.join(others) if others else ''}, seed {args.seed}")
     print(f"  captures            {s['successes']} / {s['samples']}  ({100 * s['success_rate']:.0f} %)")
     fuel = s["mean_fuel_per_mu_kg"]
     print(f"  mean fuel per MU    {fuel:.4f} kg" if fuel is not None else "  mean fuel per MU    -")
@@ -103,17 +108,20 @@ def _fixed(args: argparse.Namespace) -> int:
 def _policy(args: argparse.Namespace) -> int:
     from ocnet.errors import OcnetInputError
     from ocnet.problems import SHIPPED_POLICY_PATH
+    from ocnet.problems.targets import parse_vary
 
+    vary = parse_vary(args.vary) if args.vary is not None else ("z_position_m",)
     if args.z_range is not None or args.scenario or args.integrator or args.scheduler:
-        raise OcnetInputError("--policy", "the policy study runs on the default scenario with the paper's Z noise; "
-                                          "--z-range/--scenario/--integrator/--scheduler apply to fixed actions")
+        raise OcnetInputError("--policy", "the policy study runs on the default scenario over the paper's table "
+                                          "(--vary); --z-range/--scenario/--integrator/--scheduler apply to fixed "
+                                          "actions")
     path = args.policy or SHIPPED_POLICY_PATH
     out_dir = common.default_out("evaluate-policy-", args)
     from ocnet.solvers.rl.evaluate import CONTENDERS, compare
 
     bar, progress = common.progress_bar(args, len(CONTENDERS) * max(args.samples, 0), "evaluating", "mission")
-    res = compare(path, out_dir, samples=args.samples, seed=args.seed, workers=args.workers, resume=args.resume,
-                  progress=progress)
+    res = compare(path, out_dir, samples=args.samples, seed=args.seed, vary=vary, workers=args.workers,
+                  resume=args.resume, progress=progress)
     if bar is not None:
         bar.close()
     if not args.no_plot:
@@ -124,13 +132,19 @@ def _policy(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(res))
         return common.EXIT_OK
-    print(f"ocnet evaluate: {args.samples} held-out targets, Z position U(-55, -45) m, seed {args.seed}; policy {path}")
+    print(f"ocnet evaluate: {args.samples} held-out targets varying {', '.join(vary)}, seed {args.seed}; "
+          f"Case {res['case']} policy {path}")
     print(f"  {'':22} {'captures':>10} {'success':>8} {'mean fuel':>11} {'mean reward':>12}")
-    for key, label in (("policy", "PPO policy"), ("fixed_optimum", "fixed Case 1 optimum"), ("expert", "IPOPT expert")):
+    for key, label in res["contenders"].items():
         r = res[key]
         fuel = f"{r['mean_fuel_per_mu_kg']:.4f} kg" if r["mean_fuel_per_mu_kg"] is not None else "-"
+        reward = f"{r['mean_reward']:.2f}" if r["mean_reward"] is not None else "-"
+        note = f"  ({r['unplanned']} without a decision: IPOPT failed)" if r["unplanned"] else ""
         print(f"  {label:22} {r['captures']:>5} / {r['samples']:<3} {100 * r['success_rate']:>6.0f} % {fuel:>11} "
-              f"{r['mean_reward']:>12.2f}")
+              f"{reward:>12}{note}")
+    best = res["best_fixed"]
+    print(f"  best fixed action    {res['contenders'][best['who']]} (mean reward {best['mean_reward']:.2f}); the "
+          f"policy's is {'above' if best['policy_above'] else 'not above'} it")
     print(f"  policy inference     {res['policy']['inference_ms']:.3f} ms per decision (paper: 41 ms)")
     print(f"  run directory        {out_dir}")
     return common.EXIT_OK

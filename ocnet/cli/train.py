@@ -13,8 +13,9 @@ def add_parser(sub) -> None:
         "train",
         help="distil a PPO policy from the IPOPT expert and fine-tune it on the full model",
         description=(
-            "Train the paper's policy (PPO, MLP 2 x 64) for Case 1 (the four psi angles and theta) against targets "
-            "with Z noise U(-5, +5) m: the reduced-order IPOPT expert solves --expert-samples targets (each flown "
+            "Train the paper's policy (PPO, MLP 2 x 64) for a case study (--case; 1: the four psi angles and theta, "
+            "2: + m0, 3: + thrust) against targets drawn over --vary (default the paper's Z noise U(-5, +5) m; the "
+            "whole table: z,x,y,spin_x,spin_z): the reduced-order IPOPT expert solves --expert-samples targets (each flown "
             "on the full model), PPO's actor mean is pretrained on its captures and its critic on its rewards, "
             "then PPO fine-tunes on the full model with one environment per core until --budget full-model "
             "episodes (expert flights included) are spent. --from-scratch trains the same PPO with no expert, "
@@ -24,9 +25,18 @@ def add_parser(sub) -> None:
     )
     tr.add_argument("--budget", type=int, default=3000, metavar="EPISODES",
                     help="full-model episodes in all, expert flights included (default 3000; the paper: 11712)")
+    tr.add_argument("--case", type=int, default=1, metavar="N",
+                    help="the case study the policy decides: 1 (angles), 2 (+ m0), 3 (+ thrust); default 1")
+    tr.add_argument("--vary", default="z", metavar="LIST",
+                    help="the target parameters drawn for training, comma-separated from z, x, y, spin_x, spin_z "
+                         "(the paper's table: Z -55 ... -45 m, X and Y offsets +-5 m, spins +-0.1 rad/s; default z)")
     tr.add_argument("--from-scratch", action="store_true", help="no expert: plain PPO, the baseline")
     tr.add_argument("--expert-samples", type=int, default=128, metavar="N",
                     help="targets the IPOPT expert solves (default 128)")
+    tr.add_argument("--expert-anchors", default="", metavar="LIST",
+                    help="shipped plans the expert aims at each target with the reduced model and flies first, "
+                         "comma-separated from robust (the robust Case 1 plan), known_good; IPOPT's answers follow "
+                         "where none captures (default none: IPOPT alone, as the shipped policy was made)")
     tr.add_argument("--lr-schedule", choices=("constant", "paper"), default="constant",
                     help="constant (--learning-rate) or paper (1e-4, then 1e-3, then 5e-4, over the paper's "
                          "1600/8000/2112 episode fractions)")
@@ -41,9 +51,11 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ocnet.problems.targets import parse_vary
     from ocnet.solvers.rl.distil import TrainOptions, train
 
-    opts = TrainOptions(budget=args.budget, from_scratch=args.from_scratch, expert_samples=args.expert_samples,
+    anchors = tuple(a.strip() for a in args.expert_anchors.split(",") if a.strip())
+    opts = TrainOptions(budget=args.budget, case=args.case, vary=parse_vary(args.vary), expert_anchors=anchors, from_scratch=args.from_scratch, expert_samples=args.expert_samples,
                         seed=args.seed, n_envs=args.workers, lr_schedule=args.lr_schedule,
                         learning_rate=args.learning_rate, n_steps=args.n_steps)
     opts.check()
@@ -60,7 +72,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(res))
         return common.EXIT_OK
-    print(f"ocnet train: {res['mode']} PPO, {res['full_model_episodes']} full-model episodes ({res['expert_flights']} expert "
+    print(f"ocnet train: {res['mode']} PPO for Case {res['case']} over {', '.join(res['vary'])}, "
+          f"{res['full_model_episodes']} full-model episodes ({res['expert_flights']} expert "
           f"flights) in {res['wall_time_s'] / 60:.1f} min (paper: 11712 episodes, 511 h)")
     if res["pretrain"]:
         print(f"  behaviour cloning: {res['pretrain']['cloned_samples']} expert captures, actor MSE "

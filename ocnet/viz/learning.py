@@ -36,27 +36,46 @@ def reward_curves(runs: dict[str, list[dict[str, Any]]], path: str | Path, windo
 
 
 def distribution_figures(result: dict[str, Any], out_dir: str | Path) -> list[Path]:
-    """``captures_vs_z.png``: captures and misses over the target's Z position for each contender;
-    ``capture_positions.png``: box plots of the Z positions where each captured (the paper's Fig. dist)."""
+    """The capture maps of a policy comparison (:func:`ocnet.solvers.rl.evaluate.compare`'s result):
+    ``captures_vs_z.png``, captures and misses over the target's Z position for each contender, and,
+    when more of the table varied, ``capture_map.png``: one row per contender, one column per varied
+    parameter; ``capture_positions.png``: box plots of the Z positions where each captured (the
+    paper's Fig. dist)."""
+    from ocnet.problems.targets import TABLE
+
     plt = _plt()
     out_dir = Path(out_dir)
-    names = [("policy", "PPO policy"), ("fixed_optimum", "fixed Case 1 optimum"), ("expert", "IPOPT expert")]
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), sharey=True)
-    bins = np.arange(-55.0, -44.0, 1.0)
-    for ax, (key, label) in zip(axes, names):
-        z = np.array(result[key]["z_position_m"])
-        ok = np.array(result[key]["success"], bool)
-        ax.hist([z[ok], z[~ok]], bins=bins, stacked=True, color=["tab:green", "tab:red"],
-                label=[f"capture ({ok.sum()})", f"no capture ({(~ok).sum()})"])
-        ax.set_title(f"{label}: {100 * ok.mean():.0f} %")
-        ax.set_xlabel("target Z position (m)")
-        ax.legend(fontsize=8)
-    axes[0].set_ylabel("scenarios")
-    fig.tight_layout()
-    paths = [_save(fig, out_dir / "captures_vs_z.png")]
-    fig, ax = plt.subplots(figsize=(6, 4))
-    data = [np.array(result[k]["z_position_m"])[np.array(result[k]["success"], bool)] for k, _ in names]
+    names = list(result["contenders"].items())
+    table = {t.name: t for t in TABLE}
+    vary = result["targets"]["vary"]
+    paths = []
+    for dims, name in (((("z_position_m"),), "captures_vs_z.png"), (tuple(vary), "capture_map.png")):
+        if name == "capture_map.png" and tuple(vary) == ("z_position_m",):
+            continue
+        fig, axes = plt.subplots(len(dims), len(names), figsize=(2.8 * len(names), 2.9 * len(dims)), sharey="row",
+                                 squeeze=False)
+        for row, dim in enumerate(dims):
+            t = table[dim]
+            lo, hi = result["targets"]["ranges"].get(dim, (-t.half_range, t.half_range))
+            bins = np.linspace(t.nominal + lo, t.nominal + hi, 11)
+            for ax, (key, label) in zip(axes[row], names):
+                x = np.array(result[key]["per_target"][dim])
+                ok = np.array(result[key]["per_target"]["success"], bool)
+                ax.hist([x[ok], x[~ok]], bins=bins, stacked=True, color=["tab:green", "tab:red"],
+                        label=[f"capture ({ok.sum()})", f"no capture ({(~ok).sum()})"])
+                if row == 0:
+                    ax.set_title(f"{label}: {100 * ok.mean():.0f} %", fontsize=9)
+                ax.set_xlabel(f"{t.description} ({t.unit})", fontsize=8)
+                if row == 0 and key == names[0][0]:
+                    ax.legend(fontsize=7)
+            axes[row][0].set_ylabel("targets")
+        fig.tight_layout()
+        paths.append(_save(fig, out_dir / name))
+    fig, ax = plt.subplots(figsize=(1.6 * len(names) + 2, 4))
+    data = [np.array(result[k]["per_target"]["z_position_m"])[np.array(result[k]["per_target"]["success"], bool)]
+            for k, _ in names]
     ax.boxplot([d if len(d) else [np.nan] for d in data], tick_labels=[label for _, label in names])
+    ax.tick_params(axis="x", labelsize=8)
     ax.set_ylabel("target Z position of the captures (m)")
     fig.tight_layout()
     paths.append(_save(fig, out_dir / "capture_positions.png"))

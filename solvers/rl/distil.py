@@ -40,6 +40,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from ocnet.errors import OcnetInputError
+from ocnet.problems.cases import case_study
 from ocnet.problems.targets import TRAIN, TargetDistribution
 from ocnet.runs import RunDir
 from ocnet.solvers.rl.expert import ExpertOptions, expert_dataset
@@ -60,8 +61,15 @@ class TrainOptions:
 
     budget: int = 3000
     """Full-model episodes in all: the expert's flights plus PPO's."""
+    case: int = 1
+    """The case study the policy decides (1: ψ₁..ψ₄, θ; 2: + m₀; 3: + F), on the default bounds."""
+    vary: tuple[str, ...] = ("z_position_m",)
+    """The target parameters drawn for training (the expert's targets and PPO's episodes alike)."""
     expert_samples: int = 128
     """Targets the expert solves (ignored from scratch)."""
+    expert_anchors: tuple[str, ...] = ()
+    """Shipped plans the expert aims at each target and flies before IPOPT's answers
+    (:data:`~ocnet.solvers.rl.expert.ANCHORS`; none: IPOPT alone, as the shipped policy was made)."""
     from_scratch: bool = False
     seed: int = 0
     n_envs: int | None = None
@@ -82,6 +90,9 @@ class TrainOptions:
     clip_range: float = 0.2
 
     def check(self) -> None:
+        case_study(self.case)  # names --case if it is not 1, 2 or 3
+        self.vary = TargetDistribution(tuple(self.vary)).vary
+        ExpertOptions(case=self.case, anchors=tuple(self.expert_anchors)).check()
         for name, lo, hi in (("budget", 1, 10**7), ("expert_samples", 2, 10**6), ("n_steps", 1, 10**5),
                              ("batch_size", 2, 10**6), ("n_epochs", 1, 1000), ("bc_epochs", 0, 10**6)):
             v = getattr(self, name)
@@ -112,21 +123,23 @@ def paper_schedule(base: float | None = None) -> Callable[[float], float]:
     return lr
 
 
-def _make_env(seed: int, rank: int, cache_dir: str | None):
+def _make_env(options: TrainOptions, rank: int, cache_dir: str | None):
+    seed = options.seed
+
     def thunk():
         from ocnet.solvers.rl.env import TetherNetEnv
 
-        env = TetherNetEnv(1, cache_dir=cache_dir)
+        env = TetherNetEnv(options.case, vary=options.vary, cache_dir=cache_dir)
         env.reset(seed=seed * 1000 + rank)
         return env
 
     return thunk
 
 
-def _vec_env(n_envs: int, seed: int, cache_dir: str | None):
+def _vec_env(n_envs: int, options: TrainOptions, cache_dir: str | None):
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    fns = [_make_env(seed, k, cache_dir) for k in range(n_envs)]
+    fns = [_make_env(options, k, cache_dir) for k in range(n_envs)]
     if n_envs == 1:
         return DummyVecEnv(fns)
     return SubprocVecEnv(fns, start_method="fork")
@@ -254,21 +267,23 @@ def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: b
 
     options = options or TrainOptions()
     options.check()
-    settings = {"options": asdict(options), "expert": asdict(ExpertOptions())}
+    expert = ExpertOptions(case=options.case, anchors=tuple(options.expert_anchors))
+    settings = {"options": asdict(options), "expert": asdict(expert)}
     run = RunDir.open(out_dir, command_of(options), settings, resume=resume, seed=options.seed)
     t0 = time.perf_counter()
     n_envs = options.n_envs or os.cpu_count() or 1
     expert_flights, bc = 0, None
     if not options.from_scratch:
-        params = TargetDistribution().sample(options.expert_samples, options.seed, TRAIN)
-        records = [asdict(r) for r in expert_dataset(params, run, ExpertOptions(workers=n_envs), progress=progress)]
+        params = TargetDistribution(options.vary).sample(options.expert_samples, options.seed, TRAIN)
+        expert.workers = n_envs
+        records = [asdict(r) for r in expert_dataset(params, run, expert, progress=progress)]
         expert_flights = sum(r["tries"] for r in records)
     t_expert = time.perf_counter() - t0
     rollout = options.n_steps * n_envs
     ppo_budget = (options.budget - expert_flights) // rollout * rollout  # whole PPO updates only
     if ppo_budget <= 0:
         raise OcnetInputError("--budget", f"the expert used {expert_flights} flights of the {options.budget}; raise --budget")
-    env = _vec_env(n_envs, options.seed, cache_dir)
+    env = _vec_env(n_envs, options, cache_dir)
     try:
         done = 0
         if run.resumed and run.exists("checkpoint.json"):
@@ -303,6 +318,7 @@ def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: b
     eps = run.records(EPISODES)
     result = {
         "mode": "from_scratch" if options.from_scratch else "distilled",
+        "case": options.case, "vary": list(options.vary),
         "full_model_episodes": expert_flights + ppo_budget, "episodes": len(eps),
         "expert_flights": expert_flights, "ppo_episodes": ppo_budget,
         "wall_time_s": time.perf_counter() - t0,  # this process's: a resumed run reports its own part

@@ -1,5 +1,8 @@
-"""The robustness study (SPEC §4): a policy, the fixed Case 1 optimum and the per-scenario IPOPT
-expert, side by side on the same held-out targets.
+"""The robustness study (SPEC §4): a policy beside the shipped fixed actions (ocnet's Case 1 optimum,
+the known-good action, the robust Case 1 plan) and two per-target planners of the policy's case (the
+robust plan aimed by the reduced model, :mod:`ocnet.solvers.aim`, and IPOPT's answer), on the same
+held-out targets — drawn over the Z noise alone (the paper's) or over any part of the
+observation table (``vary``).
 
 Held-out targets come from :class:`~ocnet.problems.targets.TargetDistribution` on the
 :data:`~ocnet.problems.targets.HELD_OUT` stream (training uses :data:`~ocnet.problems.targets.TRAIN`),
@@ -12,6 +15,7 @@ the number of targets.
 from __future__ import annotations
 
 import hashlib
+import math
 import statistics
 import time
 from pathlib import Path
@@ -19,6 +23,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ocnet.actions import Actions
 from ocnet.errors import OcnetInputError
 from ocnet.metrics import mission_reward
 from ocnet.problems.cases import case_study
@@ -29,7 +34,20 @@ from ocnet.solvers.robustness import check_samples
 
 COMMAND = "evaluate --policy"
 LOG_NAME = "evaluations.jsonl"
-CONTENDERS = ("policy", "fixed_optimum", "expert")
+LABELS = {"policy": "PPO policy", "fixed_optimum": "fixed Case 1 optimum", "known_good": "known-good action",
+          "robust": "robust Case 1 plan", "aimed": "robust plan, aimed", "expert": "IPOPT expert"}
+"""Every contender of :func:`compare`, in the order reported, with its label."""
+CONTENDERS = tuple(LABELS)
+FIXED = ("fixed_optimum", "known_good", "robust")
+"""The contenders that fly one fixed action on every target."""
+
+
+def fixed_actions() -> dict[str, Actions]:
+    """The shipped fixed actions a policy is put beside (:data:`FIXED`)."""
+    from ocnet.problems import case1_optimum_actions, known_good_actions, robust_case1_actions
+
+    return {"fixed_optimum": case1_optimum_actions(), "known_good": known_good_actions(),
+            "robust": robust_case1_actions()}
 
 
 def file_sha256(path: str | Path) -> str:
@@ -41,7 +59,9 @@ def file_sha256(path: str | Path) -> str:
 
 
 class Policy:
-    """A trained SB3 PPO policy as a deterministic map: target parameters -> :class:`~ocnet.Actions`."""
+    """A trained SB3 PPO policy as a deterministic map: target parameters -> :class:`~ocnet.Actions`.
+
+    Its case study is read from its action space (5 values: Case 1, 6: Case 2, 7: Case 3)."""
 
     def __init__(self, path: str | Path):
         from stable_baselines3 import PPO
@@ -54,11 +74,13 @@ class Policy:
         except Exception as exc:  # noqa: BLE001 - SB3 raises whatever its zip reader or torch raises
             raise OcnetInputError("--policy", f"{self.path} is not a PPO policy written by ocnet train "
                                               f"({type(exc).__name__})") from None
-        self.case = case_study(1)
-        if self.model.observation_space.shape != (len(NAMES),) or self.model.action_space.shape != (self.case.dim,):
+        by_dim = {case_study(n).dim: n for n in (1, 2, 3)}
+        shape = self.model.action_space.shape
+        if self.model.observation_space.shape != (len(NAMES),) or len(shape or ()) != 1 or shape[0] not in by_dim:
             raise OcnetInputError("--policy", f"{self.path} observes {self.model.observation_space.shape} and acts "
-                                              f"{self.model.action_space.shape}; a Case 1 policy needs ({len(NAMES)},) "
-                                              f"and ({self.case.dim},)")
+                                              f"{shape}; a policy needs ({len(NAMES)},) and "
+                                              f"({' or '.join(map(str, sorted(by_dim)))},) (Cases 1, 2, 3)")
+        self.case = case_study(by_dim[shape[0]])
 
     def action(self, observation: np.ndarray) -> np.ndarray:
         a, _ = self.model.predict(observation, deterministic=True)
@@ -81,42 +103,47 @@ class Policy:
         return 1e3 * statistics.median(times)
 
 
-def held_out_params(samples: int, seed: int) -> list[dict[str, float]]:
-    return TargetDistribution().sample(samples, seed, HELD_OUT)
+def held_out_params(samples: int, seed: int, vary: tuple[str, ...] = ("z_position_m",)) -> list[dict[str, float]]:
+    return TargetDistribution(vary).sample(samples, seed, HELD_OUT)
 
 
 def _summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """A contender's figures over its rows: a target it made no decision for (IPOPT failed) counts as
+    a miss and is counted in ``unplanned``; fuel and reward are means over the missions flown."""
     ok = [r for r in rows if r.get("success") is not None]
+    fuel = [r["fuel_per_mu_kg"] for r in ok if r["fuel_per_mu_kg"] is not None]
+    reward = [r["reward"] for r in ok if r["reward"] is not None]
     return {"samples": len(rows), "success_rate": float(np.mean([r["success"] for r in ok])) if ok else None,
             "captures": int(sum(r["success"] for r in ok)),
-            "mean_fuel_per_mu_kg": float(np.mean([r["fuel_per_mu_kg"] for r in ok if r["fuel_per_mu_kg"] is not None]))
-            if ok else None,
-            "mean_reward": float(np.mean([r["reward"] for r in ok if r["reward"] is not None])) if ok else None,
-            "z_position_m": [r["params"]["z_position_m"] for r in rows],
-            "success": [r["success"] for r in rows]}
+            "unplanned": sum(1 for r in rows if r.get("actions") is None),
+            "mean_fuel_per_mu_kg": float(np.mean(fuel)) if fuel else None,
+            "mean_reward": float(np.mean(reward)) if reward else None,
+            "per_target": {"success": [r["success"] for r in rows],
+                           **{name: [r["params"][name] for r in rows] for name in NAMES}}}
 
 
 def compare(policy_path: str | Path, out_dir: str | Path, samples: int = 50, seed: int = 0, *,
-            workers: int | None = None, resume: bool = False, fixed_actions=None,
+            vary: tuple[str, ...] = ("z_position_m",), workers: int | None = None, resume: bool = False,
             progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
-    """Fly the policy, the fixed optimum and the expert on ``samples`` held-out targets."""
-    from ocnet.problems import case1_optimum_actions
+    """Fly the policy, the shipped fixed actions and the expert on ``samples`` held-out targets drawn
+    over ``vary``; ``best_fixed`` names the fixed action of the highest mean reward on these targets."""
     from ocnet.sim.batch import iter_simulate
 
     check_samples(samples)
     policy = Policy(policy_path)  # refused before anything is written
-    fixed = fixed_actions or case1_optimum_actions()
-    case = case_study(1)
-    params = held_out_params(samples, seed)
-    settings = {"policy_sha256": file_sha256(policy_path), "samples": samples, "seed": seed,
-                "fixed_actions": fixed.to_dict(), "targets": TargetDistribution().describe(),
+    distribution = TargetDistribution(tuple(vary))
+    fixed = fixed_actions()
+    case = policy.case
+    params = held_out_params(samples, seed, distribution.vary)
+    settings = {"policy_sha256": file_sha256(policy_path), "samples": samples, "seed": seed, "case": case.number,
+                "fixed_actions": {k: a.to_dict() for k, a in fixed.items()}, "targets": distribution.describe(),
                 "scenario": case.scenario.to_dict()}
     run = RunDir.open(out_dir, COMMAND, settings, resume=resume, seed=seed,
                       details={"policy_path": str(policy_path), "workers": workers}, scenario=case.scenario)
     done = {(r["who"], r["key"]): r for r in run.records(LOG_NAME)}
     jobs, meta = [], []
     for p in params:
-        for who, actions in (("policy", policy.actions(p)), ("fixed_optimum", fixed)):
+        for who, actions in (("policy", policy.actions(p)), *fixed.items()):
             if (who, params_key(p)) not in done:
                 jobs.append((scenario_for(case.scenario, p), actions))
                 meta.append((who, p, actions))
@@ -141,20 +168,30 @@ def compare(policy_path: str | Path, out_dir: str | Path, samples: int = 50, see
         run.append(LOG_NAME, rec)
         done[(who, rec["key"])] = rec
         tick()
-    # the expert: IPOPT per target (cached in expert.jsonl), each answer flown on the full model
-    experts = expert_dataset(params, run, ExpertOptions(refine=False, workers=workers))
-    for p, e in zip(params, experts):
-        if ("expert", params_key(p)) not in done:
-            rec = {"who": "expert", "key": params_key(p), "params": p, "actions": e.actions, "success": e.success,
-                   "fuel_per_mu_kg": e.fuel_per_mu_kg, "reward": e.reward, "cqi_settled": e.cqi_settled,
-                   "locked_pairs": e.locked_pairs, "ipopt_status": e.ipopt_status}
-            run.append(LOG_NAME, rec)
-            done[("expert", rec["key"])] = rec
-            tick()
-    out: dict[str, Any] = {"samples": samples, "seed": seed, "policy_path": str(policy_path),
-                           "fixed_actions": fixed.to_dict()}
+    # the planners per target, each answer flown on the full model: the robust plan aimed by the reduced
+    # model (cached in aimed.jsonl) and IPOPT's answer (expert.jsonl)
+    for who, log, options in (
+            ("aimed", "aimed.jsonl", ExpertOptions(case=case.number, refine=False, anchors=("robust",), variants=(),
+                                                   workers=workers)),
+            ("expert", "expert.jsonl", ExpertOptions(case=case.number, refine=False, workers=workers))):
+        for p, e in zip(params, expert_dataset(params, run, options, log=log)):
+            if (who, params_key(p)) not in done:
+                rec = {"who": who, "key": params_key(p), "params": p, "actions": e.actions, "success": e.success,
+                       "fuel_per_mu_kg": e.fuel_per_mu_kg, "reward": e.reward, "cqi_settled": e.cqi_settled,
+                       "locked_pairs": e.locked_pairs, "ipopt_status": e.ipopt_status}
+                run.append(LOG_NAME, rec)
+                done[(who, rec["key"])] = rec
+                tick()
+    out: dict[str, Any] = {"samples": samples, "seed": seed, "policy_path": str(policy_path), "case": case.number,
+                           "targets": distribution.describe(), "fixed_actions": settings["fixed_actions"],
+                           "contenders": {who: LABELS[who] for who in CONTENDERS}}
     for who in CONTENDERS:
         out[who] = _summary([done[(who, params_key(p))] for p in params])
     out["policy"]["inference_ms"] = policy.inference_ms()
+    best = max(FIXED, key=lambda who: out[who]["mean_reward"] if out[who]["mean_reward"] is not None else -math.inf)
+    out["best_fixed"] = {"who": best, "mean_reward": out[best]["mean_reward"],
+                         "policy_above": out["policy"]["mean_reward"] is not None
+                         and out[best]["mean_reward"] is not None
+                         and out["policy"]["mean_reward"] > out[best]["mean_reward"]}
     run.write_json("result.json", out)
     return out

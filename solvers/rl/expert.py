@@ -1,7 +1,17 @@
-"""The expert for distillation: the reduced-order IPOPT answer for each sampled target, flown on the
-full model so its real reward is known (SPEC §4).
+"""The expert for distillation: for each sampled target, a decision from the reduced model flown on
+the full model so its real reward is known (SPEC §4).
 
-Per scenario the expert solves the case on the reduced model with the target where the scenario puts
+Two sources, tried in this order:
+
+* **aimed anchors** (:attr:`ExpertOptions.anchors`, e.g. ``("robust", "known_good")``; none by default,
+  as the shipped policy was made): a shipped fixed plan that captures at the nominal target, aimed at
+  this target by the reduced model (:mod:`ocnet.solvers.aim`: the least change that puts the net's
+  centre of mass where the plan puts it at the nominal target). Over the whole observation table,
+  where the target sits metres sideways, IPOPT's stand-ins are infeasible for most targets (RESULTS.md)
+  while aimed anchors capture most of them;
+* **IPOPT's answer** under each of :attr:`ExpertOptions.variants` (below).
+
+Per scenario the IPOPT source solves the case on the reduced model with the target where the scenario puts
 it (the target is a parameter of the NLP: no rebuild), flies the answer on the full model and scores
 it with the paper's reward. **Refined where that pays**: the reduced model's stand-ins for CQI and N_L
 are a guess, and the capture phase is chaotic, so when the first answer does not capture the expert
@@ -23,6 +33,7 @@ from typing import Any, Callable, Iterable
 
 import numpy as np
 
+from ocnet.errors import OcnetInputError
 from ocnet.metrics import mission_reward
 from ocnet.problems.cases import case_study
 from ocnet.problems.targets import observe, params_key, scenario_for
@@ -47,13 +58,36 @@ slowest arrival + 0.25 m/s 11 of 11 (+ 0.1 m/s: 9 of 11, too tight for the reduc
 fuel, so the expert takes robustness first; the later variants are the fallbacks."""
 
 
+ANCHORS = ("robust", "known_good")
+"""The shipped fixed plans an expert may aim (:func:`anchor_actions`)."""
+
+
+def anchor_actions(name: str):
+    """A shipped fixed plan by name: ``robust`` (the robust Case 1 plan) or ``known_good``."""
+    from ocnet.problems import known_good_actions, robust_case1_actions
+
+    if name not in ANCHORS:
+        raise OcnetInputError("--expert-anchors", f"{name!r} is not a shipped plan; allowed {', '.join(ANCHORS)}")
+    return robust_case1_actions() if name == "robust" else known_good_actions()
+
+
 @dataclass
 class ExpertOptions:
     case: int = 1
     variants: tuple[dict[str, float], ...] = DEFAULT_VARIANTS
+    """IPOPT settings tried in turn after the anchors (empty: no IPOPT)."""
     refine: bool = True
-    """Try the next variant when an answer does not capture on the full model."""
+    """Try the next source when a decision does not capture on the full model."""
+    anchors: tuple[str, ...] = ()
+    """Shipped plans aimed at each target by the reduced model and flown first (:data:`ANCHORS`)."""
     workers: int | None = None
+
+    def check(self) -> None:
+        case_study(self.case)
+        for name in self.anchors:
+            anchor_actions(name)
+        if not self.anchors and not self.variants:
+            raise OcnetInputError("--expert-anchors", "the expert needs an anchor or an IPOPT variant")
 
 
 @dataclass
@@ -77,6 +111,15 @@ class ExpertRecord:
 
 
 _PROBLEMS: dict[tuple, Any] = {}
+_AIMERS: dict[int, Any] = {}
+
+
+def _aimer(case_no: int):
+    from ocnet.solvers.aim import Aimer
+
+    if case_no not in _AIMERS:
+        _AIMERS[case_no] = Aimer(case_study(case_no))
+    return _AIMERS[case_no]
 
 
 def _problem(case_no: int, variant: dict[str, float]):
@@ -111,29 +154,40 @@ def solve_one(params: dict[str, float], options: ExpertOptions) -> ExpertRecord:
     scenario = scenario_for(case.scenario, params)
     cache = process_cache(default_cache_dir())
     statuses: list[str] = []
-    best: tuple | None = None
+    best: tuple | None = None  # (reward, variant index or None, actions, predicted fuel, outcome, extra)
     tries = 0
-    for k, variant in enumerate(options.variants):
+
+    def fly(actions, variant: int | None, predicted: float | None, extra: dict[str, Any]) -> bool:
+        """Fly one candidate and keep it if it scores best so far; True when the search may stop."""
+        nonlocal best, tries
+        tries += 1
+        outcome = simulate(scenario, actions, deployment_cache=cache)
+        reward = mission_reward(outcome, actions, scenario)
+        if best is None or reward > best[0]:
+            best = (reward, variant, actions, predicted, outcome, extra)
+        return bool(outcome.success) or not options.refine
+
+    stop = False
+    for name in options.anchors:
+        shot = _aimer(options.case).aim(anchor_actions(name), scenario.target.centre_m)
+        statuses.append(f"aimed {name}")
+        stop = fly(shot.actions, None, None, {"anchor": name, "aim_residual_m": shot.residual_m})
+        if stop:
+            break
+    for k, variant in enumerate(() if stop else options.variants):
         res = solve_variant(options.case, variant, scenario.target.centre_m)
         statuses.append(res.status)
-        if not res.success:
-            continue
-        tries += 1
-        outcome = simulate(scenario, res.actions, deployment_cache=cache)
-        reward = mission_reward(outcome, res.actions, scenario)
-        if best is None or reward > best[0]:
-            best = (reward, k, res, outcome)
-        if outcome.success or not options.refine:
+        if res.success and fly(res.actions, k, res.fuel_per_mu_kg, {}):
             break
     obs = observe(params).tolist()
     if best is None:
         return ExpertRecord(params_key(params), dict(params), obs, None, None, None, statuses, None, False, None,
                             None, None, None, tries)
-    reward, k, res, outcome = best
-    return ExpertRecord(params_key(params), dict(params), obs, action_of(case, res.actions).tolist(),
-                        res.actions.to_dict(), k, statuses, res.fuel_per_mu_kg, bool(outcome.success), reward,
+    reward, k, actions, predicted, outcome, extra = best
+    return ExpertRecord(params_key(params), dict(params), obs, action_of(case, actions).tolist(),
+                        actions.to_dict(), k, statuses, predicted, bool(outcome.success), reward,
                         outcome.fuel_per_mu_kg, outcome.cqi_settled if np.isfinite(outcome.cqi_settled) else None,
-                        outcome.locked_pairs, tries)
+                        outcome.locked_pairs, tries, extra)
 
 
 def _work(args):
@@ -148,6 +202,7 @@ def expert_dataset(params: Iterable[dict[str, float]], run: RunDir, options: Exp
     import multiprocessing as mp
 
     options = options or ExpertOptions()
+    options.check()
     params = list(params)
     done = {r["key"]: r for r in run.records(log)}
     todo = [p for p in params if params_key(p) not in done]
