@@ -103,14 +103,15 @@ def test_expert_record_is_what_the_environment_scores(env, tmp_path):
 
 
 def _train_cmd(out, *extra):
-    return [sys.executable, "-m", "ocnet.cli", "train", "--case", "2", "--vary", "z,x", "--budget", "28",
-            "--expert-samples", "4", "--workers", "1", "--n-steps", "8", "--out", str(out), "--json", *extra]
+    return [sys.executable, "-m", "ocnet.cli", "train", "--case", "2", "--vary", "z,x", "--expert-anchors", "robust",
+            "--budget", "28", "--expert-samples", "4", "--workers", "1", "--n-steps", "8", "--out", str(out), "--json",
+            *extra]
 
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
-    """A tiny distilled Case 2 run (angles and m0) over targets varying in Z and X, flown straight
-    through, and the same run killed (SIGKILL) in its expert phase and again in its PPO phase, each
+    """A tiny distilled Case 2 run (angles and m0) over targets varying in Z and X, its expert the robust
+    plan aimed at each target (then IPOPT), flown straight through, and the same run killed (SIGKILL) in its expert phase and again in its PPO phase, each
     time resumed."""
     base = tmp_path_factory.mktemp("train")
     full = base / "full"
@@ -148,8 +149,12 @@ def test_killed_training_resumes_to_the_uninterrupted_policy(trained):
 
 
 def test_training_decides_the_named_case_over_the_named_targets(trained):
-    """--case 2 --vary z,x: the expert solves Case 2 (its m0 a decision), PPO's episodes draw X as well
-    as Z (and nothing else), and the policy acts in Case 2's six-value space."""
+    """--case 2 --vary z,x --expert-anchors robust: the expert first flies the robust plan aimed at each
+    target in Case 2's box (the very aim of ocnet.solvers.aim), then IPOPT where that misses; PPO's
+    episodes draw X as well as Z (and nothing else), and the policy acts in Case 2's six values."""
+    from ocnet.problems import robust_case1_actions
+    from ocnet.problems.targets import scenario_for
+    from ocnet.solvers.aim import Aimer
     from ocnet.solvers.rl.evaluate import Policy
 
     result, out, _, _ = trained
@@ -164,6 +169,13 @@ def test_training_decides_the_named_case_over_the_named_targets(trained):
     assert len(m0) == len(ppo) and all(lo <= v <= hi for v in m0)  # PPO explores m0: Case 2's variable
     experts = read_jsonl(out / "expert.jsonl")
     assert len({round(r["params"]["x_offset_m"], 9) for r in experts}) == len(experts)
+    assert all(r["ipopt_status"][0] == "aimed robust" for r in experts)
+    for r in experts:  # the aimed plan is kept when it captures; IPOPT is asked only when it misses
+        assert (len(r["ipopt_status"]) == 1) == (r["extra"].get("anchor") == "robust" and r["success"])
+    r = next(r for r in experts if r["extra"].get("anchor") == "robust")
+    case = case_study(2)
+    shot = Aimer(case).aim(robust_case1_actions(), scenario_for(case.scenario, r["params"]).target.centre_m)
+    assert r["actions"] == shot.actions.to_dict() and r["extra"]["aim_residual_m"] == shot.residual_m
     assert Policy(out / "policy.zip").case.number == 2
 
 
