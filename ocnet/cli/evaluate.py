@@ -16,7 +16,8 @@ def add_parser(sub) -> None:
         help="robustness test: a policy (or one fixed action) against many targets with Z noise",
         description=(
             "The paper's robustness test on --samples held-out targets whose Z position gets U(-5, +5) m noise "
-            "drawn from --seed (the held-out seed stream: the same targets in both modes, never a training one). "
+            "(and, with --vary, any other parameter of the paper's table its own range) drawn from --seed (the "
+            "held-out seed stream: the same targets in every mode, never a training one). "
             "Without action flags it compares, on the same targets (over --vary, default Z alone), a PPO policy "
             "(--policy, default the one shipped with ocnet; its case is read from its action size), the shipped "
             "fixed actions (ocnet's Case 1 optimum, the known-good action, the robust Case 1 plan) and the "
