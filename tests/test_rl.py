@@ -111,8 +111,8 @@ def _train_cmd(out, *extra):
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     """A tiny distilled Case 2 run (angles and m0) over targets varying in Z and X, its expert the robust
-    plan aimed at each target (then IPOPT), flown straight through, and the same run killed (SIGKILL) in its expert phase and again in its PPO phase, each
-    time resumed."""
+    plan aimed at each target (then IPOPT), flown straight through, and the same run killed (SIGKILL)
+    in its expert phase and again in its PPO phase, each time resumed."""
     base = tmp_path_factory.mktemp("train")
     full = base / "full"
     uninterrupted = start(_train_cmd(full))  # on the other core while this one is killed and resumed

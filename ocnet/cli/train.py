@@ -15,7 +15,8 @@ def add_parser(sub) -> None:
         description=(
             "Train the paper's policy (PPO, MLP 2 x 64) for a case study (--case; 1: the four psi angles and theta, "
             "2: + m0, 3: + thrust) against targets drawn over --vary (default the paper's Z noise U(-5, +5) m; the "
-            "whole table: z,x,y,spin_x,spin_z): the reduced-order IPOPT expert solves --expert-samples targets (each flown "
+            "whole table: z,x,y,spin_x,spin_z): the expert answers --expert-samples targets (the shipped plans of "
+            "--expert-anchors aimed at each by the reduced model, then the reduced-order IPOPT answer; each flown "
             "on the full model), PPO's actor mean is pretrained on its captures and its critic on its rewards, "
             "then PPO fine-tunes on the full model with one environment per core until --budget full-model "
             "episodes (expert flights included) are spent. --from-scratch trains the same PPO with no expert, "
@@ -55,9 +56,10 @@ def run(args: argparse.Namespace) -> int:
     from ocnet.solvers.rl.distil import TrainOptions, train
 
     anchors = tuple(a.strip() for a in args.expert_anchors.split(",") if a.strip())
-    opts = TrainOptions(budget=args.budget, case=args.case, vary=parse_vary(args.vary), expert_anchors=anchors, from_scratch=args.from_scratch, expert_samples=args.expert_samples,
-                        seed=args.seed, n_envs=args.workers, lr_schedule=args.lr_schedule,
-                        learning_rate=args.learning_rate, n_steps=args.n_steps)
+    opts = TrainOptions(budget=args.budget, case=args.case, vary=parse_vary(args.vary), expert_anchors=anchors,
+                        from_scratch=args.from_scratch, expert_samples=args.expert_samples, seed=args.seed,
+                        n_envs=args.workers, lr_schedule=args.lr_schedule, learning_rate=args.learning_rate,
+                        n_steps=args.n_steps)
     opts.check()
     out_dir = common.default_out("train-", args)
     bar, progress = common.progress_bar(args, args.budget, "training", "episode")
