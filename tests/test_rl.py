@@ -212,8 +212,11 @@ def test_policy_comparison_reports_every_contender_side_by_side(trained, tmp_pat
     for who in CONTENDERS:
         mine = [r for r in recs if r["who"] == who]
         assert d[who]["samples"] == 2 and d[who]["captures"] == sum(r["success"] for r in mine)
-        assert d[who]["mean_fuel_per_mu_kg"] == pytest.approx(np.mean([r["fuel_per_mu_kg"] for r in mine]), rel=1e-12)
-        assert d[who]["mean_reward"] == pytest.approx(np.mean([r["reward"] for r in mine]), rel=1e-12)
+        # a target IPOPT gives no answer for is a miss, counted apart, without fuel or reward
+        assert d[who]["unplanned"] == sum(r["actions"] is None for r in mine)
+        for key, field in (("mean_fuel_per_mu_kg", "fuel_per_mu_kg"), ("mean_reward", "reward")):
+            flown = [r[field] for r in mine if r[field] is not None]
+            assert d[who][key] == (pytest.approx(np.mean(flown), rel=1e-12) if flown else None)
     policy, shipped = Policy(policy_zip), fixed_actions()
     for r in recs:
         if r["who"] == "policy":
