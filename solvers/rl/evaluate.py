@@ -29,7 +29,7 @@ from ocnet.metrics import mission_reward
 from ocnet.problems.cases import case_study
 from ocnet.problems.targets import HELD_OUT, NAMES, TargetDistribution, observe, params_key, scenario_for
 from ocnet.runs import RunDir
-from ocnet.solvers.rl.expert import ExpertOptions, expert_dataset
+from ocnet.solvers.rl.expert import ExpertOptions, anchor_actions, expert_dataset
 from ocnet.solvers.robustness import check_samples
 
 COMMAND = "evaluate --policy"
@@ -43,11 +43,12 @@ FIXED = ("fixed_optimum", "known_good", "robust")
 
 
 def fixed_actions() -> dict[str, Actions]:
-    """The shipped fixed actions a policy is put beside (:data:`FIXED`)."""
-    from ocnet.problems import case1_optimum_actions, known_good_actions, robust_case1_actions
+    """The shipped fixed actions a policy is put beside (:data:`FIXED`): ocnet's Case 1 optimum and the
+    expert's anchors."""
+    from ocnet.problems import case1_optimum_actions
 
-    return {"fixed_optimum": case1_optimum_actions(), "known_good": known_good_actions(),
-            "robust": robust_case1_actions()}
+    return {"fixed_optimum": case1_optimum_actions(), "known_good": anchor_actions("known_good"),
+            "robust": anchor_actions("robust")}
 
 
 def file_sha256(path: str | Path) -> str:

@@ -7,8 +7,10 @@ Two sources, tried in this order:
   as the shipped policy was made): a shipped fixed plan that captures at the nominal target, aimed at
   this target by the reduced model (:mod:`ocnet.solvers.aim`: the least change that puts the net's
   centre of mass where the plan puts it at the nominal target). Over the whole observation table,
-  where the target sits metres sideways, IPOPT's stand-ins are infeasible for most targets (RESULTS.md)
-  while aimed anchors capture most of them;
+  where the target sits metres sideways, IPOPT's stand-ins are infeasible for most targets, while the
+  two anchors, the second flown where the first misses, capture 83 % of Case 1's training targets
+  (RESULTS.md; a choice made on the full model: aimed, one plan alone captures fewer held-out
+  targets than un-aimed);
 * **IPOPT's answer** under each of :attr:`ExpertOptions.variants` (below).
 
 Per scenario the IPOPT source solves the case on the reduced model with the target where the scenario puts
@@ -64,11 +66,12 @@ ANCHORS = ("robust", "known_good")
 
 def anchor_actions(name: str):
     """A shipped fixed plan by name: ``robust`` (the robust Case 1 plan) or ``known_good``."""
-    from ocnet.problems import known_good_actions, robust_case1_actions
+    import ocnet.problems as shipped
 
-    if name not in ANCHORS:
+    loaders = {"robust": shipped.robust_case1_actions, "known_good": shipped.known_good_actions}
+    if name not in loaders:
         raise OcnetInputError("--expert-anchors", f"{name!r} is not a shipped plan; allowed {', '.join(ANCHORS)}")
-    return robust_case1_actions() if name == "robust" else known_good_actions()
+    return loaders[name]()
 
 
 @dataclass
