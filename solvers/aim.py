@@ -3,7 +3,7 @@
 A fixed decision that captures the nominal target (the known-good action, the robust Case 1 plan)
 misses a target moved metres sideways: its net arrives beside it. What the reduced model predicts
 well is the centre of mass's flight (RESULTS.md: the flown burn is a point mass's to within 1 %),
-not the capture. So :func:`aim` keeps the plan's capture geometry and moves only its aim: it finds
+not the capture. So :meth:`Aimer.aim` keeps the plan's capture geometry and moves only its aim: it finds
 the decision nearest the plan (least-norm Gauss–Newton in the case's unit box, finite-difference
 Jacobians of reduced flights) whose reduced-model *miss vector* at the new target — the centre of
 mass minus the target's centre, across the approach (X, Y), at the closing instant, or at the
@@ -89,13 +89,10 @@ class Aimer:
 
     def miss(self, actions: Actions, target_m: Sequence[float]) -> np.ndarray:
         """The reduced model's miss vector of ``actions`` at ``target_m`` (X, Y; see the module docstring)."""
-        rm, target = self.model, np.asarray(target_m, float)
-        flight = rm.simulate(actions, target, dt_s=self.options.dt_s)
-        if flight.closing_reached:
-            return (flight.com_at_closing_m - target)[:2]
-        coms = np.array([rm.com(flight.states[:, k], t, actions.m0_kg, actions.thrust_n)
-                         for k, t in enumerate(flight.time_s)])
-        return (coms[int(np.argmin(np.linalg.norm(coms - target, axis=1)))] - target)[:2]
+        target = np.asarray(target_m, float)
+        flight = self.model.simulate(actions, target, dt_s=self.options.dt_s)
+        com = flight.com_at_closing_m if flight.closing_reached else flight.closest_com_m
+        return (com - target)[:2]
 
     def aim(self, plan: Actions, target_m: Sequence[float]) -> Shot:
         """``plan`` moved, as little as the case's unit box allows, so that its miss vector at

@@ -370,7 +370,7 @@ class ReducedModel:
             t_close, x_close, reached = times[-1], traj[:, -1], False
         m_close = mu_mass[k - 1] + w * (mu_mass[k] - mu_mass[k - 1])
         return ReducedFlight(self, plan, times[: k + 1], traj[:, : k + 1], float(t_close), x_close, reached, target,
-                             fuel_by_mu(float(t_close)), m_close)
+                             fuel_by_mu(float(t_close)), m_close, coms[int(np.argmin(dist[: k + 1]))])
 
     def _fly_plan(self, plan: ThrustPlan, x0: np.ndarray, h: float, n: int):
         """The states after each of ``n`` steps of a plan, the MUs' masses at every sample (n + 1) and the
@@ -415,6 +415,8 @@ class ReducedFlight:
     target_m: np.ndarray
     fuel_by_mu_kg: np.ndarray
     mu_mass_at_closing_kg: np.ndarray
+    closest_com_m: np.ndarray
+    """The centre of mass where it comes closest to the target over the flown samples."""
 
     @property
     def fuel_per_mu_kg(self) -> float:

@@ -68,15 +68,22 @@ def run(args: argparse.Namespace) -> int:
     return _fixed(args) if fixed else _policy(args)
 
 
+def _vary(args: argparse.Namespace) -> tuple[str, ...]:
+    """The parameters ``--vary`` names (default the Z position alone, the paper's noise)."""
+    from ocnet.problems.targets import parse_vary
+
+    return parse_vary(args.vary) if args.vary is not None else ("z_position_m",)
+
+
 def _fixed(args: argparse.Namespace) -> int:
-    from ocnet.problems.targets import TargetDistribution, parse_vary
+    from ocnet.problems.targets import TargetDistribution
     from ocnet.solvers.robustness import check_samples, robustness_campaign
 
     scenario = common.resolve_scenario(args)
     actions = common.resolve_actions(args, scenario)
     check_samples(args.samples)
     ranges = {"z_position_m": tuple(args.z_range)} if args.z_range is not None else {}
-    vary = parse_vary(args.vary) if args.vary is not None else ("z_position_m",)
+    vary = _vary(args)
     distribution = TargetDistribution(vary=vary, ranges=ranges)
     out_dir = common.default_out("evaluate-", args)
     bar, progress = common.progress_bar(args, args.samples, "evaluating", "mission")
@@ -110,9 +117,8 @@ def _fixed(args: argparse.Namespace) -> int:
 def _policy(args: argparse.Namespace) -> int:
     from ocnet.errors import OcnetInputError
     from ocnet.problems import SHIPPED_POLICY_PATH
-    from ocnet.problems.targets import parse_vary
 
-    vary = parse_vary(args.vary) if args.vary is not None else ("z_position_m",)
+    vary = _vary(args)
     if args.z_range is not None or args.scenario or args.integrator or args.scheduler:
         raise OcnetInputError("--policy", "the policy study runs on the default scenario over the paper's table "
                                           "(--vary); --z-range/--scenario/--integrator/--scheduler apply to fixed "
@@ -154,7 +160,7 @@ def _policy(args: argparse.Namespace) -> int:
 
 def _closed_loop(args: argparse.Namespace) -> int:
     from ocnet.errors import OcnetInputError
-    from ocnet.problems.targets import TargetDistribution, parse_vary
+    from ocnet.problems.targets import TargetDistribution
     from ocnet.solvers.closed_loop import closed_loop_campaign
     from ocnet.solvers.robustness import check_samples
 
@@ -163,7 +169,7 @@ def _closed_loop(args: argparse.Namespace) -> int:
     scenario = common.resolve_scenario(args)
     plan = common.resolve_nominal(args, scenario)
     sensing = common.resolve_sensing(args, scenario)
-    vary = parse_vary(args.vary) if args.vary is not None else ("z_position_m",)
+    vary = _vary(args)
     ranges = {"z_position_m": tuple(args.z_range)} if args.z_range is not None else {}
     distribution = TargetDistribution(vary=vary, ranges=ranges)
     check_samples(args.samples)

@@ -49,9 +49,10 @@ def distribution_figures(result: dict[str, Any], out_dir: str | Path) -> list[Pa
     table = {t.name: t for t in TABLE}
     vary = result["targets"]["vary"]
     paths = []
-    for dims, name in ((("z_position_m",), "captures_vs_z.png"), (tuple(vary), "capture_map.png")):
-        if name == "capture_map.png" and tuple(vary) == ("z_position_m",):
-            continue
+    figures = [(("z_position_m",), "captures_vs_z.png")]
+    if tuple(vary) != ("z_position_m",):
+        figures.append((tuple(vary), "capture_map.png"))
+    for dims, name in figures:
         fig, axes = plt.subplots(len(dims), len(names), figsize=(2.8 * len(names), 2.9 * len(dims)), sharey="row",
                                  squeeze=False)
         for row, dim in enumerate(dims):
