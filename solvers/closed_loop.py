@@ -11,7 +11,13 @@ the same sensor noise, written to disk as each mission finishes and resumable af
 Every controller is designed once, before the first mission, from the base scenario and the nominal
 plan (:func:`ocnet.solvers.control.design_controller`: the nominal target only). Mission ``i`` of a
 campaign with seed ``S`` senses with ``NoisySensor(seed=[S, cell, i])`` whatever the controller, so
-controllers are compared on identical measurements' noise. Records land in ``evaluations.jsonl``
+controllers are compared on identical measurements' noise.
+
+A campaign may take a :class:`Planner` (a learnt policy) instead of one plan: for each mission the
+planner chooses the plan from the target as measured at launch (:func:`measured_at_launch`, its noise
+from ``[S, cell, i, 1]``), and each controller is designed for that plan against that measured target,
+so the controller tracks the planner's decision. A design that finds no path is that controller's
+miss on that target, recorded with the reason. Records land in ``evaluations.jsonl``
 (one line per controller and mission); ``summary.json`` holds, per controller (and cell), the
 success rate, the mean and largest fuel per MU, the lightest final MU and the controller's time per
 call.
@@ -31,13 +37,13 @@ import dataclasses
 import math
 import time
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
 
-from ocnet.actions import Plan
+from ocnet.actions import Actions, Plan, ThrustPlan
 from ocnet.errors import OcnetInputError, check_range
-from ocnet.problems.targets import HELD_OUT, SPIN_LIMIT_RAD_S, TargetDistribution, scenario_for
+from ocnet.problems.targets import HELD_OUT, NAMES, SPIN_LIMIT_RAD_S, TargetDistribution, scenario_for
 from ocnet.runs import RunDir
 from ocnet.scenario import Scenario, SensingParams
 from ocnet.sensing import NoisySensor, PerfectSensor
@@ -54,6 +60,36 @@ AXES: dict[str, tuple[float, float, float]] = {
 and the diagonals between them."""
 DEFAULT_AXES = ("x", "xz", "z", "y")
 DEFAULT_RATES_DEG_S = (0.0, 1.0, 2.0, 5.0, 10.0)
+
+
+LAUNCH_STREAM = 1
+"""Last word of the seed of a mission's launch measurement, ``[S, cell, i, 1]`` (its sensor's is
+``[S, cell, i]``)."""
+
+
+class Planner(Protocol):
+    """Chooses the plan of each mission at launch (e.g. :class:`~ocnet.solvers.rl.evaluate.Policy`)."""
+
+    def plan_for(self, params: dict[str, float]) -> Plan:
+        """The plan for a target believed to have ``params`` (physical values keyed by ``NAMES``)."""
+
+    def describe(self) -> dict[str, Any]:
+        """What a run directory records to tell this planner from another."""
+
+
+def measured_at_launch(params: dict[str, float], sensing: SensingParams | None, seed: list[int]) -> dict[str, float]:
+    """The target's parameters as measured at launch: each position with the target-position noise
+    (per axis), each spin with the target-rate noise, both times ``noise_scale``; the truth when
+    ``sensing`` is ``None``."""
+    if sensing is None:
+        return {n: float(params[n]) for n in NAMES}
+    k = sensing.noise_scale
+    sigma = {"z_position_m": k * sensing.target_position_sigma_m, "x_offset_m": k * sensing.target_position_sigma_m,
+             "y_offset_m": k * sensing.target_position_sigma_m,
+             "spin_x_rad_s": k * math.radians(sensing.target_rate_sigma_deg_s),
+             "spin_z_rad_s": k * math.radians(sensing.target_rate_sigma_deg_s)}
+    noise = np.random.default_rng(seed).standard_normal(len(NAMES))
+    return {n: float(params[n] + sigma[n] * e) for n, e in zip(NAMES, noise)}
 
 
 def check_controllers(names: Sequence[str]) -> list[str]:
@@ -112,25 +148,40 @@ def _summary(records: list[dict[str, Any]], dry_mass_kg: float) -> dict[str, Any
     }
 
 
-def _fly(run: RunDir, missions: list[dict[str, Any]], plan: Plan, controllers: list[str], scenario: Scenario,
+def _fly(run: RunDir, missions: list[dict[str, Any]], plan: Plan | None, controllers: list[str], scenario: Scenario,
          sensing: SensingParams | None, workers: int | None, progress: Callable[[int, int], None] | None,
          options: dict[str, Any] | None) -> dict[tuple[str, str], dict[str, Any]]:
-    """Fly every (controller, mission) not yet in the log; return all records by (controller, key)."""
-    from ocnet.sim.batch import fly_logged
+    """Fly every (controller, mission) not yet in the log; return all records by (controller, key).
+    ``plan`` ``None``: each mission carries its own ``plan`` and the ``believed`` target it was chosen for."""
+    from ocnet.sim.batch import MissionError, fly_logged
 
     by_key = {m["key"]: m for m in missions}
-    designed: dict[str, Any] = {}  # each controller designed once, and only if it still has missions to fly
+    key_of = lambda r: (r["controller"], r["key"])  # noqa: E731
+    designed: dict[Any, Any] = {}  # each controller designed once (per mission for a planner's plans), if still to fly
+
+    def design(key: tuple[str, str]):
+        c, m = key[0], by_key[key[1]]
+        slot = c if plan is not None else key
+        if slot not in designed:
+            try:
+                designed[slot] = design_controller(c, scenario, m.get("plan", plan), (options or {}).get(c),
+                                                   target=m.get("believed"))
+            except OcnetInputError as exc:
+                if plan is not None:
+                    raise
+                designed[slot] = MissionError("design", str(exc))
+        return designed[slot]
 
     def job(key: tuple[str, str]) -> tuple:
-        c, m = key[0], by_key[key[1]]
-        if c not in designed:
-            designed[c] = design_controller(c, scenario, plan, (options or {}).get(c))
-        return m["scenario"], plan, designed[c], _sensor(m.get("sensing", sensing), m["sensor_seed"])
+        m = by_key[key[1]]
+        return m["scenario"], m.get("plan", plan), design(key), _sensor(m.get("sensing", sensing), m["sensor_seed"])
 
     def record(key: tuple[str, str], res) -> dict[str, Any]:
         m = by_key[key[1]]
         rec: dict[str, Any] = {"controller": key[0], "key": m["key"], "cell": m["cell"], "index": m["index"],
                                "params": m["params"]}
+        if plan is None:
+            rec.update(believed=m["believed"], plan=m["plan"].to_dict())
         if hasattr(res, "cqi_settled"):
             rec["outcome"] = res.to_dict()
         else:
@@ -138,12 +189,16 @@ def _fly(run: RunDir, missions: list[dict[str, Any]], plan: Plan, controllers: l
         return rec
 
     keys = [(c, m["key"]) for c in controllers for m in missions]
-    return fly_logged(run, LOG_NAME, keys, job, record, lambda r: (r["controller"], r["key"]), workers=workers,
-                      progress=progress)
+    if plan is None:  # a planner's plan the controller finds no path for: that controller's miss, not flown
+        logged = {key_of(r) for r in run.records(LOG_NAME)}
+        for key in keys:
+            if key not in logged and isinstance(design(key), MissionError):
+                run.append(LOG_NAME, record(key, designed[key]))
+    return fly_logged(run, LOG_NAME, keys, job, record, key_of, workers=workers, progress=progress)
 
 
 def closed_loop_campaign(
-    plan: Plan,
+    plan: Plan | Planner,
     controllers: Sequence[str],
     *,
     samples: int = 50,
@@ -157,7 +212,8 @@ def closed_loop_campaign(
     progress: Callable[[int, int], None] | None = None,
     options: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Fly ``plan`` under each of ``controllers`` against ``samples`` held-out targets (module docstring).
+    """Fly ``plan`` — one plan for every target, or a :class:`Planner`'s plan per target — under each of
+    ``controllers`` against ``samples`` held-out targets (module docstring).
 
     ``sensing`` ``None`` is noise-free (the truth); ``options`` maps a controller name to its options
     (:class:`~ocnet.solvers.control.lqr.LQROptions`, :class:`~ocnet.solvers.control.pid.PIDOptions`).
@@ -166,9 +222,12 @@ def closed_loop_campaign(
     distribution = distribution or TargetDistribution()
     controllers = check_controllers(controllers)
     check_samples(samples)
-    plan.check_for(scenario.mu.dry_mass_kg)
+    fixed = plan if isinstance(plan, (Actions, ThrustPlan)) else None
+    if fixed is not None:
+        fixed.check_for(scenario.mu.dry_mass_kg)
     targets = distribution.sample(samples, seed, HELD_OUT, scenario)
-    settings = {"plan": plan.to_dict(), "controllers": controllers, "samples": samples, "seed": seed,
+    chosen = fixed.to_dict() if fixed is not None else {"planner": plan.describe()}
+    settings = {"plan": chosen, "controllers": controllers, "samples": samples, "seed": seed,
                 "targets": distribution.describe(), "sensing": _plain(sensing),
                 "options": {k: _plain(v) for k, v in (options or {}).items()},
                 "scenario": scenario.to_dict()}
@@ -176,10 +235,15 @@ def closed_loop_campaign(
                       scenario=scenario)
     missions = [{"key": str(i), "cell": None, "index": i, "params": targets[i],
                  "scenario": scenario_for(scenario, targets[i]), "sensor_seed": [seed, 0, i]} for i in range(samples)]
+    if fixed is None:
+        for m in missions:
+            m["believed"] = measured_at_launch(m["params"], sensing, [*m["sensor_seed"], LAUNCH_STREAM])
+            m["plan"] = plan.plan_for(m["believed"])
+            m["plan"].check_for(scenario.mu.dry_mass_kg)
     t0 = time.perf_counter()
-    done = _fly(run, missions, plan, controllers, scenario, sensing, workers, progress, options)
+    done = _fly(run, missions, fixed, controllers, scenario, sensing, workers, progress, options)
     summary = {
-        "samples": samples, "seed": seed, "targets": distribution.describe(), "plan": plan.to_dict(),
+        "samples": samples, "seed": seed, "targets": distribution.describe(), "plan": chosen,
         "sensing": settings["sensing"], "campaign_wall_time_s": time.perf_counter() - t0,
         "controllers": {c: _summary([done[(c, str(i))] for i in range(samples)], scenario.mu.dry_mass_kg)
                         for c in controllers},

@@ -171,6 +171,44 @@ def test_lqr_captures_an_offset_target_that_open_loop_misses():
     assert again.fuel_by_mu_kg == hit.fuel_by_mu_kg and again.cqi_settled == hit.cqi_settled
 
 
+def test_a_plan_chosen_per_target_is_designed_against_the_target_measured_at_launch():
+    """What a planner (a policy) sees at launch is the truth with the sensing's target noise, seeded;
+    the controller's path is its plan flown against that target (shifted with it, and re-centred where
+    the plan passes beside it), and the LQR so designed steers the net onto the real target."""
+    from ocnet.problems.targets import NAMES
+    from ocnet.solvers.closed_loop import measured_at_launch
+
+    base = Scenario()
+    p = nominal_params(base)
+    assert measured_at_launch(p, None, [0, 0, 0, 1]) == p
+    s = base.sensing
+    draws = np.array([[measured_at_launch(p, s, [0, 0, i, 1])[n] - p[n] for n in NAMES] for i in range(2000)])
+    sigma = np.array([s.target_position_sigma_m] * 3 + [np.radians(s.target_rate_sigma_deg_s)] * 2)
+    # 2000 draws: the sample standard deviation within 6 % (4 of its standard errors), the mean within 4 of its own
+    assert np.allclose(draws.std(axis=0) / sigma, 1.0, atol=0.06)
+    assert np.all(np.abs(draws.mean(axis=0)) < 4 * sigma / np.sqrt(2000))
+    assert measured_at_launch(p, s, [3, 0, 5, 1]) == measured_at_launch(p, s, [3, 0, 5, 1]) \
+        != measured_at_launch(p, s, [3, 0, 5])
+    plan = guidance_nominal_plan()
+    nominal = _design().path
+    # a target believed 1 m farther along X, still within the closing distance of the plan's path: the
+    # same flight, so the path relative to it is the nominal one 1 m back in X (until the closing instant)
+    shifted = design_flight(base, plan, target={**p, "x_offset_m": 1.0}).path
+    k = min(len(nominal.time_s), len(shifted.time_s)) - 1
+    assert np.allclose(shifted.com_m[:k], nominal.com_m[:k] - [1.0, 0.0, 0.0], atol=1e-9)
+    # believed (−4, +4) m off: the plan passes beside it, so the path is re-centred on where its centre
+    # of mass does pass — the nominal path again, within the reduced model's few cm
+    p.update(x_offset_m=-4.0, y_offset_m=4.0)
+    beside = design_flight(base, plan, target=p)
+    assert np.abs(beside.path.com_m[: k] - nominal.com_m[: k]).max() < 0.1
+    assert np.allclose(beside.scenario.target.position_m[:2], base.target.position_m[:2], atol=0.1)
+    with pytest.raises(OcnetInputError, match="never reaches the closing distance"):  # no believed target: refused
+        design_flight(scenario_for(base, p), plan)
+    lqr = design_controller("lqr", base, plan, target=p)
+    hit = simulate(scenario_for(base, p), plan, controller=lqr, sensor=NoisySensor(seed=[0, 0, 0]))
+    assert hit.success and np.hypot(*hit.com_offset_at_closing_m[:2]) < 2.5
+
+
 # ---------------------------------------------------------------- campaigns and CLI
 def test_closed_loop_campaign_resumes_after_a_kill_to_the_uninterrupted_result(tmp_path):
     args = ["evaluate", "--controller", "open-loop", "lqr", "--vary", "z,x,y", "--samples", "3", "--seed", "4",
@@ -218,7 +256,10 @@ def test_study_cli_writes_the_map_and_refuses_bad_input(tmp_path):
                         (["evaluate", "--controller", "lqr", "--control-rate", "2000"], "--control-rate"),
                         (["simulate", "--controller", "lqr", "--sensing", str(tmp_path / "missing.toml")], "--sensing"),
                         (["simulate", "--sensing", "none"], "--sensing"),
-                        (["evaluate", "--controller", "lqr", "--vary", "w"], "--vary")):
+                        (["evaluate", "--controller", "lqr", "--vary", "w"], "--vary"),
+                        (["evaluate", "--controller", "lqr", "--policy", "p.zip", "--scenario", str(bad)], "--policy"),
+                        (["evaluate", "--controller", "lqr", "--policy", "p.zip", "--psi", "60", "80", "-80", "-60"],
+                         "--policy")):
         r = subprocess.run(OCNET + argv + ["--out", str(tmp_path / "x")], capture_output=True, text=True)
         assert r.returncode == 2 and field in r.stderr and len(r.stderr.strip().splitlines()) == 1, (argv, r.stderr)
     r = subprocess.run(OCNET + ["simulate", "--controller", "mpc"], capture_output=True, text=True)

@@ -259,6 +259,50 @@ def test_policy_comparison_reports_every_contender_side_by_side(trained, tmp_pat
     assert res.returncode == 2 and "--resume (seed)" in res.stderr
 
 
+def test_policy_plans_each_closed_loop_mission_and_the_controller_tracks_its_plan(trained, tmp_path):
+    """``evaluate --policy P --controller …``: each mission's plan is the policy's for the target as
+    measured at launch (the truth plus the sensing's noise), every controller flies that plan, the
+    LQR is designed for it (the record's plan is the one flown), and a killed campaign resumes to the
+    uninterrupted one."""
+    from ocnet.solvers.closed_loop import LAUNCH_STREAM, measured_at_launch
+    from ocnet.solvers.rl.evaluate import Policy, file_sha256
+
+    _, out, _, _ = trained
+    policy_zip = out / "policy.zip"
+    cmd = lambda d, *extra: [sys.executable, "-m", "ocnet.cli", "evaluate", "--policy", str(policy_zip),  # noqa: E731
+                             "--controller", "open-loop", "lqr", "--samples", "2", "--seed", "3", "--vary", "z,x",
+                             "--workers", "1", "--out", str(d), "--json", *extra]
+    whole = start(cmd(tmp_path / "a"))
+    part = tmp_path / "b"
+    kill_when(cmd(part), lambda: len(read_jsonl(part / "evaluations.jsonl")) >= 1)
+    kept = read_jsonl(part / "evaluations.jsonl")
+    assert 1 <= len(kept) < 4
+    res = subprocess.run(cmd(part, "--resume"), capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    done = finish(whole)
+    assert done.returncode == 0, done.stderr
+    a, b = json.loads(done.stdout), json.loads(res.stdout)
+    recs = read_jsonl(tmp_path / "a" / "evaluations.jsonl")
+    after = read_jsonl(part / "evaluations.jsonl")
+    key = lambda r: (r["controller"], r["key"])  # noqa: E731
+    assert after[: len(kept)] == kept and {key(r): r["outcome"]["cqi_settled"] for r in after} == \
+        {key(r): r["outcome"]["cqi_settled"] for r in recs}
+    assert {c: a["controllers"][c]["successes"] for c in ("open-loop", "lqr")} == \
+        {c: b["controllers"][c]["successes"] for c in ("open-loop", "lqr")}
+    policy = Policy(policy_zip)
+    assert a["plan"] == {"planner": {"policy_sha256": file_sha256(policy_zip), "case": 2}}
+    sensing = policy.case.scenario.sensing
+    for r in recs:
+        i = int(r["key"])
+        assert r["believed"] == measured_at_launch(r["params"], sensing, [3, 0, i, LAUNCH_STREAM]) != r["params"]
+        assert r["plan"] == policy.actions(r["believed"]).to_dict()
+        o = r["outcome"]
+        assert o["controller"] == {"open-loop": "OpenLoop", "lqr": "LQRGuidance"}[r["controller"]]
+        # the policy's m0 (Case 2) is what the MUs carry, whichever controller flies them
+        assert o["final_mu_mass_kg"] == pytest.approx(r["plan"]["m0_kg"] - o["fuel_per_mu_max_kg"], abs=1e-9)
+        assert r["controller"] == "open-loop" or o["controller_calls"] > 10
+
+
 def test_shipped_policy_loads_and_its_record_says_how_it_was_made():
     """The record names a clean commit and the commands that made and evaluated exactly this file; the
     policy's decision at the nominal target is a capture on the full model."""

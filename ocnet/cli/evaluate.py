@@ -28,12 +28,15 @@ def add_parser(sub) -> None:
             "campaign continues with --resume. Writes result.json (policy) or summary.json (fixed action) and "
             "the distribution figures. With --controller it flies the guidance nominal plan (or the action flags) "
             "under each named controller on the same held-out targets of --vary, through --sensing: success rate, "
-            "mean and largest fuel per MU and the controller's time per call, one entry per controller."
+            "mean and largest fuel per MU and the controller's time per call, one entry per controller. With "
+            "--controller and --policy the policy is the planner: it chooses each mission's plan from the target "
+            "as measured at launch (--sensing's target noise) and each controller is designed to track that plan."
         ),
     )
     ev.add_argument("--policy", type=Path, metavar="PATH",
                     help="a trained policy (policy.zip from ocnet train); default: the shipped "
-                         "ocnet/problems/policies/ppo_case1.zip")
+                         "ocnet/problems/policies/ppo_case1.zip. With --controller: the planner whose plan, chosen "
+                         "per target at launch, the controllers track")
     common.add_action_flags(ev)
     common.add_scenario_flags(ev, z_offset=False)
     ev.add_argument("--samples", type=int, default=50, metavar="N", help="number of held-out targets, 1 ... 100000 (default 50)")
@@ -56,15 +59,13 @@ def run(args: argparse.Namespace) -> int:
     from ocnet.errors import OcnetInputError
 
     fixed = common.has_action_flags(args)
+    if args.policy is not None and fixed:
+        raise OcnetInputError("--policy", "evaluates a policy; leave out the action flags (they fly one fixed action)")
     if args.controller:
-        if args.policy is not None:
-            raise OcnetInputError("--policy", "evaluates a policy; --controller evaluates controllers on a nominal plan")
         return _closed_loop(args)
     for flag, value in (("--sensing", args.sensing), ("--control-rate", args.control_rate)):
         if value is not None:
             raise OcnetInputError(flag, "applies with --controller")
-    if args.policy is not None and fixed:
-        raise OcnetInputError("--policy", "evaluates a policy; leave out the action flags (they fly one fixed action)")
     return _fixed(args) if fixed else _policy(args)
 
 
@@ -166,8 +167,18 @@ def _closed_loop(args: argparse.Namespace) -> int:
 
     if args.scheduler:
         raise OcnetInputError("--scheduler", "closed-loop campaigns run on the local pool")
-    scenario = common.resolve_scenario(args)
-    plan = common.resolve_nominal(args, scenario)
+    if args.policy is not None:  # the policy plans each mission at launch; the controllers track its plan
+        if args.scenario or args.integrator:
+            raise OcnetInputError("--policy", "a policy flies the default scenario it was trained on; "
+                                              "--scenario/--integrator apply without --policy")
+        from ocnet.solvers.rl.evaluate import Policy
+
+        planner = Policy(args.policy)
+        scenario = planner.case.scenario
+        plan = planner
+    else:
+        scenario = common.resolve_scenario(args)
+        plan = common.resolve_nominal(args, scenario)
     sensing = common.resolve_sensing(args, scenario)
     vary = _vary(args)
     ranges = {"z_position_m": tuple(args.z_range)} if args.z_range is not None else {}
@@ -184,8 +195,9 @@ def _closed_loop(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(res))
         return common.EXIT_OK
+    who = f"; each plan chosen at launch by the policy {args.policy}" if args.policy is not None else ""
     print(f"ocnet evaluate: {args.samples} held-out targets varying {', '.join(vary)}, seed {args.seed}, "
-          f"sensing {args.sensing or 'default'}")
+          f"sensing {args.sensing or 'default'}{who}")
     print(f"  {'controller':12} {'captures':>10} {'success':>8} {'mean fuel':>11} {'max fuel':>10} {'ms/call':>8}")
     for name, r in res["controllers"].items():
         fuel = f"{r['mean_fuel_per_mu_kg']:.4f} kg" if r["mean_fuel_per_mu_kg"] is not None else "-"

@@ -7,7 +7,8 @@
 * :mod:`.pid` — decentralised PID guidance, the baseline.
 
 :func:`design_controller` builds any of them by name from a scenario and a nominal plan; the design
-sees the scenario's *nominal* target only, never the one a mission meets.
+sees the scenario's *nominal* target (or, for a plan chosen at ignition, the target as measured then),
+never the one a mission meets.
 
 Examples
 --------
@@ -33,9 +34,11 @@ def check_name(name: str) -> str:
     return name
 
 
-def design_controller(name: str, scenario: Scenario, plan: Plan, options=None, cache=None) -> Controller:
+def design_controller(name: str, scenario: Scenario, plan: Plan, options=None, cache=None,
+                      target: dict[str, float] | None = None) -> Controller:
     """The controller ``name`` (one of :data:`CONTROLLERS`) for ``plan`` in ``scenario``: open loop
-    flies the plan as it is; PID and LQR follow its nominal path (:mod:`.nominal`)."""
+    flies the plan as it is; PID and LQR follow its nominal path (:mod:`.nominal`), designed against
+    the nominal target or, for a plan chosen per target, against the believed ``target``."""
     check_name(name)
     if name == "open-loop":
         return OpenLoop()
@@ -50,4 +53,4 @@ def design_controller(name: str, scenario: Scenario, plan: Plan, options=None, c
     if rate is not None and (not isinstance(rate, (int, float)) or not rate * dt <= 1.0 + 1e-9 or rate <= 0.0):
         raise OcnetInputError("--control-rate", f"{rate!r} Hz is out of range; allowed (0, {1.0 / dt:g}] Hz "
                                                 "(the integrator's rate)")
-    return cls(design_flight(scenario, plan, cache), options)
+    return cls(design_flight(scenario, plan, cache, target), options)

@@ -1,8 +1,9 @@
 """The nominal flight a closed-loop controller follows, and the model its gains are designed on.
 
 Both come from ocnet's reduced-order model (:mod:`ocnet.solvers.reduced`) flying the nominal plan
-against the *nominal* target (the base scenario's, no offsets, no spin) — what the mission designer
-knows before launch, never the target a mission actually meets:
+against the *believed* target — by default the nominal one (the base scenario's, no offsets, no spin),
+what the mission designer knows before launch; for a plan chosen per target at ignition (a policy),
+the target as measured then — never the target a mission actually meets:
 
 * :class:`NominalPath` — the net's centre of mass and each MU *relative to the target*, tabulated
   against the remaining Z distance to the target (the range ``dz``, which falls monotonically in a
@@ -101,9 +102,12 @@ class DesignFlight:
     scenario: Scenario
 
 
-def nominal_scenario(scenario: Scenario) -> Scenario:
-    """``scenario``'s target at its nominal place and at rest (what is known before launch)."""
-    return scenario_for(scenario, nominal_params(scenario))
+def nominal_scenario(scenario: Scenario, target: dict[str, float] | None = None) -> Scenario:
+    """``scenario``'s target where it is believed to be (``target``: parameters keyed by
+    :data:`~ocnet.problems.targets.NAMES`; default its nominal place), at rest: the reduced model has
+    no contact, so the target's spin does not enter the path."""
+    believed = nominal_params(scenario) if target is None else {**target, "spin_x_rad_s": 0.0, "spin_z_rad_s": 0.0}
+    return scenario_for(scenario, believed)
 
 
 def _mu_masses(plan: ThrustPlan, extra_kg: float, rate_per_n: float, times: np.ndarray) -> np.ndarray:
@@ -117,14 +121,26 @@ def _mu_masses(plan: ThrustPlan, extra_kg: float, rate_per_n: float, times: np.n
     return out
 
 
-def design_flight(scenario: Scenario, plan: Plan, cache=None) -> DesignFlight:
-    """Fly ``plan`` in the reduced model of ``scenario``'s nominal target and tabulate the path."""
+def design_flight(scenario: Scenario, plan: Plan, cache=None, target: dict[str, float] | None = None) -> DesignFlight:
+    """Fly ``plan`` in the reduced model against the believed target (:func:`nominal_scenario`) and
+    tabulate the path.
+
+    With a believed ``target``, a plan whose reduced flight passes beside it (never within the closing
+    distance) gets the path it flies relative to a target where its centre of mass does pass — the
+    believed one moved across the approach by the miss at the closest approach — so the controller
+    keeps the plan's shape and steers the net onto the real target. Without one (the nominal plan of a
+    campaign) such a plan is refused."""
     from ocnet.solvers.reduced import ReducedModel
 
-    base = nominal_scenario(scenario)
+    base = nominal_scenario(scenario, target)
     p = plan.to_plan()
     rm = ReducedModel(base, (p.m0_kg, p.m0_kg), cache=cache)
     flight = rm.simulate(p, dt_s=DESIGN_STEP_S)
+    if not flight.closing_reached and target is not None:
+        miss = flight.closest_com_m - np.asarray(base.target.centre_m, float)
+        base = nominal_scenario(scenario, {**target, "x_offset_m": target["x_offset_m"] + float(miss[0]),
+                                           "y_offset_m": target["y_offset_m"] + float(miss[1])})
+        flight = rm.simulate(p, np.asarray(base.target.centre_m, float), dt_s=DESIGN_STEP_S)
     if not flight.closing_reached:
         raise OcnetInputError("nominal plan", "its reduced-model flight never reaches the closing distance of the "
                                               "nominal target; a controller needs a nominal burn that arrives")

@@ -60,7 +60,8 @@ def file_sha256(path: str | Path) -> str:
 
 
 class Policy:
-    """A trained SB3 PPO policy as a deterministic map: target parameters -> :class:`~ocnet.Actions`.
+    """A trained SB3 PPO policy as a deterministic map: target parameters -> :class:`~ocnet.Actions`
+    (and so a closed-loop campaign's planner).
 
     Its case study is read from its action space (5 values: Case 1, 6: Case 2, 7: Case 3)."""
 
@@ -90,6 +91,13 @@ class Policy:
     def actions(self, params: dict[str, float]):
         u = (self.action(observe(params)) + 1.0) / 2.0
         return self.case.to_actions(self.case.denormalise(u))
+
+    def plan_for(self, params: dict[str, float]):
+        """The policy as the planner of a closed-loop campaign (:class:`~ocnet.solvers.closed_loop.Planner`)."""
+        return self.actions(params)
+
+    def describe(self) -> dict[str, Any]:
+        return {"policy_sha256": file_sha256(self.path), "case": self.case.number}
 
     def inference_ms(self, repeats: int = 2000) -> float:
         """Median wall time of one decision (observation in, action out), ms."""
