@@ -1,11 +1,13 @@
-"""Ship a trained policy: copy a training run's ``policy.zip`` into ``problems/policies/`` and write
-its record from the run directories themselves — the training's manifest and result, and the
-held-out evaluation of the copied file by ``ocnet evaluate`` (with its own manifest). Refuses a
-training or an evaluation made from a dirty tree, or an evaluation of another file.
+"""Ship a trained policy: copy a training run's ``policy.zip`` into ``problems/policies/NAME.zip``
+and write its record (``NAME.json``) from the run directories themselves — the training's manifest
+and result, and the held-out evaluation of the copied file by ``ocnet evaluate`` (with its own
+manifest). Refuses a training or an evaluation made from a dirty tree, or an evaluation of another
+file. ``NAME`` defaults to ``ppo_case1``, the policy ``ocnet evaluate`` flies by default.
 
     ocnet train --budget 2000 --expert-samples 128 --seed 0 --out runs/train-shipped
     ocnet evaluate --policy runs/train-shipped/policy.zip --samples 50 --seed 0 --out runs/eval-shipped
     python benchmarks/ship_policy.py runs/train-shipped runs/eval-shipped
+    python benchmarks/ship_policy.py runs/train-table2 runs/eval-table2-seed0 --name ppo_case2_table
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ import shutil
 import sys
 from pathlib import Path
 
-from ocnet.problems import SHIPPED_POLICY_PATH
+from ocnet.problems import POLICY_DIR
+from ocnet.problems.cases import case_study
 from ocnet.solvers.rl.evaluate import CONTENDERS, file_sha256
 
 
@@ -24,7 +27,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("train_run", type=Path)
     ap.add_argument("eval_run", type=Path)
+    ap.add_argument("--name", default="ppo_case1", help="the shipped file's name, without .zip (default ppo_case1)")
     args = ap.parse_args()
+    if not args.name.replace("_", "").isalnum():
+        sys.exit(f"--name {args.name!r}: letters, digits and _ only")
+    target = POLICY_DIR / f"{args.name}.zip"
     train_m = json.loads((args.train_run / "manifest.json").read_text())
     eval_m = json.loads((args.eval_run / "manifest.json").read_text())
     policy = args.train_run / "policy.zip"
@@ -35,17 +42,24 @@ def main() -> None:
         sys.exit("the evaluation is not an `ocnet evaluate --policy` of this policy.zip")
     result = json.loads((args.train_run / "result.json").read_text())
     evaluation = json.loads((args.eval_run / "result.json").read_text())
-    shutil.copyfile(policy, SHIPPED_POLICY_PATH)
+    shutil.copyfile(policy, target)
+    case = case_study(result.get("case", 1))
+    vary = result.get("vary", ["z_position_m"])
+    anchors = train_m["settings"]["expert"].get("anchors") or []
+    expert = (f"the shipped plans {', '.join(anchors)} aimed at each target by the reduced model, then the "
+              "reduced-order IPOPT expert" if anchors else "the reduced-order IPOPT expert")
     record = {
-        "what": "PPO MlpPolicy (actor and critic 2 x 64, tanh) for Case 1 (psi1..psi4, theta), distilled from the "
-                "reduced-order IPOPT expert and fine-tuned with PPO on the full model",
+        "what": f"PPO MlpPolicy (actor and critic 2 x 64, tanh) for {case.title} ({', '.join(case.names)}) over targets "
+                f"varying {', '.join(vary)}, distilled from {expert} and fine-tuned with PPO on the full model",
+        "case": case.number,
+        "vary": vary,
         "command": "ocnet " + " ".join(train_m["argv"][1:]),
         "git_commit": train_m["git_commit"],
         "made_utc": train_m["created_utc"],
         "platform": train_m["platform"],
         "package_versions": train_m["versions"],
         "settings": train_m["settings"],
-        "policy_sha256": file_sha256(SHIPPED_POLICY_PATH),
+        "policy_sha256": file_sha256(target),
         "result": {k: result[k] for k in ("mode", "full_model_episodes", "expert_flights", "ppo_episodes",
                                           "wall_time_s", "pretrain", "success_rate_last_256", "mean_reward_last_256")},
         "paper": {"episodes": 11712, "hours": 511.0, "held_out_success_rate": 0.88, "inference_ms": 41},
@@ -58,8 +72,8 @@ def main() -> None:
         },
         "made_by": "python benchmarks/ship_policy.py " + " ".join(sys.argv[1:]),
     }
-    SHIPPED_POLICY_PATH.with_suffix(".json").write_text(json.dumps(record, indent=2) + "\n")
-    print(json.dumps({"shipped": str(SHIPPED_POLICY_PATH), "policy_sha256": record["policy_sha256"],
+    target.with_suffix(".json").write_text(json.dumps(record, indent=2) + "\n")
+    print(json.dumps({"shipped": str(target), "policy_sha256": record["policy_sha256"],
                       "held_out": {w: record["held_out_evaluation"][w]["captures"]
                                    for w in CONTENDERS}}))
 

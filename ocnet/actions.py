@@ -58,9 +58,11 @@ def _check_hardware(owner: str, m0_kg: float, thrust_n: float) -> tuple[float, f
 
 
 def _check_for(owner: str, m0_kg: float, dry_mass_kg: float) -> None:
-    if not m0_kg > dry_mass_kg:
+    """An MU may start at its dry mass (empty tanks: the edge of the cases' m₀ box, where any burn then
+    fails the dry-mass rule and is scored so), never below it."""
+    if not m0_kg >= dry_mass_kg:
         raise OcnetInputError(f"{owner}.m0_kg",
-                              f"{m0_kg:g} kg must exceed the MU dry mass; allowed ({dry_mass_kg:g}, {M0_MAX_KG:g}] kg")
+                              f"{m0_kg:g} kg is below the MU dry mass; allowed [{dry_mass_kg:g}, {M0_MAX_KG:g}] kg")
 
 
 def _four(name: str, values: Any) -> tuple[float, float, float, float]:

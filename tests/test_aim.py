@@ -9,7 +9,7 @@ from ocnet import simulate
 from ocnet.errors import OcnetInputError
 from ocnet.problems import robust_case1_actions
 from ocnet.problems.cases import case_study
-from ocnet.solvers.aim import AimOptions, Aimer
+from ocnet.solvers.aim import Aimer, AimOptions
 
 
 @pytest.fixture(scope="module")

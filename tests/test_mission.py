@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from ocnet import Actions, Scenario, simulate
+from ocnet.errors import OcnetInputError
 from ocnet.model.system import build_model
 from ocnet.sim.mission import Stepper
 
@@ -203,18 +204,23 @@ def test_a_closing_pair_locks_below_the_lock_distance_and_not_above(integrator):
     assert st.s.lock_step[0] == 0.0 and np.linalg.norm(st.s.pos[ring[6]] - st.s.pos[ring[5]]) > 2.0
 
 
-def test_a_capture_that_burns_below_the_dry_mass_fails_for_that_alone_and_is_scored_so():
+@pytest.mark.parametrize("m0", [2.03, 2.0])
+def test_a_capture_that_burns_below_the_dry_mass_fails_for_that_alone_and_is_scored_so(m0):
+    """Also at m₀ = the dry mass, the lower edge of the Case 2–3 box (empty tanks): flown and failed by
+    the rule, not refused; below it, refused."""
     from ocnet.metrics import mission_reward
 
-    a = Actions(psi_deg=(60, 80, -80, -60), theta_deg=45, m0_kg=2.03)
+    a = Actions(psi_deg=(60, 80, -80, -60), theta_deg=45, m0_kg=m0)
     sc = Scenario()
     out = simulate(sc, a)
     assert out.cqi_settled <= 2.5 and out.locked_pairs >= 8  # the capture itself holds
-    assert out.final_mu_mass_kg == pytest.approx(2.03 - 0.0121 * out.burn_time_s, rel=1e-12)
+    assert out.final_mu_mass_kg == pytest.approx(m0 - 0.0121 * out.burn_time_s, rel=1e-12)
     assert out.final_mu_mass_kg < 2.0
     assert not out.success and out.failure == f"final MU mass {out.final_mu_mass_kg:.3f} kg < dry mass 2 kg"
-    expected = 2.03 - 1.2 * 0.0121 * out.burn_time_s - np.log((out.final_mu_mass_kg - 2.0) ** 2 + 1.0)
+    expected = m0 - 1.2 * 0.0121 * out.burn_time_s - np.log((out.final_mu_mass_kg - 2.0) ** 2 + 1.0)
     assert mission_reward(out, a, sc) == pytest.approx(expected, rel=1e-12)  # no +10, no other penalty
+    with pytest.raises(OcnetInputError, match=r"actions.m0_kg.*below the MU dry mass; allowed \[2, 1000\] kg"):
+        simulate(sc, Actions(psi_deg=(60, 80, -80, -60), theta_deg=45, m0_kg=1.999))
 
 
 @pytest.mark.parametrize("model", ["shell", "solid"])

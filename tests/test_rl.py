@@ -15,7 +15,7 @@ from conftest import finish, kill_when, start
 from ocnet.errors import OcnetInputError
 from ocnet.files import read_jsonl
 from ocnet.metrics import paper_reward
-from ocnet.problems import SHIPPED_POLICY_PATH, known_good_actions
+from ocnet.problems import POLICY_DIR, SHIPPED_POLICY_PATH, known_good_actions
 from ocnet.problems.cases import case_study
 from ocnet.problems.targets import nominal_params, observe
 from ocnet.scenario import Scenario
@@ -81,6 +81,19 @@ def test_action_maps_onto_the_case_bounds_and_back(env):
     a = known_good_actions()
     back = env.actions_for(action_of(case, a))
     np.testing.assert_allclose(back.psi_deg, a.psi_deg, atol=1e-4)
+
+
+def test_an_action_at_the_edge_of_the_box_is_an_episode_not_a_crash():
+    """PPO's clipped actions land on the box's faces; Case 3's m₀ face is the dry mass (empty tanks):
+    the episode flies and fails by the dry-mass rule, with the paper's penalty for it."""
+    env3 = TetherNetEnv(3)
+    env3.reset(seed=0)
+    a = -np.ones(7)
+    assert env3.actions_for(a).m0_kg == Scenario().mu.dry_mass_kg
+    _, reward, terminated, _, info = env3.step(a)
+    o = info["outcome"]
+    assert terminated and not info["success"] and o["final_mu_mass_kg"] < 2.0 and np.isfinite(reward)
+    assert "dry mass" in o["failure"]
 
 
 def test_expert_record_is_what_the_environment_scores(env, tmp_path):
@@ -303,23 +316,28 @@ def test_policy_plans_each_closed_loop_mission_and_the_controller_tracks_its_pla
         assert r["controller"] == "open-loop" or o["controller_calls"] > 10
 
 
-def test_shipped_policy_loads_and_its_record_says_how_it_was_made():
-    """The record names a clean commit and the commands that made and evaluated exactly this file; the
-    policy's decision at the nominal target is a capture on the full model."""
+@pytest.mark.parametrize("path", sorted(POLICY_DIR.glob("*.zip")), ids=lambda p: p.stem)
+def test_shipped_policies_load_and_their_records_say_how_they_were_made(path):
+    """Each record names a clean commit and the commands that made and evaluated exactly this file,
+    and the case it decides is the one the file acts in; the default policy's decision at the
+    nominal target is a capture on the full model."""
     from ocnet import Scenario, simulate
     from ocnet.solvers.rl.evaluate import Policy, file_sha256
 
-    assert SHIPPED_POLICY_PATH.stat().st_size < 1_000_000
-    record = json.loads(SHIPPED_POLICY_PATH.with_suffix(".json").read_text())
+    assert path.stat().st_size < 1_000_000
+    record = json.loads(path.with_suffix(".json").read_text())
     assert record["command"].startswith("ocnet train") and record["result"]["full_model_episodes"] > 0
     assert len(record["git_commit"]) == 40 and not record["git_commit"].endswith("+dirty")
-    assert record["policy_sha256"] == file_sha256(SHIPPED_POLICY_PATH)
+    assert record["policy_sha256"] == file_sha256(path)
     ev = record["held_out_evaluation"]
-    assert ev["command"].startswith("ocnet evaluate") and not ev["git_commit"].endswith("+dirty")
-    assert ev["policy"]["captures"] == round(50 * ev["policy"]["success_rate"])
-    p = Policy(SHIPPED_POLICY_PATH)
-    out = simulate(Scenario(), p.actions(nominal_params()))
-    assert out.success
+    argv = record["command"].split()
+    assert ev["command"].startswith(f"ocnet evaluate --policy {argv[argv.index('--out') + 1]}/policy.zip")
+    assert not ev["git_commit"].endswith("+dirty")
+    assert ev["policy"]["captures"] == round(ev["policy"]["samples"] * ev["policy"]["success_rate"])
+    p = Policy(path)
+    assert f"--case {p.case.number}" in record["command"] or (p.case.number == 1 and "--case" not in record["command"])
+    if path == SHIPPED_POLICY_PATH:
+        assert simulate(Scenario(), p.actions(nominal_params())).success
 
 
 @pytest.mark.parametrize("args,field", [(["train", "--budget", "0"], "--budget"),

@@ -72,7 +72,8 @@ def add_action_flags(p: argparse.ArgumentParser) -> None:
     act.add_argument("--theta", type=number, metavar="T",
                      help="thrust angle from the deployment axis -Z, shared by all MUs, degrees; allowed [0, 180]")
     act.add_argument("--m0", type=number, metavar="KG",
-                     help="initial (wet) mass of each MU in kg; must exceed the dry mass (default 2.5)")
+                     help="initial (wet) mass of each MU in kg; at least the dry mass, where the tanks are empty and any "
+                          "burn fails the dry-mass rule (default 2.5)")
     act.add_argument("--thrust", type=number, metavar="N", help="thrust magnitude per MU in N; allowed (0, 1000] (default 8.9)")
 
 

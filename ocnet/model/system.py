@@ -125,8 +125,8 @@ def target_inertia(mass_kg: float, radius_m: float, length_m: float, model: str)
 def build_model(scenario: Scenario, *, m0_kg: float, thrust_n: float) -> SystemModel:
     """Build the lumped-mass system of ``scenario`` with MUs of initial mass ``m0_kg`` whose thrust
     magnitude is at most ``thrust_n`` (N); the thrust itself is a control input of the kernels."""
-    if not m0_kg > scenario.mu.dry_mass_kg:
-        raise OcnetInputError("m0_kg", f"{m0_kg:g} kg must exceed the MU dry mass {scenario.mu.dry_mass_kg:g} kg")
+    if not m0_kg >= scenario.mu.dry_mass_kg:
+        raise OcnetInputError("m0_kg", f"{m0_kg:g} kg is below the MU dry mass {scenario.mu.dry_mass_kg:g} kg")
     if not thrust_n > 0.0:
         raise OcnetInputError("thrust_n", f"{thrust_n:g} N must be positive")
     net, mu, teth, tgt = scenario.net, scenario.mu, scenario.tether, scenario.target
