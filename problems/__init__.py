@@ -12,6 +12,8 @@
   burn-then-coast :class:`~ocnet.ThrustPlan`); how it was chosen is recorded in that file.
 * ``policies/ppo_case1.zip`` — the shipped PPO policy (``ocnet evaluate``'s default), with
   ``policies/ppo_case1.json`` recording how it was made.
+* ``policies/ppo_caseN_table.zip`` — policies for Case N trained over the paper's whole target table
+  (``ocnet evaluate --policy PATH --vary z,x,y,spin_x,spin_z``), each with its JSON record.
 * ``models/capture_model.json`` — the learned CQI / N_L / capture models of the capture-aware NLP
   (:mod:`ocnet.solvers.capture_model`), with the command and commit that made them.
 * :mod:`ocnet.problems.cases` — the three optimisation case studies (SPEC §3).

@@ -123,6 +123,12 @@ def test_cached_deployment_is_bit_identical_and_serves_every_z_offset():
         assert cached.deployment_cached
         assert cached.mission_dict() == fresh.mission_dict()
     assert cache.hits == 2
+    # the target's nominal Z (not its offset) sets the tether's nominal length and the chaser's mass: a
+    # deployment of another nominal Z is not served (the sensitivity study moves it; it was, before)
+    t = Scenario().target
+    sc = Scenario().with_changes(target={"position_m": (t.position_m[0], t.position_m[1], t.position_m[2] - 3.0)})
+    moved = simulate(sc, KG, deployment_cache=cache)
+    assert not moved.deployment_cached and moved.mission_dict() == simulate(sc, KG).mission_dict()
     # another m0 or another thrust angle: angles do not matter, m0 does
     other_angles = Actions(psi_deg=(50, 70, -70, -50), theta_deg=40)
     assert simulate(Scenario(), other_angles, deployment_cache=cache).deployment_cached

@@ -3,7 +3,9 @@ or the thrust magnitude, so optimisation and learning pay for it once per (scena
 
 A deployment during which nothing touched the target does not depend on where the target is either
 (its position only enters through contact, and a target with no linear velocity stays put), so such an
-entry is keyed *without* the target's position and Z offset and serves every Z offset of a campaign.
+entry is keyed *without* the target's X–Y position and Z offset and serves every offset of a campaign.
+The Z of ``target.position_m`` stays in the key: it sets the tether's nominal length and so the mass
+lumped on the chaser, which is part of the state.
 The target's attitude at ignition (a spinning target turns during deployment) is part of the state,
 and its spin is part of the key. A deployment that did touch the target is keyed on the whole scenario.
 Either way a cached mission is bit-for-bit the mission flown from t = 0 (a test checks it).
@@ -26,7 +28,8 @@ from ..model import layout as K
 from ..model.system import SystemState
 from ..scenario import Scenario
 
-CACHE_FORMAT = 4  # 2: per-MU burn times in the scalars; 3: the burn's closest approach too; 4: payout rate
+CACHE_FORMAT = 5  # 2: per-MU burn times in the scalars; 3: the burn's closest approach too; 4: payout rate;
+#  5: the target-free key keeps the target's nominal Z (the chaser's tether mass)
 
 
 def default_cache_dir() -> Path:
@@ -42,8 +45,9 @@ def deployment_keys(scenario: Scenario, m0_kg: float) -> tuple[str, str]:
     d.pop("sensing")
     full = {"format": CACHE_FORMAT, "scenario": d, "m0_kg": float(m0_kg)}
     free = json.loads(json.dumps(full))
-    free["scenario"]["target"].pop("position_m")
-    free["scenario"]["target"].pop("z_offset_m")
+    target = free["scenario"]["target"]
+    target["position_m"] = target["position_m"][2]  # the tether's nominal length: the chaser's mass
+    target.pop("z_offset_m")
 
     def h(obj) -> str:
         return hashlib.sha256(json.dumps(obj, sort_keys=True).encode()).hexdigest()[:24]

@@ -7,7 +7,7 @@
 * :mod:`.pid` — decentralised PID guidance, the baseline.
 
 :func:`design_controller` builds any of them by name from a scenario and a nominal plan; the design
-sees the scenario's *nominal* target (or, for a plan chosen at ignition, the target as measured then),
+sees the scenario's *nominal* target (or, for a plan chosen at launch, the target as measured then),
 never the one a mission meets.
 
 Examples

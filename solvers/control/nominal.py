@@ -2,7 +2,7 @@
 
 Both come from ocnet's reduced-order model (:mod:`ocnet.solvers.reduced`) flying the nominal plan
 against the *believed* target — by default the nominal one (the base scenario's, no offsets, no spin),
-what the mission designer knows before launch; for a plan chosen per target at ignition (a policy),
+what the mission designer knows before launch; for a plan chosen per target at launch (a policy),
 the target as measured then — never the target a mission actually meets:
 
 * :class:`NominalPath` — the net's centre of mass and each MU *relative to the target*, tabulated
