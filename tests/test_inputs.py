@@ -41,10 +41,11 @@ def test_bad_actions_are_refused_by_field(psi, theta, m0, thrust, field):
     assert "allowed" in str(exc.value) or "must be" in str(exc.value)
 
 
-def test_m0_must_exceed_dry_mass():
+def test_m0_may_not_be_below_the_dry_mass():
     a = Actions(psi_deg=(0, 0, 0, 0), theta_deg=40, m0_kg=1.9)
-    with pytest.raises(OcnetInputError, match=r"actions.m0_kg.*allowed \(2, 1000\] kg"):
+    with pytest.raises(OcnetInputError, match=r"actions.m0_kg.*allowed \[2, 1000\] kg"):
         a.check_for(2.0)
+    Actions(psi_deg=(0, 0, 0, 0), theta_deg=40, m0_kg=2.0).check_for(2.0)  # empty tanks: the box's edge
 
 
 def test_out_of_range_and_impossible_scenarios():
