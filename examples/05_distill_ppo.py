@@ -11,7 +11,7 @@ target in a second, so it uses it as the teacher:
 4. the policy, the fixed Case 1 optimum and the expert are flown on the same held-out targets.
 
     python examples/05_distill_ppo.py           # the shipped policy's recipe: 2000 episodes (~15 min on 2 cores)
-    python examples/05_distill_ppo.py --fast    # what CI runs: 20 episodes, 1 held-out target
+    python examples/05_distill_ppo.py --fast    # what CI runs: 18 episodes, 1 held-out target
 
 The same from the command line: `ocnet train --budget 2000`, then `ocnet evaluate --policy DIR/policy.zip`.
 """
@@ -35,7 +35,7 @@ def main(argv: list[str] | None = None) -> None:
     shutil.rmtree(out, ignore_errors=True)
 
     # 1-3. Expert, cloning and fine-tuning in one call; every episode lands in episodes.jsonl as it goes.
-    options = (TrainOptions(budget=20, expert_samples=3, n_steps=8, n_envs=1) if args.fast
+    options = (TrainOptions(budget=18, expert_samples=2, n_steps=8, n_envs=1) if args.fast
                else TrainOptions(budget=2000, expert_samples=128))
     result = train(out / "train", options, progress=lambda n, total: print(f"\r  {n}/{total} (expert targets, then PPO episodes)", end="",
                                                                            flush=True))

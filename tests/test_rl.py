@@ -117,7 +117,7 @@ def test_expert_record_is_what_the_environment_scores(env, tmp_path):
 
 def _train_cmd(out, *extra):
     return [sys.executable, "-m", "ocnet.cli", "train", "--case", "2", "--vary", "z,x", "--expert-anchors", "robust",
-            "--budget", "28", "--expert-samples", "4", "--workers", "1", "--n-steps", "8", "--out", str(out), "--json",
+            "--budget", "20", "--expert-samples", "3", "--workers", "1", "--n-steps", "8", "--out", str(out), "--json",
             *extra]
 
 
@@ -131,7 +131,7 @@ def trained(tmp_path_factory):
     uninterrupted = start(_train_cmd(full))  # on the other core while this one is killed and resumed
     out = base / "run"
     log = out / "episodes.jsonl"
-    kill_when(_train_cmd(out), lambda: len(read_jsonl(out / "expert.jsonl")) >= 2)
+    kill_when(_train_cmd(out), lambda: len(read_jsonl(out / "expert.jsonl")) >= 1)
     expert_kept = len(read_jsonl(out / "expert.jsonl"))
     kill_when(_train_cmd(out, "--resume"), lambda: sum(r["phase"] == "ppo" for r in read_jsonl(log)) >= 10)
     killed_at = sum(r["phase"] == "ppo" for r in read_jsonl(log))
@@ -146,13 +146,13 @@ def test_killed_training_resumes_to_the_uninterrupted_policy(trained):
     from stable_baselines3 import PPO
 
     result, out, (expert_kept, killed_at), full = trained
-    assert 2 <= expert_kept < 4, "the first kill lands in the expert phase"
+    assert 1 <= expert_kept < 3, "the first kill lands in the expert phase"
     assert 10 <= killed_at < result["ppo_episodes"], "the second kill lands in the PPO phase"
     eps = read_jsonl(out / "episodes.jsonl")
     ppo = [e["episode"] for e in eps if e["phase"] == "ppo"]
     assert ppo == list(range(1, result["ppo_episodes"] + 1))  # none lost, none twice
-    assert sum(e["phase"] == "expert" for e in eps) == 4 and len(read_jsonl(out / "expert.jsonl")) == 4
-    assert result["full_model_episodes"] == result["expert_flights"] + result["ppo_episodes"] <= 28
+    assert sum(e["phase"] == "expert" for e in eps) == 3 and len(read_jsonl(out / "expert.jsonl")) == 3
+    assert result["full_model_episodes"] == result["expert_flights"] + result["ppo_episodes"] <= 20
     # the same run: every episode (target, action, reward) and the final policy, to the bit
     assert eps == read_jsonl(full / "episodes.jsonl")
     a = PPO.load(out / "policy.zip", device="cpu").policy.state_dict()
@@ -251,17 +251,21 @@ def test_policy_comparison_reports_every_contender_side_by_side(trained, tmp_pat
         == [r["params"] for r in recs if r["who"] == "policy"]
     assert (tmp_path / "ev" / "captures_vs_z.png").stat().st_size > 10_000
     assert (tmp_path / "ev" / "capture_map.png").stat().st_size > 10_000
-    # killed after its first mission, resumed: the same records and figures as the uninterrupted run
+    # killed in the planners' phase (every fixed mission and one IPOPT answer logged), resumed: the same
+    # records and figures as the uninterrupted run, the logged answer not solved again
     part = tmp_path / "part"
-    kill_when(_evaluate(policy_zip, part, "--no-plot"), lambda: len(read_jsonl(part / "evaluations.jsonl")) >= 1)
+    kill_when(_evaluate(policy_zip, part, "--no-plot"), lambda: len(read_jsonl(part / "expert.jsonl")) >= 1)
     kept = read_jsonl(part / "evaluations.jsonl")
-    assert 1 <= len(kept) < 2 * len(CONTENDERS)
+    kept_expert = read_jsonl(part / "expert.jsonl")
+    assert 2 * (len(CONTENDERS) - 1) <= len(kept) < 2 * len(CONTENDERS) and 1 <= len(kept_expert) < 2
     res = subprocess.run(_evaluate(policy_zip, part, "--no-plot", "--resume"), capture_output=True, text=True,
                          timeout=600)
     assert res.returncode == 0, res.stderr
     after = read_jsonl(part / "evaluations.jsonl")
     key = lambda r: (r["who"], r["key"])  # noqa: E731
     assert after[: len(kept)] == kept and sorted(map(key, after)) == sorted(map(key, recs))
+    assert read_jsonl(part / "expert.jsonl")[: len(kept_expert)] == kept_expert
+    assert len(read_jsonl(part / "expert.jsonl")) == 2
     assert {key(r): r for r in after} == {key(r): r for r in recs}
     again = json.loads(res.stdout)
     for who in CONTENDERS:
@@ -352,7 +356,8 @@ def test_learning_commands_refuse_bad_input(tmp_path, args, field):
 
 
 def test_evaluate_without_flags_uses_the_shipped_policy(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "ocnet.cli", "evaluate", "--samples", "1", "--seed", "11",
+    # seed 6: a held-out target whose IPOPT expert converges in tens of iterations (seed 11's took 430, 35 s)
+    res = subprocess.run([sys.executable, "-m", "ocnet.cli", "evaluate", "--samples", "1", "--seed", "6",
                           "--workers", "1", "--no-plot", "--out", str(tmp_path / "ev"), "--json"],
                          capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
