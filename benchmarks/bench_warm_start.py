@@ -41,7 +41,9 @@ def one(kind: str, case_no: int, seed: int, opts: dict, out: Path) -> dict:
     resume = d.exists()
     if not done.exists():
         if kind == "warm":
-            Pipeline(case_study(case_no), PipelineOptions(bo=bo_opts)).run(d, resume=resume)
+            # the same budget as the cold run: no local refinement after a capture (the pipeline's default
+            # stops 20 evaluations after the seed cloud's first capture; ocnet solve reports that one)
+            Pipeline(case_study(case_no), PipelineOptions(bo=bo_opts, budget_after_capture=None)).run(d, resume=resume)
         else:
             BayesianOptimisation(case_study(case_no), bo_opts).run(d, resume=resume)
     res = json.loads(done.read_text())
