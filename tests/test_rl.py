@@ -203,6 +203,27 @@ def test_pretraining_clones_the_expert_and_sets_the_noise(trained):
     assert model.policy.log_std.detach().numpy().max() < -1.5  # still near the set −3 after a few updates
 
 
+def test_the_cloned_policy_is_kept_and_rebuilt_to_the_bit(trained, tmp_path):
+    """A distilled run keeps its policy before fine-tuning (cloned.zip); rebuild_cloned makes it again,
+    weight for weight, from the run's expert log and options, and refuses a run it cannot rebuild."""
+    from stable_baselines3 import PPO
+
+    from ocnet.errors import OcnetInputError
+    from ocnet.solvers.rl.distil import rebuild_cloned
+
+    result, out, _, full = trained
+    assert result["cloned_policy"] == str(out / "cloned.zip")
+    weights = lambda p: PPO.load(p, device="cpu").policy.state_dict()  # noqa: E731
+    cloned, tuned = weights(out / "cloned.zip"), weights(out / "policy.zip")
+    assert not all(bool((cloned[k] == tuned[k]).all()) for k in cloned)  # PPO moved it
+    rebuilt = rebuild_cloned(full, tmp_path / "rebuilt.zip")
+    assert rebuilt["pretrain"] == json.loads((full / "pretrain.json").read_text())
+    again = weights(tmp_path / "rebuilt.zip")
+    assert all(bool((cloned[k] == again[k]).all()) for k in cloned)
+    with pytest.raises(OcnetInputError, match="not a run directory of ocnet train"):
+        rebuild_cloned(tmp_path, tmp_path / "x.zip")
+
+
 def _evaluate(policy, out, *extra, seed="7"):
     return [sys.executable, "-m", "ocnet.cli", "evaluate", "--policy", str(policy), "--samples", "2", "--seed", seed,
             "--vary", "z,x", "--workers", "1", "--out", str(out), "--json", *extra]
@@ -274,6 +295,17 @@ def test_policy_comparison_reports_every_contender_side_by_side(trained, tmp_pat
     # another seed on --resume is another evaluation: refused
     res = subprocess.run(_evaluate(policy_zip, part, "--resume", seed="8"), capture_output=True, text=True, timeout=600)
     assert res.returncode == 2 and "--resume (seed)" in res.stderr
+    # --against narrows the contenders: the same missions on the same targets, the best fixed action
+    # among those flown
+    res = subprocess.run(_evaluate(policy_zip, tmp_path / "narrow", "--no-plot", "--against", "known_good"),
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    narrow = json.loads(res.stdout)
+    assert list(narrow["contenders"]) == ["policy", "known_good"] and narrow["best_fixed"]["who"] == "known_good"
+    mine = read_jsonl(tmp_path / "narrow" / "evaluations.jsonl")
+    assert {key(r): r for r in mine} == {key(r): r for r in recs if r["who"] in ("policy", "known_good")}
+    assert {k: narrow["policy"][k] for k in ("captures", "mean_reward")} == {k: d["policy"][k] for k in
+                                                                            ("captures", "mean_reward")}
 
 
 def test_policy_plans_each_closed_loop_mission_and_the_controller_tracks_its_plan(trained, tmp_path):
@@ -347,7 +379,9 @@ def test_shipped_policies_load_and_their_records_say_how_they_were_made(path):
 @pytest.mark.parametrize("args,field", [(["train", "--budget", "0"], "--budget"),
                                         (["train", "--budget", "100", "--expert-samples", "200"], "--budget"),
                                         (["evaluate", "--policy", "nope.zip"], "--policy"),
-                                        (["evaluate", "--policy", "x.zip", "--psi", "1", "2", "3", "4"], "--policy")])
+                                        (["evaluate", "--policy", "x.zip", "--psi", "1", "2", "3", "4"], "--policy"),
+                                        (["evaluate", "--against", "known_good,nope"], "--against"),
+                                        (["evaluate", "--psi", "1", "2", "3", "4", "--against", "none"], "--against")])
 def test_learning_commands_refuse_bad_input(tmp_path, args, field):
     res = subprocess.run([sys.executable, "-m", "ocnet.cli", *args, "--out", str(tmp_path / "x")],
                          capture_output=True, text=True, timeout=120)

@@ -22,7 +22,8 @@ def add_parser(sub) -> None:
             "(--policy, default the one shipped with ocnet; its case is read from its action size), the shipped "
             "fixed actions (ocnet's Case 1 optimum, the known-good action, the robust Case 1 plan) and two "
             "per-target planners of the policy's case (the robust plan aimed by the reduced model, IPOPT's answer): "
-            "success rate, fuel, mean reward, which fixed action scores best and the policy's inference time. "
+            "success rate, fuel, mean reward, which fixed action scores best and the policy's inference time "
+            "(--against narrows the contenders: 'none' flies the policy alone, one mission per target). "
             "With action flags (--psi/--theta/--m0/--thrust) it flies that one "
             "fixed action instead. Each finished mission is appended to DIR/evaluations.jsonl at once; a killed "
             "campaign continues with --resume. Writes result.json (policy) or summary.json (fixed action) and "
@@ -51,6 +52,10 @@ def add_parser(sub) -> None:
     common.add_run_flags(ev, "runs/evaluate-<UTC time>", "the campaign")
     ev.add_argument("--scheduler", metavar="ADDR", help="fixed action only: run on this Dask distributed scheduler, "
                                                         "e.g. tcp://host:8786")
+    ev.add_argument("--against", metavar="LIST",
+                    help="policy only: the contenders flown beside it, comma-separated from fixed_optimum, known_good, "
+                         "robust (the shipped fixed actions), aimed, expert (the per-target planners, one or more IPOPT "
+                         "solves per target), or none (default: all five)")
     ev.add_argument("--no-plot", action="store_true", help="skip the figures")
     ev.set_defaults(func=run)
 
@@ -61,6 +66,9 @@ def run(args: argparse.Namespace) -> int:
     fixed = common.has_action_flags(args)
     if args.policy is not None and fixed:
         raise OcnetInputError("--policy", "evaluates a policy; leave out the action flags (they fly one fixed action)")
+    if args.against is not None and (fixed or args.controller):
+        raise OcnetInputError("--against", "applies to a policy's comparison (--policy, or none of the action flags "
+                                           "and no --controller)")
     if args.controller:
         return _closed_loop(args)
     for flag, value in (("--sensing", args.sensing), ("--control-rate", args.control_rate)):
@@ -126,11 +134,13 @@ def _policy(args: argparse.Namespace) -> int:
                                           "actions")
     path = args.policy or SHIPPED_POLICY_PATH
     out_dir = common.default_out("evaluate-policy-", args)
-    from ocnet.solvers.rl.evaluate import CONTENDERS, compare
+    from ocnet.solvers.rl.evaluate import CONTENDERS, check_against, compare
 
-    bar, progress = common.progress_bar(args, len(CONTENDERS) * max(args.samples, 0), "evaluating", "mission")
-    res = compare(path, out_dir, samples=args.samples, seed=args.seed, vary=vary, workers=args.workers,
-                  resume=args.resume, progress=progress)
+    against = CONTENDERS[1:] if args.against is None else check_against(
+        () if args.against.strip() == "none" else [n.strip() for n in args.against.split(",")])
+    bar, progress = common.progress_bar(args, (1 + len(against)) * max(args.samples, 0), "evaluating", "mission")
+    res = compare(path, out_dir, samples=args.samples, seed=args.seed, vary=vary, against=against,
+                  workers=args.workers, resume=args.resume, progress=progress)
     if bar is not None:
         bar.close()
     if not args.no_plot:
@@ -152,8 +162,9 @@ def _policy(args: argparse.Namespace) -> int:
         print(f"  {label:22} {r['captures']:>5} / {r['samples']:<3} {100 * r['success_rate']:>6.0f} % {fuel:>11} "
               f"{reward:>12}{note}")
     best = res["best_fixed"]
-    print(f"  best fixed action    {res['contenders'][best['who']]} (mean reward {best['mean_reward']:.2f}); the "
-          f"policy's is {'above' if best['policy_above'] else 'not above'} it")
+    if best is not None:
+        print(f"  best fixed action    {res['contenders'][best['who']]} (mean reward {best['mean_reward']:.2f}); the "
+              f"policy's is {'above' if best['policy_above'] else 'not above'} it")
     print(f"  policy inference     {res['policy']['inference_ms']:.3f} ms per decision (paper: 41 ms)")
     print(f"  run directory        {out_dir}")
     return common.EXIT_OK

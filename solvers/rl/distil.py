@@ -30,6 +30,7 @@ expert phase loses nothing either: its records are a cache keyed by target.
 
 from __future__ import annotations
 
+import json
 import os
 import time
 from dataclasses import asdict, dataclass
@@ -41,13 +42,17 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from ocnet.errors import OcnetInputError
 from ocnet.problems.cases import case_study
-from ocnet.problems.targets import TRAIN, TargetDistribution
+from ocnet.problems.targets import TRAIN, TargetDistribution, params_key
 from ocnet.runs import RunDir
-from ocnet.solvers.rl.expert import ExpertOptions, expert_dataset
+from ocnet.solvers.rl.expert import EXPERT_LOG, ExpertOptions, expert_dataset
 
 PAPER_EPISODES = 11_712
 PAPER_HOURS = 511.0
 EPISODES = "episodes.jsonl"
+
+
+CLONED = "cloned.zip"
+"""The distilled policy before PPO fine-tunes it, kept in the run directory beside ``policy.zip``."""
 
 
 def command_of(options: "TrainOptions") -> str:
@@ -301,6 +306,7 @@ def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: b
             if not options.from_scratch:
                 bc = pretrain(model, records, options)
                 run.write_json("pretrain.json", bc)
+                model.save(run.file(CLONED))  # the policy before fine-tuning, to evaluate what PPO adds
                 episodes = [{"episode": None, "phase": "expert", "reward": r["reward"], "success": r["success"],
                              "params": r["params"], "fuel_per_mu_kg": r["fuel_per_mu_kg"], "actions": r["actions"]}
                             for r in records]  # the expert's flights are episodes of the budget too
@@ -326,7 +332,44 @@ def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: b
         "pretrain": bc, "success_rate_last_256": float(np.mean([e["success"] for e in eps[-256:]])) if eps else None,
         "mean_reward_last_256": float(np.mean([e["reward"] for e in eps[-256:]])) if eps else None,
         "policy": str(run.file("policy.zip")),
+        "cloned_policy": None if options.from_scratch else str(run.file(CLONED)),
         "paper": {"episodes": PAPER_EPISODES, "hours": PAPER_HOURS},
     }
     run.write_json("result.json", result)
     return result
+
+
+def rebuild_cloned(run_dir: str | Path, out_path: str | Path) -> dict[str, Any]:
+    """The cloned policy of a distilled run made before :data:`CLONED` was kept, rebuilt from its
+    expert log and recorded options (the same seeded initialisation and behaviour cloning) and saved
+    to ``out_path``. Refused unless the rebuilt cloning's final losses equal the run's
+    ``pretrain.json`` to the bit: then the weights are the ones PPO started from."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    path = Path(run_dir)
+    try:
+        manifest = json.loads((path / "manifest.json").read_text(encoding="utf-8"))
+        o = dict(manifest["settings"]["options"]) if manifest["command"] == "train" else None
+        options = TrainOptions(**dict(o, vary=tuple(o["vary"]), expert_anchors=tuple(o["expert_anchors"])))
+    except (OSError, ValueError, KeyError, TypeError):
+        raise OcnetInputError("run", f"{path} is not a run directory of ocnet train") from None
+    run = RunDir(path, manifest, resumed=False)
+    if options.from_scratch or not run.exists("pretrain.json"):
+        raise OcnetInputError("run", f"{run.path} is not a distilled run with its pretrain.json")
+    by_key = {r["key"]: r for r in run.records(EXPERT_LOG)}
+    params = TargetDistribution(options.vary).sample(options.expert_samples, options.seed, TRAIN)
+    if any(params_key(p) not in by_key for p in params):
+        raise OcnetInputError("run", f"{run.path}/{EXPERT_LOG} lacks some of the run's expert targets")
+    records = [by_key[params_key(p)] for p in params]
+    env = DummyVecEnv([_make_env(options, 0, None)])
+    try:
+        model = new_model(env, options, 0.0)
+        bc = pretrain(model, records, options)
+    finally:
+        env.close()
+    recorded = run.read_json("pretrain.json")
+    if bc != recorded:
+        raise OcnetInputError("run", f"the rebuilt cloning ({bc}) differs from the run's ({recorded}): "
+                                     "not the policy PPO started from")
+    model.save(out_path)
+    return {"run": str(run.path), "cloned_policy": str(out_path), "pretrain": bc}

@@ -42,6 +42,18 @@ FIXED = ("fixed_optimum", "known_good", "robust")
 """The contenders that fly one fixed action on every target."""
 
 
+def check_against(names) -> tuple[str, ...]:
+    """The contenders flown beside the policy, in :data:`CONTENDERS` order; ``policy`` itself is always
+    flown and may not be named. An unknown or repeated name is refused."""
+    names = tuple(names)
+    allowed = CONTENDERS[1:]
+    bad = [n for n in names if n not in allowed]
+    if bad or len(set(names)) != len(names):
+        raise OcnetInputError("--against", f"{', '.join(bad) or 'a repeated name'} is not allowed; name any of "
+                                           f"{', '.join(allowed)} (or none)")
+    return tuple(n for n in allowed if n in names)
+
+
 def fixed_actions() -> dict[str, Actions]:
     """The shipped fixed actions a policy is put beside (:data:`FIXED`): ocnet's Case 1 optimum and the
     expert's anchors."""
@@ -132,21 +144,30 @@ def _summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def compare(policy_path: str | Path, out_dir: str | Path, samples: int = 50, seed: int = 0, *,
-            vary: tuple[str, ...] = ("z_position_m",), workers: int | None = None, resume: bool = False,
+            vary: tuple[str, ...] = ("z_position_m",), against: tuple[str, ...] = CONTENDERS[1:],
+            workers: int | None = None, resume: bool = False,
             progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
-    """Fly the policy, the shipped fixed actions and the expert on ``samples`` held-out targets drawn
-    over ``vary``; ``best_fixed`` names the fixed action of the highest mean reward on these targets."""
+    """Fly the policy and the contenders ``against`` (default all: the shipped fixed actions and the two
+    per-target planners) on ``samples`` held-out targets drawn over ``vary``; ``best_fixed`` names the
+    fixed action of the highest mean reward on these targets (``None`` when no fixed action is flown).
+
+    A smaller ``against`` makes a cheap evaluation (e.g. of a checkpoint, or of the cloned policy beside
+    the fine-tuned one): the planners cost one or more IPOPT solves per target, the rest one mission."""
     from ocnet.sim.batch import iter_simulate
 
     check_samples(samples)
+    against = check_against(against)
     policy = Policy(policy_path)  # refused before anything is written
     distribution = TargetDistribution(tuple(vary))
-    fixed = fixed_actions()
+    fixed = {who: a for who, a in fixed_actions().items() if who in against}
     case = policy.case
     params = held_out_params(samples, seed, distribution.vary)
     settings = {"policy_sha256": file_sha256(policy_path), "samples": samples, "seed": seed, "case": case.number,
                 "fixed_actions": {k: a.to_dict() for k, a in fixed.items()}, "targets": distribution.describe(),
                 "scenario": case.scenario.to_dict()}
+    flown = ("policy", *against)
+    if flown != CONTENDERS:  # recorded only when it differs, so the run directories of every contender resume
+        settings["against"] = list(against)
     run = RunDir.open(out_dir, COMMAND, settings, resume=resume, seed=seed,
                       details={"policy_path": str(policy_path), "workers": workers}, scenario=case.scenario)
     done = {(r["who"], r["key"]): r for r in run.records(LOG_NAME)}
@@ -156,7 +177,7 @@ def compare(policy_path: str | Path, out_dir: str | Path, samples: int = 50, see
             if (who, params_key(p)) not in done:
                 jobs.append((scenario_for(case.scenario, p), actions))
                 meta.append((who, p, actions))
-    total = len(CONTENDERS) * len(params)
+    total = len(flown) * len(params)
     count = [len(done)]
 
     def tick():
@@ -183,6 +204,8 @@ def compare(policy_path: str | Path, out_dir: str | Path, samples: int = 50, see
             ("aimed", "aimed.jsonl", ExpertOptions(case=case.number, refine=False, anchors=("robust",), variants=(),
                                                    workers=workers)),
             ("expert", "expert.jsonl", ExpertOptions(case=case.number, refine=False, workers=workers))):
+        if who not in against:
+            continue
         for p, e in zip(params, expert_dataset(params, run, options, log=log)):
             if (who, params_key(p)) not in done:
                 rec = {"who": who, "key": params_key(p), "params": p, "actions": e.actions, "success": e.success,
@@ -193,14 +216,17 @@ def compare(policy_path: str | Path, out_dir: str | Path, samples: int = 50, see
                 tick()
     out: dict[str, Any] = {"samples": samples, "seed": seed, "policy_path": str(policy_path), "case": case.number,
                            "targets": distribution.describe(), "fixed_actions": settings["fixed_actions"],
-                           "contenders": {who: LABELS[who] for who in CONTENDERS}}
-    for who in CONTENDERS:
+                           "contenders": {who: LABELS[who] for who in flown}}
+    for who in flown:
         out[who] = _summary([done[(who, params_key(p))] for p in params])
     out["policy"]["inference_ms"] = policy.inference_ms()
-    best = max(FIXED, key=lambda who: out[who]["mean_reward"] if out[who]["mean_reward"] is not None else -math.inf)
-    out["best_fixed"] = {"who": best, "mean_reward": out[best]["mean_reward"],
-                         "policy_above": out["policy"]["mean_reward"] is not None
-                         and out[best]["mean_reward"] is not None
-                         and out["policy"]["mean_reward"] > out[best]["mean_reward"]}
+    out["best_fixed"] = None
+    if fixed:
+        best = max(fixed, key=lambda who: out[who]["mean_reward"] if out[who]["mean_reward"] is not None
+                   else -math.inf)
+        out["best_fixed"] = {"who": best, "mean_reward": out[best]["mean_reward"],
+                             "policy_above": out["policy"]["mean_reward"] is not None
+                             and out[best]["mean_reward"] is not None
+                             and out["policy"]["mean_reward"] > out[best]["mean_reward"]}
     run.write_json("result.json", out)
     return out
