@@ -53,9 +53,9 @@ def add_parser(sub) -> None:
     ev.add_argument("--scheduler", metavar="ADDR", help="fixed action only: run on this Dask distributed scheduler, "
                                                         "e.g. tcp://host:8786")
     ev.add_argument("--against", metavar="LIST",
-                    help="policy only: the contenders flown beside it, comma-separated from fixed_optimum, known_good, "
-                         "robust (the shipped fixed actions), aimed, expert (the per-target planners, one or more IPOPT "
-                         "solves per target), or none (default: all five)")
+                    help="policy only: the contenders flown beside it, comma-separated from fixed_optimum, "
+                         "known_good, robust (the shipped fixed actions), aimed, expert (the per-target planners, "
+                         "one or more IPOPT solves per target), or none (default: all five)")
     ev.add_argument("--no-plot", action="store_true", help="skip the figures")
     ev.set_defaults(func=run)
 

@@ -21,7 +21,8 @@ def add_parser(sub) -> None:
             "then PPO fine-tunes on the full model with one environment per core until --budget full-model "
             "episodes (expert flights included) are spent. --from-scratch trains the same PPO with no expert, "
             "the baseline. Every episode is appended to DIR/episodes.jsonl; the model is checkpointed after each "
-            "PPO update and --resume continues a killed run. Writes DIR/policy.zip, result.json and rewards.png."
+            "PPO update and --resume continues a killed run. Writes DIR/policy.zip (and, distilled, cloned.zip: the "
+            "policy before fine-tuning), result.json and rewards.png."
         ),
     )
     tr.add_argument("--budget", type=int, default=3000, metavar="EPISODES",

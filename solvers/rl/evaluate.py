@@ -49,8 +49,8 @@ def check_against(names) -> tuple[str, ...]:
     allowed = CONTENDERS[1:]
     bad = [n for n in names if n not in allowed]
     if bad or len(set(names)) != len(names):
-        raise OcnetInputError("--against", f"{', '.join(bad) or 'a repeated name'} is not allowed; name any of "
-                                           f"{', '.join(allowed)} (or none)")
+        what = ", ".join(map(repr, bad)) or "a repeated name"
+        raise OcnetInputError("--against", f"{what} is not allowed; name any of {', '.join(allowed)} (or none)")
     return tuple(n for n in allowed if n in names)
 
 
