@@ -376,6 +376,38 @@ def test_shipped_policies_load_and_their_records_say_how_they_were_made(path):
         assert simulate(Scenario(), p.actions(nominal_params())).success
 
 
+@pytest.mark.parametrize("path", sorted(POLICY_DIR.glob("*.zip")), ids=lambda p: p.stem)
+def test_the_policys_decision_is_sb3_predicts_bit_for_bit(path):
+    """Policy decides by the actor's mean computed directly (four times faster than SB3's predict);
+    on held-out targets over the whole table it gives predict's action exactly, so every evaluation
+    flown before it reproduces."""
+    from ocnet.problems.targets import HELD_OUT, NAMES, TargetDistribution
+    from ocnet.solvers.rl.evaluate import Policy
+
+    p = Policy(path)
+    assert p._mean is not None
+    for params in TargetDistribution(NAMES).sample(200, 3, HELD_OUT):
+        obs = observe(params)
+        a, _ = p.model.predict(obs, deterministic=True)
+        assert np.array_equal(p.action(obs), np.clip(np.asarray(a, dtype=float), -1.0, 1.0))
+
+
+def test_a_policy_of_another_form_is_decided_by_sb3_predict():
+    """The direct mean is the mode only for a Gaussian unsquashed policy; a state-dependent-noise
+    policy (its own distribution) falls back to predict."""
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    from ocnet.solvers.rl.evaluate import actor_mean
+
+    class Spaces(gym.Env):
+        observation_space = gym.spaces.Box(-1.0, 1.0, (5,), np.float32)
+        action_space = gym.spaces.Box(-1.0, 1.0, (5,), np.float32)
+
+    assert actor_mean(PPO("MlpPolicy", Spaces(), device="cpu", seed=0)) is not None
+    assert actor_mean(PPO("MlpPolicy", Spaces(), use_sde=True, device="cpu", seed=0)) is None
+
+
 @pytest.mark.parametrize("args,field", [(["train", "--budget", "0"], "--budget"),
                                         (["train", "--budget", "100", "--expert-samples", "200"], "--budget"),
                                         (["evaluate", "--policy", "nope.zip"], "--policy"),

@@ -71,6 +71,33 @@ def file_sha256(path: str | Path) -> str:
     return h.hexdigest()
 
 
+def actor_mean(model) -> Callable[[np.ndarray], np.ndarray] | None:
+    """The deterministic action of an SB3 PPO model with a Gaussian, unsquashed policy (every policy
+    ``ocnet train`` writes): its actor network's mean clipped to the action space, by the same float32
+    torch operations as ``model.predict(obs, deterministic=True)`` — so the same action bit for bit
+    (tested) — without predict's per-call checks and conversions, which are three quarters of its
+    time (``python benchmarks/bench_inference.py``). None for a policy of another form (squashed,
+    state-dependent noise, another distribution)."""
+    import torch
+    from stable_baselines3.common.distributions import DiagGaussianDistribution
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    policy = model.policy
+    if not isinstance(policy, ActorCriticPolicy) or policy.squash_output \
+            or type(policy.action_dist) is not DiagGaussianDistribution:
+        return None
+    low, high = model.action_space.low, model.action_space.high
+    shape = (1, *model.observation_space.shape)
+
+    def mean(observation: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            obs = torch.as_tensor(np.asarray(observation)).reshape(shape)
+            latent = policy.mlp_extractor.forward_actor(policy.extract_features(obs, policy.pi_features_extractor))
+            return np.clip(policy.action_net(latent).numpy()[0], low, high)
+
+    return mean
+
+
 class Policy:
     """A trained SB3 PPO policy as a deterministic map: target parameters -> :class:`~ocnet.Actions`
     (and so a closed-loop campaign's planner).
@@ -95,9 +122,15 @@ class Policy:
                                               f"{shape}; a policy needs ({len(NAMES)},) and "
                                               f"({' or '.join(map(str, sorted(by_dim)))},) (Cases 1, 2, 3)")
         self.case = case_study(by_dim[shape[0]])
+        self._mean = actor_mean(self.model)
 
     def action(self, observation: np.ndarray) -> np.ndarray:
-        a, _ = self.model.predict(observation, deterministic=True)
+        """The deterministic decision in [−1, 1]: the actor's mean (:func:`actor_mean`), or SB3's
+        ``predict`` for a policy of another form."""
+        if self._mean is None:
+            a, _ = self.model.predict(observation, deterministic=True)
+        else:
+            a = self._mean(observation)
         return np.clip(np.asarray(a, dtype=float), -1.0, 1.0)
 
     def actions(self, params: dict[str, float]):
