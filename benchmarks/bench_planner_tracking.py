@@ -18,13 +18,18 @@ from pathlib import Path
 import numpy as np
 
 from ocnet.actions import Actions
+from ocnet.errors import OcnetInputError
 from ocnet.files import read_jsonl
 from ocnet.problems.cases import case_study
+from ocnet.runs import RunDir
 from ocnet.solvers.control.nominal import design_flight
 
 
 def tracking(run: Path) -> dict:
-    manifest = json.loads((run / "manifest.json").read_text())
+    try:
+        manifest = RunDir.read(run, "evaluate").manifest
+    except OcnetInputError as exc:
+        raise SystemExit(str(exc)) from None
     planner = manifest["settings"]["plan"].get("planner")
     if planner is None:
         raise SystemExit(f"{run}: not a planner campaign (one nominal plan for every target)")

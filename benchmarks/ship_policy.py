@@ -18,8 +18,10 @@ import shutil
 import sys
 from pathlib import Path
 
+from ocnet.errors import OcnetInputError
 from ocnet.problems import POLICY_DIR
 from ocnet.problems.cases import case_study
+from ocnet.runs import RunDir
 from ocnet.solvers.rl.evaluate import CONTENDERS, file_sha256
 
 
@@ -32,16 +34,19 @@ def main() -> None:
     if not args.name.replace("_", "").isalnum():
         sys.exit(f"--name {args.name!r}: letters, digits and _ only")
     target = POLICY_DIR / f"{args.name}.zip"
-    train_m = json.loads((args.train_run / "manifest.json").read_text())
-    eval_m = json.loads((args.eval_run / "manifest.json").read_text())
+    try:
+        train = RunDir.read(args.train_run, "train", field="train_run")
+        ev = RunDir.read(args.eval_run, "evaluate --policy", field="eval_run")
+    except OcnetInputError as exc:
+        sys.exit(str(exc))
+    train_m, eval_m = train.manifest, ev.manifest
     policy = args.train_run / "policy.zip"
     for what, m in (("training", train_m), ("evaluation", eval_m)):
         if not m.get("git_commit") or m["git_commit"].endswith("+dirty"):
             sys.exit(f"the {what} was made from {m.get('git_commit')!r}, not a clean commit")
-    if eval_m["command"] != "evaluate --policy" or eval_m["settings"]["policy_sha256"] != file_sha256(policy):
+    if eval_m["settings"]["policy_sha256"] != file_sha256(policy):
         sys.exit("the evaluation is not an `ocnet evaluate --policy` of this policy.zip")
-    result = json.loads((args.train_run / "result.json").read_text())
-    evaluation = json.loads((args.eval_run / "result.json").read_text())
+    result, evaluation = train.read_json("result.json"), ev.read_json("result.json")
     shutil.copyfile(policy, target)
     case = case_study(result.get("case", 1))
     vary = result.get("vary", ["z_position_m"])

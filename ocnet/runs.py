@@ -161,17 +161,28 @@ class RunDir:
             scenario.save(path / "scenario.toml")
         return cls(path, manifest, resumed=False)
 
+    @classmethod
+    def read(cls, path: str | Path, command: str | None = None, *, field: str = "run") -> "RunDir":
+        """A finished or running run directory, opened to read (nothing is written): refused, naming
+        ``field``, when it holds no readable manifest or, with ``command``, is a run of another command."""
+        path = Path(path)
+        manifest = cls._read_manifest(path, field)
+        if command is not None and manifest["command"] != command:
+            raise OcnetInputError(field, f"{path} was made by `ocnet {manifest['command']}`, not `ocnet {command}`")
+        return cls(path, manifest, resumed=False)
+
     @staticmethod
-    def _read_manifest(path: Path) -> dict[str, Any]:
+    def _read_manifest(path: Path, field: str = "--resume") -> dict[str, Any]:
         f = path / MANIFEST
         if not f.exists():
-            raise OcnetInputError("--resume", f"{path} holds no ocnet run to resume (no {MANIFEST})")
+            why = " to resume" if field == "--resume" else ""
+            raise OcnetInputError(field, f"{path} holds no ocnet run{why} (no {MANIFEST})")
         try:
             data = json.loads(f.read_text(encoding="utf-8"))
         except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-            raise OcnetInputError("--resume", f"{f} is not a readable ocnet manifest") from None
+            raise OcnetInputError(field, f"{f} is not a readable ocnet manifest") from None
         if not isinstance(data, dict) or "command" not in data or "settings" not in data:
-            raise OcnetInputError("--resume", f"{f} is not an ocnet manifest (no command and settings)")
+            raise OcnetInputError(field, f"{f} is not an ocnet manifest (no command and settings)")
         return data
 
     def child(self, name: str, command: str, settings: dict[str, Any], **kwargs: Any) -> "RunDir":

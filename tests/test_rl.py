@@ -209,6 +209,7 @@ def test_the_cloned_policy_is_kept_and_rebuilt_to_the_bit(trained, tmp_path):
     from stable_baselines3 import PPO
 
     from ocnet.errors import OcnetInputError
+    from ocnet.runs import RunDir
     from ocnet.solvers.rl.distil import rebuild_cloned
 
     result, out, _, full = trained
@@ -220,8 +221,10 @@ def test_the_cloned_policy_is_kept_and_rebuilt_to_the_bit(trained, tmp_path):
     assert rebuilt["pretrain"] == json.loads((full / "pretrain.json").read_text())
     again = weights(tmp_path / "rebuilt.zip")
     assert all(bool((cloned[k] == again[k]).all()) for k in cloned)
-    with pytest.raises(OcnetInputError, match="not a run directory of ocnet train"):
+    with pytest.raises(OcnetInputError, match="^run: .* holds no ocnet run"):
         rebuild_cloned(tmp_path, tmp_path / "x.zip")
+    with pytest.raises(OcnetInputError, match="^run: .* was made by `ocnet evaluate --policy`, not `ocnet train`"):
+        rebuild_cloned(RunDir.open(tmp_path / "ev", "evaluate --policy", {}).path, tmp_path / "x.zip")
 
 
 def _evaluate(policy, out, *extra, seed="7"):

@@ -60,6 +60,34 @@ def test_refusals_name_what_is_wrong_and_change_nothing(tmp_path, setup, kwargs,
     assert snapshot(tmp_path) == before
 
 
+def test_a_run_read_back_is_the_run_written_and_reading_writes_nothing(tmp_path):
+    run = RunDir.open(tmp_path / "r", "train", {"budget": 8}, seed=3)
+    run.append("log.jsonl", {"i": 0})
+    before = snapshot(tmp_path)
+    back = RunDir.read(tmp_path / "r", "train")
+    assert back.manifest == run.manifest and back.records("log.jsonl") == [{"i": 0}] and not back.resumed
+    assert RunDir.read(tmp_path / "r").manifest["seed"] == 3
+    assert snapshot(tmp_path) == before
+
+
+@pytest.mark.parametrize("setup, command, message", [
+    ("run", "evaluate", "run: " + "{path} was made by `ocnet train`, not `ocnet evaluate`"),
+    ("foreign", None, "run: {path} holds no ocnet run (no manifest.json)"),
+    ("broken", None, "run: {path}/manifest.json is not a readable ocnet manifest"),
+])
+def test_reading_a_run_refuses_a_foreign_folder_naming_the_field(tmp_path, setup, command, message):
+    target = tmp_path / "r"
+    if setup == "run":
+        RunDir.open(target, "train", {"budget": 8})
+    else:
+        target.mkdir()
+        if setup == "broken":
+            (target / "manifest.json").write_text("{not json")
+    with pytest.raises(OcnetInputError) as exc:
+        RunDir.read(target, command)
+    assert str(exc.value) == message.format(path=target)
+
+
 ACTION = ["--psi", "60", "80", "-80", "-60", "--theta", "45"]
 COMMANDS = {
     "simulate": ["simulate", "--json"],

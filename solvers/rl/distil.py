@@ -30,7 +30,6 @@ expert phase loses nothing either: its records are a cache keyed by target.
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from dataclasses import asdict, dataclass
@@ -346,14 +345,12 @@ def rebuild_cloned(run_dir: str | Path, out_path: str | Path) -> dict[str, Any]:
     ``pretrain.json`` to the bit: then the weights are the ones PPO started from."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    path = Path(run_dir)
+    run = RunDir.read(run_dir, "train")
     try:
-        manifest = json.loads((path / "manifest.json").read_text(encoding="utf-8"))
-        o = dict(manifest["settings"]["options"]) if manifest["command"] == "train" else None
+        o = dict(run.manifest["settings"]["options"])
         options = TrainOptions(**dict(o, vary=tuple(o["vary"]), expert_anchors=tuple(o["expert_anchors"])))
-    except (OSError, ValueError, KeyError, TypeError):
-        raise OcnetInputError("run", f"{path} is not a run directory of ocnet train") from None
-    run = RunDir(path, manifest, resumed=False)
+    except (ValueError, KeyError, TypeError):
+        raise OcnetInputError("run", f"{run.path} is not a run directory of ocnet train") from None
     if options.from_scratch or not run.exists("pretrain.json"):
         raise OcnetInputError("run", f"{run.path} is not a distilled run with its pretrain.json")
     by_key = {r["key"]: r for r in run.records(EXPERT_LOG)}
