@@ -148,6 +148,48 @@ def test_cache_keys_and_disk_entries(tmp_path):
     assert simulate(s, KG, deployment_cache=DeploymentCache(tmp_path)).deployment_cached  # a new process would
 
 
+def test_the_disk_cache_keeps_to_its_budget_dropping_the_least_recently_used(tmp_path):
+    import time
+
+    s = Scenario()
+    mem = DeploymentCache()
+    simulate(s, KG, deployment_cache=mem)
+    state = mem.lookup(s, KG.m0_kg)
+    cache = DeploymentCache(tmp_path, max_disk_bytes=10**12)
+    m0s = (2.00, 2.01, 2.02, 2.03, 2.04)
+    cache.store(s, m0s[0], state)
+    size = sum(f.stat().st_size for f in tmp_path.glob("*.npz"))
+    cache.max_disk_bytes = int(4.5 * size)  # room for four entries
+    for m0 in m0s[1:4]:
+        time.sleep(0.02)
+        cache.store(s, m0, state)
+    time.sleep(0.02)
+    assert DeploymentCache(tmp_path).lookup(s, m0s[0]) is not None  # read: now the most recently used
+    time.sleep(0.02)
+    cache.store(s, m0s[4], state)  # five entries: over the budget, down to 3/4 of it (three)
+    fresh = DeploymentCache(tmp_path)
+    assert [fresh.lookup(s, m0) is not None for m0 in m0s] == [True, False, False, True, True]
+    assert sum(f.stat().st_size for f in tmp_path.glob("*.npz")) == 3 * size <= cache.max_disk_bytes
+
+
+@pytest.mark.parametrize("value", ["nan", "0", "-5", "lots", "inf"])
+def test_a_bad_disk_budget_is_refused_naming_it(tmp_path, monkeypatch, capsys, value):
+    """By the cache with a directory, and by every command before any work (one line, exit 2); a
+    memory-only cache never reads it."""
+    from ocnet.cli import main
+    from ocnet.errors import OcnetInputError
+
+    monkeypatch.setenv("OCNET_CACHE_MAX_MB", value)
+    with pytest.raises(OcnetInputError, match="^OCNET_CACHE_MAX_MB: "):
+        DeploymentCache(tmp_path)
+    assert DeploymentCache().max_disk_bytes == 0
+    assert main(["simulate", "--out", str(tmp_path / "run"), "--json"]) == 2 and not (tmp_path / "run").exists()
+    err = capsys.readouterr().err
+    assert err.startswith("ocnet simulate: error: OCNET_CACHE_MAX_MB: ") and err.count("\n") == 1
+    monkeypatch.setenv("OCNET_CACHE_MAX_MB", "100")
+    assert DeploymentCache(tmp_path).max_disk_bytes == 100_000_000
+
+
 def test_deployment_that_touches_the_target_is_keyed_on_it():
     near = Scenario().with_changes(net={"side_length_m": 6.0, "stowed_side_length_m": 0.6},
                                    target={"position_m": (0.0, 0.0, -6.0)},

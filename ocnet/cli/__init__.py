@@ -51,6 +51,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     from ocnet.errors import OcnetInputError
 
     try:
+        from ocnet.sim.cache import disk_budget_bytes
+
+        disk_budget_bytes()  # the environment's settings, refused before any work
         return int(args.func(args) or 0)
     except OcnetInputError as exc:
         sys.stderr.write(f"ocnet {args.command}: error: {exc}\n")

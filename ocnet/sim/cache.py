@@ -11,7 +11,9 @@ and its spin is part of the key. A deployment that did touch the target is keyed
 Either way a cached mission is bit-for-bit the mission flown from t = 0 (a test checks it).
 
 Entries live in memory (per process) and, when a directory is given, on disk as ``.npz`` files, so
-the workers of a process pool share them.
+the workers of a process pool share them. The directory is kept under a size budget
+(``$OCNET_CACHE_MAX_MB``, default 512 MB, about 15 000 deployments of the default net): once a process's
+count of it passes the budget, the least recently used files go until three quarters of it is left.
 """
 
 from __future__ import annotations
@@ -24,10 +26,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import OcnetInputError
 from ..model import layout as K
 from ..model.system import SystemState
 from ..scenario import Scenario
 
+DEFAULT_MAX_DISK_MB = 512.0
+RESCAN_EVERY = 32  # stores between two counts of the directory (other processes write to it too)
 CACHE_FORMAT = 5  # 2: per-MU burn times in the scalars; 3: the burn's closest approach too; 4: payout rate;
 #  5: the target-free key keeps the target's nominal Z (the chaser's tether mass)
 
@@ -36,6 +41,21 @@ def default_cache_dir() -> Path:
     """``$OCNET_CACHE_DIR``, else ``~/.cache/ocnet``, plus ``deployments/``."""
     base = os.environ.get("OCNET_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "ocnet")
     return Path(base) / "deployments"
+
+
+def disk_budget_bytes() -> int:
+    """The disk cache's size budget: ``$OCNET_CACHE_MAX_MB`` megabytes (default
+    :data:`DEFAULT_MAX_DISK_MB`); a value that is not a positive finite number is refused."""
+    text = os.environ.get("OCNET_CACHE_MAX_MB")
+    if text is None:
+        return int(DEFAULT_MAX_DISK_MB * 1e6)
+    try:
+        mb = float(text)
+    except ValueError:
+        mb = float("nan")
+    if not (0.0 < mb < 1e9):
+        raise OcnetInputError("OCNET_CACHE_MAX_MB", f"{text!r} is not allowed; megabytes in (0, 1e9)")
+    return int(mb * 1e6)
 
 
 def deployment_keys(scenario: Scenario, m0_kg: float) -> tuple[str, str]:
@@ -64,11 +84,19 @@ class DeploymentCache:
         Where entries are also written as ``.npz`` (``None``: memory only).
     max_entries
         Entries kept in memory (least recently used dropped first).
+    max_disk_bytes
+        Size budget of the directory (``None``: :func:`disk_budget_bytes`, read only when there is a
+        directory); the least recently used files are removed once it is passed.
     """
 
-    def __init__(self, directory: str | Path | None = None, max_entries: int = 64):
+    def __init__(self, directory: str | Path | None = None, max_entries: int = 64,
+                 max_disk_bytes: int | None = None):
         self.directory = Path(directory) if directory is not None else None
         self.max_entries = max_entries
+        self.max_disk_bytes = int(max_disk_bytes) if max_disk_bytes is not None else \
+            disk_budget_bytes() if directory is not None else 0  # 0: no directory to keep
+        self._disk_bytes: int | None = None  # this process's count of the directory, None: count it
+        self._stores_since_count = 0
         self._mem: OrderedDict[str, SystemState] = OrderedDict()
         self.hits = 0
         self.misses = 0
@@ -104,8 +132,9 @@ class DeploymentCache:
                 try:
                     with np.load(path) as data:
                         state = SystemState(**{k: data[k].copy() for k in data.files})
+                    os.utime(path)  # recently used: the last to be pruned
                 except (OSError, ValueError, KeyError, TypeError):
-                    return None  # a torn or foreign file: recompute
+                    return None  # a torn, foreign or just-pruned file: recompute
                 self._remember(key, state)
                 return state
         return None
@@ -116,7 +145,37 @@ class DeploymentCache:
             self.directory.mkdir(parents=True, exist_ok=True)
             tmp = self.directory / f".{key}.{os.getpid()}.tmp.npz"
             np.savez(tmp, **state.__dict__)
+            size = tmp.stat().st_size
             os.replace(tmp, self.directory / f"{key}.npz")
+            self._after_store(self.directory / f"{key}.npz", size)
+
+    def _after_store(self, written: Path, size: int) -> None:
+        """Count the directory now and then (and whenever this process's count passes the budget) and,
+        over the budget, remove the least recently used files but ``written`` down to 3/4 of it."""
+        self._stores_since_count += 1
+        if self._disk_bytes is not None:
+            self._disk_bytes += size
+        if self._disk_bytes is not None and self._disk_bytes <= self.max_disk_bytes \
+                and self._stores_since_count < RESCAN_EVERY:
+            return
+        files = []
+        with os.scandir(self.directory) as it:
+            for entry in it:
+                if entry.name.endswith(".npz") and not entry.name.startswith("."):
+                    try:
+                        st = entry.stat()
+                    except FileNotFoundError:  # pruned by another process meanwhile
+                        continue
+                    files.append((st.st_mtime_ns, st.st_size, entry.path))
+        total = sum(f[1] for f in files)
+        if total > self.max_disk_bytes:
+            for _, nbytes, path in sorted(files):
+                if total <= 0.75 * self.max_disk_bytes:
+                    break
+                if path != str(written):
+                    Path(path).unlink(missing_ok=True)
+                    total -= nbytes
+        self._disk_bytes, self._stores_since_count = total, 0
 
     def _remember(self, key: str, state: SystemState) -> None:
         self._mem[key] = state
