@@ -132,9 +132,12 @@ class DeploymentCache:
                 try:
                     with np.load(path) as data:
                         state = SystemState(**{k: data[k].copy() for k in data.files})
-                    os.utime(path)  # recently used: the last to be pruned
                 except (OSError, ValueError, KeyError, TypeError):
                     return None  # a torn, foreign or just-pruned file: recompute
+                try:
+                    os.utime(path)  # recently used: the last to be pruned
+                except OSError:  # pruned meanwhile, or a read-only cache: the state is still good
+                    pass
                 self._remember(key, state)
                 return state
         return None
