@@ -133,6 +133,13 @@ def test_cached_deployment_is_bit_identical_and_serves_every_z_offset():
     other_angles = Actions(psi_deg=(50, 70, -70, -50), theta_deg=40)
     assert simulate(Scenario(), other_angles, deployment_cache=cache).deployment_cached
     assert not simulate(Scenario(), Actions(KG.psi_deg, KG.theta_deg, m0_kg=2.3), deployment_cache=cache).deployment_cached
+    # the closing mechanism and the contact law do not act before ignition on a net that never touched the
+    # target: one deployment serves them all, bit for bit (the sensitivity study varies both)
+    sc = Scenario().with_changes(closing={"force_n": 8.0}, contact={"friction_coefficient": 0.1,
+                                                                    "frequency_rad_s": 3000.0, "damping_ratio": 0.7})
+    fresh, cached = simulate(sc, KG), simulate(sc, KG, deployment_cache=cache)
+    assert cached.deployment_cached and cached.mission_dict() == fresh.mission_dict()
+    assert fresh.mission_dict() != first.mission_dict()  # and they do act in the capture
 
 
 def test_cache_keys_and_disk_entries(tmp_path):
@@ -142,6 +149,10 @@ def test_cache_keys_and_disk_entries(tmp_path):
     assert free == free2 and full != full2
     assert deployment_keys(s.with_changes(target={"angular_velocity_rad_s": (0.0, 0.1, 0.0)}), 2.5)[0] != free
     assert deployment_keys(s, 2.4)[0] != free
+    other_law = s.with_changes(closing={"force_n": 8.0}, contact={"friction_coefficient": 0.1})
+    assert deployment_keys(other_law, 2.5)[0] == free and deployment_keys(other_law, 2.5)[1] != full
+    assert deployment_keys(s.with_changes(closing={"force_n": 8.0}), 2.5)[1] == full
+    assert deployment_keys(s.with_changes(net={"node_radius_m": 0.08}), 2.5)[0] != free  # decides the touching
     disk = DeploymentCache(tmp_path)
     simulate(s, KG, deployment_cache=disk)
     assert len(list(tmp_path.glob("free-*.npz"))) == 1

@@ -3,7 +3,10 @@ or the thrust magnitude, so optimisation and learning pay for it once per (scena
 
 A deployment during which nothing touched the target does not depend on where the target is either
 (its position only enters through contact, and a target with no linear velocity stays put), so such an
-entry is keyed *without* the target's X–Y position and Z offset and serves every offset of a campaign.
+entry is keyed *without* the target's X–Y position and Z offset and serves every offset of a campaign —
+and without the contact law (stiffness, damping, friction: they act only on a penetrating node; the
+nodes' contact radius, which decides whether one penetrates, stays in the key). The closing mechanism
+acts only after the burn and is in neither key.
 The Z of ``target.position_m`` stays in the key: it sets the tether's nominal length and so the mass
 lumped on the chaser, which is part of the state.
 The target's attitude at ignition (a spinning target turns during deployment) is part of the state,
@@ -33,8 +36,9 @@ from ..scenario import Scenario
 
 DEFAULT_MAX_DISK_MB = 512.0
 RESCAN_EVERY = 32  # stores between two counts of the directory (other processes write to it too)
-CACHE_FORMAT = 5  # 2: per-MU burn times in the scalars; 3: the burn's closest approach too; 4: payout rate;
-#  5: the target-free key keeps the target's nominal Z (the chaser's tether mass)
+CACHE_FORMAT = 6  # 2: per-MU burn times in the scalars; 3: the burn's closest approach too; 4: payout rate;
+#  5: the target-free key keeps the target's nominal Z (the chaser's tether mass); 6: neither key holds the
+#  closing mechanism, the target-free key not the contact law
 
 
 def default_cache_dir() -> Path:
@@ -63,8 +67,10 @@ def deployment_keys(scenario: Scenario, m0_kg: float) -> tuple[str, str]:
     d = scenario.to_dict()
     d.pop("capture_quality")  # these never enter the dynamics
     d.pop("sensing")
+    d.pop("closing")  # the closing mechanism acts only after the burn
     full = {"format": CACHE_FORMAT, "scenario": d, "m0_kg": float(m0_kg)}
     free = json.loads(json.dumps(full))
+    free["scenario"].pop("contact")  # contact forces act only on a net touching the target
     target = free["scenario"]["target"]
     target["position_m"] = target["position_m"][2]  # the tether's nominal length: the chaser's mass
     target.pop("z_offset_m")
