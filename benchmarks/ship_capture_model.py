@@ -9,8 +9,9 @@ and (with ``--write``) ship them.
    perturbations of them) are flown on training targets (``--data/round<r>/``,
    :func:`~ocnet.solvers.capture_data.refinement_proposals`);
 3. the final fit on everything (every fifth record of each group held out), calibration printed as
-   JSON, the reliability figure written to ``docs/figures/capture_model_reliability.png`` and, with
-   ``--write``, the model to ``problems/models/capture_model.json``.
+   JSON, the reliability figure written to ``--data/capture_model_reliability.png`` and, with
+   ``--write``, the model to ``problems/models/capture_model.json`` and its figure to
+   ``docs/figures/capture_model_reliability.png`` (the shipped model's).
 
 Every flight is appended as it finishes: run the same command again after a kill and nothing is flown
 twice. The reduced model's closing features of each group are cached in ``--data`` (keyed by the
@@ -109,15 +110,16 @@ def main() -> int:
     from ocnet.viz.optimisation import reliability_figure
 
     part = "refinement" if "refinement" in model.calibration else "base"
-    reliability_figure({f"P(capture), {k}": model.calibration[k]["capture"]["reliability"]
-                        for k in ("base", "refinement") if k in model.calibration}
-                       | {f"P(N_L >= 8), {part}": model.calibration[part]["locks_ok"]["reliability"]},
-                       "docs/figures/capture_model_reliability.png")
+    curves = ({f"P(capture), {k}": model.calibration[k]["capture"]["reliability"]
+               for k in ("base", "refinement") if k in model.calibration}
+              | {f"P(N_L >= 8), {part}": model.calibration[part]["locks_ok"]["reliability"]})
+    reliability_figure(curves, str(data / "capture_model_reliability.png"))
     if args.write:
         from ocnet.problems import CAPTURE_MODEL_PATH
 
         model.save(CAPTURE_MODEL_PATH)
-        print(f"wrote {CAPTURE_MODEL_PATH}", file=sys.stderr)
+        reliability_figure(curves, "docs/figures/capture_model_reliability.png")
+        print(f"wrote {CAPTURE_MODEL_PATH} and docs/figures/capture_model_reliability.png", file=sys.stderr)
     print(json.dumps(model.calibration))
     return 0
 
