@@ -14,27 +14,14 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import statistics
-import time
 from pathlib import Path
 
 import numpy as np
 
-from ocnet.problems.targets import HELD_OUT, NAMES, TargetDistribution, observe
-from ocnet.solvers.rl.evaluate import Policy
+from ocnet.problems.targets import HELD_OUT, NAMES, TargetDistribution, nominal_params, observe
+from ocnet.solvers.rl.evaluate import Policy, decision_ms
 
 POLICY_DIR = Path(__file__).resolve().parent.parent / "problems" / "policies"
-
-
-def median_ms(decide, obs: np.ndarray, repeats: int) -> float:
-    for _ in range(50):
-        decide(obs)
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        decide(obs)
-        times.append(time.perf_counter() - t0)
-    return 1e3 * statistics.median(times)
 
 
 def main() -> None:
@@ -44,19 +31,15 @@ def main() -> None:
     args = ap.parse_args()
     import torch
 
-    nominal = observe({n: 0.0 for n in NAMES} | {"z_position_m": -50.0})
+    nominal = observe(nominal_params())
     held_out = [observe(p) for p in TargetDistribution(NAMES).sample(args.targets, 0, HELD_OUT)]
     out = {"machine": platform.machine(), "python": platform.python_version(), "torch": torch.__version__,
            "torch_threads": torch.get_num_threads(), "repeats": args.repeats, "policies": {}}
     for path in sorted(POLICY_DIR.glob("*.zip")):
         policy = Policy(path)
-
-        def predict(obs):
-            a, _ = policy.model.predict(obs, deterministic=True)
-            return np.clip(np.asarray(a, dtype=float), -1.0, 1.0)
-
-        sb3, direct = median_ms(predict, nominal, args.repeats), median_ms(policy.action, nominal, args.repeats)
-        same = sum(bool(np.array_equal(predict(o), policy.action(o))) for o in held_out)
+        sb3 = decision_ms(policy.predicted_action, nominal, args.repeats)
+        direct = decision_ms(policy.action, nominal, args.repeats)
+        same = sum(bool(np.array_equal(policy.predicted_action(o), policy.action(o))) for o in held_out)
         out["policies"][path.name] = {"sb3_predict_ms": round(sb3, 4), "actor_mean_ms": round(direct, 4),
                                       "speed_up": round(sb3 / direct, 2), "identical": f"{same}/{len(held_out)}"}
     print(json.dumps(out, indent=2))

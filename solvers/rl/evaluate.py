@@ -27,7 +27,15 @@ from ocnet.actions import Actions
 from ocnet.errors import OcnetInputError
 from ocnet.metrics import mission_reward
 from ocnet.problems.cases import case_study
-from ocnet.problems.targets import HELD_OUT, NAMES, TargetDistribution, observe, params_key, scenario_for
+from ocnet.problems.targets import (
+    HELD_OUT,
+    NAMES,
+    TargetDistribution,
+    nominal_params,
+    observe,
+    params_key,
+    scenario_for,
+)
 from ocnet.runs import RunDir
 from ocnet.solvers.rl.expert import ExpertOptions, anchor_actions, expert_dataset
 from ocnet.solvers.robustness import check_samples
@@ -128,9 +136,12 @@ class Policy:
         """The deterministic decision in [−1, 1]: the actor's mean (:func:`actor_mean`), or SB3's
         ``predict`` for a policy of another form."""
         if self._mean is None:
-            a, _ = self.model.predict(observation, deterministic=True)
-        else:
-            a = self._mean(observation)
+            return self.predicted_action(observation)
+        return np.clip(np.asarray(self._mean(observation), dtype=float), -1.0, 1.0)
+
+    def predicted_action(self, observation: np.ndarray) -> np.ndarray:
+        """The same decision through SB3's ``predict`` (what :meth:`action` reproduces, faster)."""
+        a, _ = self.model.predict(observation, deterministic=True)
         return np.clip(np.asarray(a, dtype=float), -1.0, 1.0)
 
     def actions(self, params: dict[str, float]):
@@ -145,16 +156,20 @@ class Policy:
         return {"policy_sha256": file_sha256(self.path), "case": self.case.number}
 
     def inference_ms(self, repeats: int = 2000) -> float:
-        """Median wall time of one decision (observation in, action out), ms."""
-        obs = observe({n: 0.0 for n in NAMES} | {"z_position_m": -50.0})
-        for _ in range(50):
-            self.action(obs)
-        times = []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            self.action(obs)
-            times.append(time.perf_counter() - t0)
-        return 1e3 * statistics.median(times)
+        """Median wall time of one decision (observation in, action out) at the nominal target, ms."""
+        return decision_ms(self.action, observe(nominal_params()), repeats)
+
+
+def decision_ms(decide: Callable[[np.ndarray], Any], observation: np.ndarray, repeats: int = 2000) -> float:
+    """Median wall time of ``decide(observation)`` over ``repeats`` calls after 50 to warm up, ms."""
+    for _ in range(50):
+        decide(observation)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        decide(observation)
+        times.append(time.perf_counter() - t0)
+    return 1e3 * statistics.median(times)
 
 
 def held_out_params(samples: int, seed: int, vary: tuple[str, ...] = ("z_position_m",)) -> list[dict[str, float]]:
