@@ -14,14 +14,12 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-from pathlib import Path
 
 import numpy as np
 
+from ocnet.problems import POLICY_DIR
 from ocnet.problems.targets import HELD_OUT, NAMES, TargetDistribution, nominal_params, observe
 from ocnet.solvers.rl.evaluate import Policy, decision_ms
-
-POLICY_DIR = Path(__file__).resolve().parent.parent / "problems" / "policies"
 
 
 def main() -> None:
