@@ -36,9 +36,26 @@ from ..scenario import Scenario
 
 DEFAULT_MAX_DISK_MB = 512.0
 RESCAN_EVERY = 32  # stores between two counts of the directory (other processes write to it too)
-CACHE_FORMAT = 6  # 2: per-MU burn times in the scalars; 3: the burn's closest approach too; 4: payout rate;
+CACHE_FORMAT = 7  # 2: per-MU burn times in the scalars; 3: the burn's closest approach too; 4: payout rate;
 #  5: the target-free key keeps the target's nominal Z (the chaser's tether mass); 6: neither key holds the
-#  closing mechanism, the target-free key not the contact law
+#  closing mechanism, the target-free key not the contact law; 7: the kernels' source digest in both keys
+
+
+def kernel_digest() -> str:
+    """SHA-256 of the kernels' sources (the shared physics and both integrators): a deployment flown
+    by other kernels is another deployment, so an entry written before a change of the arithmetic is
+    never served after it (numba's own cache does not notice a changed inlined helper either)."""
+    global _KERNEL_DIGEST
+    if _KERNEL_DIGEST is None:
+        here = Path(__file__).parent
+        h = hashlib.sha256()
+        for name in ("physics.py", "xpbd.py", "reference.py"):
+            h.update((here / name).read_bytes())
+        _KERNEL_DIGEST = h.hexdigest()[:16]
+    return _KERNEL_DIGEST
+
+
+_KERNEL_DIGEST: str | None = None
 
 
 def default_cache_dir() -> Path:
@@ -68,7 +85,7 @@ def deployment_keys(scenario: Scenario, m0_kg: float) -> tuple[str, str]:
     d.pop("capture_quality")  # these never enter the dynamics
     d.pop("sensing")
     d.pop("closing")  # the closing mechanism acts only after the burn
-    full = {"format": CACHE_FORMAT, "scenario": d, "m0_kg": float(m0_kg)}
+    full = {"format": CACHE_FORMAT, "kernels": kernel_digest(), "scenario": d, "m0_kg": float(m0_kg)}
     free = json.loads(json.dumps(full))
     free["scenario"].pop("contact")  # contact forces act only on a net touching the target
     target = free["scenario"]["target"]

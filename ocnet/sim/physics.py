@@ -142,14 +142,29 @@ def cylinder_distance(lx: float, ly: float, lz: float, Rc: float, H: float):
     return dist, d_r * ux / dist, d_a * sa / dist, d_r * uz / dist
 
 
+# A sphere whose centre lies further than this beyond the cylinder's slab (|y| > H + r) or outside
+# its (Rc + r) shell cannot touch it; the margin is far above the rounding of the exact test (a few
+# 1e-14 m at these distances), so rejecting on it first changes no result, only skips square roots.
+CONTACT_REJECT_MARGIN = 1e-9
+
+
 @njit(cache=True, inline="always")
 def sphere_penetration(R, rx, ry, rz, r, Rc, H):
     """Penetration of a sphere of radius ``r`` at offset ``(rx, ry, rz)`` from the target's centre
     (world frame) into the capped cylinder of rotation ``R``, and the world-frame outward normal:
-    ``(pen, wx, wy, wz)``; ``pen <= 0`` means no contact."""
-    lx = R[0, 0] * rx + R[1, 0] * ry + R[2, 0] * rz  # body frame (cylinder axis = body y)
-    ly = R[0, 1] * rx + R[1, 1] * ry + R[2, 1] * rz
+    ``(pen, wx, wy, wz)``; ``pen <= 0`` means no contact.
+
+    Most spheres near the target touch nothing, so the body-frame coordinates are tested against the
+    slab and the shell first, with squares only (:data:`CONTACT_REJECT_MARGIN`): the exact distance,
+    its square roots and divisions are computed only for the few that may touch."""
+    ly = R[0, 1] * rx + R[1, 1] * ry + R[2, 1] * rz  # body frame (cylinder axis = body y)
+    if abs(ly) - H > r + CONTACT_REJECT_MARGIN:
+        return 0.0, 0.0, 0.0, 0.0
+    lx = R[0, 0] * rx + R[1, 0] * ry + R[2, 0] * rz
     lz = R[0, 2] * rx + R[1, 2] * ry + R[2, 2] * rz
+    shell = Rc + r + CONTACT_REJECT_MARGIN
+    if lx * lx + lz * lz > shell * shell:
+        return 0.0, 0.0, 0.0, 0.0
     dist, nx, ny, nz = cylinder_distance(lx, ly, lz, Rc, H)
     wx = R[0, 0] * nx + R[0, 1] * ny + R[0, 2] * nz
     wy = R[1, 0] * nx + R[1, 1] * ny + R[1, 2] * nz
@@ -172,6 +187,21 @@ def contact_candidate(pos, i, radius, tx, bound2, R, Rc, H):
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     pen, wx, wy, wz = sphere_penetration(R, rx, ry, rz, r, Rc, H)
     return pen, wx, wy, wz, rx, ry, rz
+
+
+@njit(cache=True, inline="always")
+def any_near_target(pos, radius, tx, bound2) -> bool:
+    """Whether any body with a contact radius passes :func:`contact_candidate`'s broad phase (a NaN
+    position does): when none does, a contact pass would change nothing and can be skipped. A
+    branch-free sweep (an integer OR, which vectorises), cheaper than the pass it saves while the net
+    is far from the target (the deployment and most of the burn)."""
+    near = 0
+    for i in range(pos.shape[0]):
+        rx = pos[i, 0] - tx[0]
+        ry = pos[i, 1] - tx[1]
+        rz = pos[i, 2] - tx[2]
+        near |= (radius[i] > 0.0) & ~(rx * rx + ry * ry + rz * rz > bound2)
+    return near != 0
 
 
 # ---------------------------------------------------------------- tether, closing pairs

@@ -19,6 +19,15 @@ constraint solve is implicit in the stiffness, the step is no longer bound by ``
 Reference: M. Macklin, K. Storey, M. Lu, P. Terdiman, N. Chentanez, S. Jeschke, M. Müller,
 "Small Steps in Physics Simulation", SCA 2019; M. Macklin, M. Müller, N. Chentanez, "XPBD:
 Position-Based Simulation of Compliant Constrained Dynamics", MIG 2016.
+
+**Portable arithmetic**: like the reference, these kernels are compiled without fast-math flags, so a
+mission is bit-identical on every x86-64 CPU (numba compiles for the machine it runs on: FMA
+contraction and reassociated reductions differ between CPU targets, and the capture phase is chaotic,
+so they re-rolled every mission on another machine). The speed those flags gave is recovered by
+structure instead: divisions by per-call constants become multiplications by reciprocals computed once,
+and the contact pass is skipped outright while no body is within reach of the target
+(:func:`~ocnet.sim.physics.any_near_target`), which changes no bit. A test compiles the kernels for
+the generic x86-64 target in a subprocess and compares its missions with this CPU's, bit for bit.
 """
 
 from __future__ import annotations
@@ -52,6 +61,7 @@ from ..model.layout import (
 )
 from .physics import (
     advance_attitude,
+    any_near_target,
     burn_propellant,
     contact_candidate,
     euler_update,
@@ -69,12 +79,6 @@ from .physics import (
     world_rate,
 )
 
-# LLVM may contract to FMA, reassociate and use approximate reciprocals / sqrt in the two hot loops
-# (≈ 1.6x on them); NaN and infinity keep their meaning, so a blow-up still reaches the divergence
-# check. The reference kernels stay strict IEEE.
-_FAST_MATH = {"contract", "reassoc", "arcp", "afn"}
-
-
 @njit(cache=True)
 def _pull(pos, prev, inv_mass, a, b, rest, k, c, h, ox, oy, oz):
     """One Gauss–Seidel pass of a tension-only compliant distance constraint between ``a`` and
@@ -86,13 +90,15 @@ def _pull(pos, prev, inv_mass, a, b, rest, k, c, h, ox, oy, oz):
     if l2 <= rest * rest:
         return 0.0
     l = math.sqrt(l2)
-    ex = dx / l
-    ey = dy / l
-    ez = dz / l
+    il = 1.0 / l
+    ex = dx * il
+    ey = dy * il
+    ez = dz * il
     wa = inv_mass[a]
     wb = inv_mass[b]
-    alpha = 1.0 / (k * h * h)
-    gamma = c / (k * h)
+    ikh = 1.0 / (k * h)
+    alpha = ikh / h
+    gamma = c * ikh
     rel = ((pos[b, 0] - prev[b, 0]) - (pos[a, 0] - prev[a, 0])) * ex \
         + ((pos[b, 1] - prev[b, 1]) - (pos[a, 1] - prev[a, 1])) * ey \
         + ((pos[b, 2] - prev[b, 2]) - (pos[a, 2] - prev[a, 2])) * ez
@@ -113,7 +119,7 @@ def thread_coefficients(inv_mass, ti, tj, kk, cc, h, gamma, inv_den, first, last
         inv_den[e] = 1.0 / ((1.0 + gamma[e]) * (inv_mass[ti[e]] + inv_mass[tj[e]]) + 1.0 / (k * h * h))
 
 
-@njit(cache=True, fastmath=_FAST_MATH)
+@njit(cache=True)
 def solve_threads(pos, prev, inv_mass, ti, tj, l0, gamma, inv_den) -> None:
     """One Gauss–Seidel pass over all threads (the loop lives here so the arrays cross one call)."""
     for e in range(ti.shape[0]):
@@ -132,7 +138,7 @@ def solve_threads(pos, prev, inv_mass, ti, tj, l0, gamma, inv_den) -> None:
         shift_pair(pos, a, b, inv_mass[a] * dl, inv_mass[b] * dl, ex, ey, ez)
 
 
-@njit(cache=True, fastmath=_FAST_MATH)
+@njit(cache=True)
 def project_contacts(pos, prev, mass, inv_mass, radius, tx, tv, Rn, w_world, p, h, t_imp, t_ang) -> float:
     """Project every sphere out of the target (compliant, damped) with Coulomb friction.
 
@@ -145,7 +151,10 @@ def project_contacts(pos, prev, mass, inv_mass, radius, tx, tv, Rn, w_world, p, 
     om = p[P_CONTACT_OMEGA]
     gamma_c = 2.0 * p[P_CONTACT_ZETA] / (om * h)
     mu = p[P_MU_FRICTION]
-    vslip = p[P_SLIP_SPEED]
+    inv_slip_step = 1.0 / (h * p[P_SLIP_SPEED])
+    inv_h = 1.0 / h
+    # the constraint's denominator (1 + γ)·w + α/h² with the compliance α = w/ω²: w·(1 + γ + 1/(ωh)²)
+    inv_den = 1.0 / (1.0 + gamma_c + 1.0 / (om * om * h * h))
     bound = p[P_TARGET_BOUND] + p[P_MAX_RADIUS]
     bound2 = bound * bound
     deepest = 0.0
@@ -162,8 +171,7 @@ def project_contacts(pos, prev, mass, inv_mass, radius, tx, tv, Rn, w_world, p, 
         uz = (pos[i, 2] - prev[i, 2]) - mpz
         un = ux * wx + uy * wy + uz * wz
         w_i = inv_mass[i]
-        alpha = w_i / (om * om * h * h)  # compliance 1/(m ω²) over h²
-        dl = (pen - gamma_c * un) / ((1.0 + gamma_c) * w_i + alpha)
+        dl = (pen - gamma_c * un) * (mass[i] * inv_den)
         if dl <= 0.0:  # separating fast enough: no push (contact never pulls)
             deepest = max(deepest, pen)
             continue
@@ -178,7 +186,7 @@ def project_contacts(pos, prev, mass, inv_mass, radius, tx, tv, Rn, w_world, p, 
         slip = math.sqrt(tx_ * tx_ + ty_ * ty_ + tz_ * tz_)
         if slip > 1e-15 and mu > 0.0:
             # the reference's law: Coulomb, scaled down linearly below the slip speed
-            limit = mu * dn * min(1.0, slip / (h * vslip))
+            limit = mu * dn * min(1.0, slip * inv_slip_step)
             scale = 1.0 if slip <= limit else limit / slip
             cx -= scale * tx_
             cy -= scale * ty_
@@ -186,10 +194,10 @@ def project_contacts(pos, prev, mass, inv_mass, radius, tx, tv, Rn, w_world, p, 
         pos[i, 0] += cx
         pos[i, 1] += cy
         pos[i, 2] += cz
-        m = mass[i]
-        jx = -m * cx / h
-        jy = -m * cy / h
-        jz = -m * cz / h
+        m_h = -mass[i] * inv_h
+        jx = m_h * cx
+        jy = m_h * cy
+        jz = m_h * cz
         t_imp[0] += jx
         t_imp[1] += jy
         t_imp[2] += jz
@@ -226,6 +234,8 @@ def advance_fast(
     mt = p[P_TARGET_MASS]
     vmax2 = p[P_MAX_SPEED] * p[P_MAX_SPEED]
     wz_off = p[P_WINCH_OFFSET_Z]
+    bound = p[P_TARGET_BOUND] + p[P_MAX_RADIUS]
+    bound2 = bound * bound
     pos_f = pos.reshape(-1)
     vel_f = vel.reshape(-1)
     prev_f = prev.reshape(-1)
@@ -301,9 +311,10 @@ def advance_fast(
         # ---- contact: compliant non-penetration + positional Coulomb friction
         t_imp[:] = 0.0
         t_ang[:] = 0.0
-        deepest = project_contacts(pos, prev, mass, inv_mass, radius, tx, tv, Rn, w_world, p, h, t_imp, t_ang)
-        if deepest > st[S_MAX_PEN]:
-            st[S_MAX_PEN] = deepest
+        if closing or any_near_target(pos, radius, tx, bound2):
+            deepest = project_contacts(pos, prev, mass, inv_mass, radius, tx, tv, Rn, w_world, p, h, t_imp, t_ang)
+            if deepest > st[S_MAX_PEN]:
+                st[S_MAX_PEN] = deepest
 
         # ---- velocities from positions; the target takes the contact impulses
         inv_h = 1.0 / h
