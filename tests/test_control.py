@@ -3,7 +3,6 @@ per-MU fuel and dry mass, controllers that end the burn, and refused commands.""
 
 from __future__ import annotations
 
-import hashlib
 import json
 from pathlib import Path
 
@@ -15,33 +14,29 @@ from ocnet import Actions, Command, OcnetInputError, OpenLoop, PerfectSensor, Sc
 from ocnet.errors import ControllerError
 from ocnet.problems import known_good_actions
 from ocnet.sim.cache import DeploymentCache
+from ocnet.sim.portable import trajectory_digest
 
-GOLDEN = json.loads((Path(__file__).parent / "data" / "golden_missions.json").read_text())
+GOLDEN = {integrator: json.loads((Path(__file__).parent / "data" / name).read_text())
+          for integrator, name in (("reference", "golden_missions.json"), ("fast", "golden_missions_fast.json"))}
 KG = known_good_actions()
 
 
-def _digest(tr) -> str:
-    h = hashlib.sha256()
-    for a in (tr.net_pos, tr.mu_pos, tr.target_pos, tr.target_quat, tr.chaser_pos):
-        h.update(np.ascontiguousarray(a).tobytes())
-    return h.hexdigest()
-
-
-@pytest.mark.parametrize("name", list(GOLDEN["missions"]))
-def test_open_loop_reproduces_the_missions_recorded_before_the_hook(name):
-    """Bit for bit: every outcome field and the recorded trajectory of four reference-integrator
-    missions (a capture, a miss, Case 3's m₀ and F, an MU ending below its dry mass) as recorded by
-    tests/data/record_golden_missions.py (before the control hook, and again on the fidelity changes
-    of issue 15, which changed the physics on purpose)."""
-    g = GOLDEN["missions"][name]
+@pytest.mark.parametrize("integrator, name", [(i, n) for i in GOLDEN for n in GOLDEN[i]["missions"]])
+def test_open_loop_reproduces_the_recorded_golden_missions(integrator, name):
+    """Bit for bit: every outcome field and the recorded trajectory of four missions (a capture, a
+    miss, Case 3's m₀ and F, an MU ending below its dry mass) on each integrator, as recorded by
+    tests/data/record_golden_missions.py — the reference's before the control hook, and again on the
+    fidelity changes of issue 15, which changed the physics on purpose; the fast integrator's once its
+    kernels were portable (the same bits on every x86-64 CPU)."""
+    g = GOLDEN[integrator]["missions"][name]
     if name in ("capture", "miss"):
-        out = flight(name, "reference")  # the suite's own fixtures, flown once
+        out = flight(name, integrator)  # the suite's own fixtures, flown once
     else:
-        sc = Scenario().with_changes(target=g["target"], mission={"integrator": "reference"})
+        sc = Scenario().with_changes(target=g["target"], mission={"integrator": integrator})
         out = simulate(sc, Actions.from_dict(g["actions"]), record=True, record_interval_s=g["record_interval_s"])
     now = out.to_dict()
     assert {k: now[k] for k in g["outcome"]} == g["outcome"]
-    assert _digest(out.trajectory) == g["trajectory_sha256"]
+    assert trajectory_digest(out.trajectory) == g["trajectory_sha256"]
 
 
 class Every:
@@ -76,7 +71,7 @@ def test_one_interval_plan_and_a_10_hz_constant_controller_fly_the_actions_bit_f
         assert {k: v for k, v in other.mission_dict().items() if k not in ("controller", "controller_calls")} == \
             {k: v for k, v in base.mission_dict().items() if k not in ("controller", "controller_calls")}
     for other in (plan, at_10hz):
-        assert _digest(other.trajectory) == _digest(base.trajectory)
+        assert trajectory_digest(other.trajectory) == trajectory_digest(base.trajectory)
     # called at ignition and then every 0.1 s of the burn
     assert at_10hz.controller_calls == int(base.burn_time_s / 0.1) + 1
 

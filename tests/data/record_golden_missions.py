@@ -3,60 +3,54 @@
 They were first recorded on commit 7a91745, the last one before the control hook, and the hook was
 shown to reproduce them bit for bit. The fidelity changes of issue 15 (commit 4ae480b: the tether's
 damping sized on the flying net, the reference's friction cap, the thin-shell target, a missed burn
-ending at its closest approach) change every capture phase on purpose, so they were re-recorded on
-that commit with the reference integrator (strict IEEE arithmetic, so the bits do not depend on the
-CPU):
+ending at its closest approach) change every capture phase on purpose, so the reference integrator's
+were re-recorded on that commit (``golden_missions.json``):
 
     git worktree add /tmp/ocnet-4ae480b 4ae480b
     PYTHONPATH=/tmp/ocnet-4ae480b python tests/data/record_golden_missions.py > tests/data/golden_missions.json
 
-The script uses only the API both commits share (``simulate(scenario, actions, ...)``).
+(that commit's version of this script). The fast integrator joined them when its kernels became
+portable (no fast-math: the same bits on every x86-64 CPU, ``tests/test_portable.py``), recorded on
+the commit that made them so (``golden_missions_fast.json``):
+
+    python tests/data/record_golden_missions.py --integrator fast > tests/data/golden_missions_fast.json
+
+Both files are the same missions; only the integrator differs.
 """
 
 from __future__ import annotations
 
-import hashlib
+import argparse
 import json
 import subprocess
 import sys
 
-import numpy as np
-
 import ocnet
-from ocnet import Actions, Scenario
-from ocnet.sim.mission import simulate
+from ocnet.sim.portable import fly
 
-KNOWN_GOOD = Actions(psi_deg=(60.0, 80.0, -80.0, -60.0), theta_deg=45.0, m0_kg=2.5, thrust_n=8.9)
+KNOWN_GOOD = {"psi_deg": [60.0, 80.0, -80.0, -60.0], "theta_deg": 45.0, "m0_kg": 2.5, "thrust_n": 8.9}
 MISSIONS = {
     # name: (target changes, actions, record interval) — capture and miss are the suite's own fixtures
     "capture": ({}, KNOWN_GOOD, 0.1),
-    "miss": ({}, Actions(psi_deg=(180.0, 180.0, 180.0, 180.0), theta_deg=120.0), 0.5),
-    "case3_like": ({}, Actions(psi_deg=(40.9, 78.8, -87.9, -38.2), theta_deg=40.8, m0_kg=2.07, thrust_n=5.12), 1.0),
-    "dry_floor": ({}, Actions(psi_deg=(60.0, 80.0, -80.0, -60.0), theta_deg=45.0, m0_kg=2.03), 1.0),
+    "miss": ({}, {"psi_deg": [180.0, 180.0, 180.0, 180.0], "theta_deg": 120.0, "m0_kg": 2.5, "thrust_n": 8.9}, 0.5),
+    "case3_like": ({}, {"psi_deg": [40.9, 78.8, -87.9, -38.2], "theta_deg": 40.8, "m0_kg": 2.07, "thrust_n": 5.12}, 1.0),
+    "dry_floor": ({}, {**KNOWN_GOOD, "m0_kg": 2.03}, 1.0),
 }
-VOLATILE = ("wall_time_s", "deployment_cached", "controller_time_s")  # the last only exists after the hook
-
-
-def trajectory_digest(tr) -> str:
-    """SHA-256 of the recorded positions and attitudes (float32 net and MUs, float64 bodies)."""
-    h = hashlib.sha256()
-    for a in (tr.net_pos, tr.mu_pos, tr.target_pos, tr.target_quat, tr.chaser_pos):
-        h.update(np.ascontiguousarray(a).tobytes())
-    return h.hexdigest()
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--integrator", choices=("reference", "fast"), default="reference")
+    args = ap.parse_args()
     commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ocnet.__path__[0], capture_output=True,
                             text=True).stdout.strip()
-    out = {"recorded_with": f"tests/data/record_golden_missions.py on ocnet commit {commit}",
-           "integrator": "reference", "missions": {}}
-    for name, (target, actions, interval) in MISSIONS.items():
-        sc = Scenario().with_changes(target=target, mission={"integrator": "reference"})
-        o = simulate(sc, actions, record=True, record_interval_s=interval)
-        d = {k: v for k, v in o.to_dict().items() if k not in VOLATILE}
-        out["missions"][name] = {"target": target, "actions": actions.to_dict(), "record_interval_s": interval,
-                                 "outcome": d, "trajectory_sha256": trajectory_digest(o.trajectory)}
-        print(name, d["cqi_settled"], file=sys.stderr)
+    flown = fly({name: {"integrator": args.integrator, "target": target, "actions": actions, "record_interval_s": dt}
+                 for name, (target, actions, dt) in MISSIONS.items()})
+    out = {"recorded_with": f"tests/data/record_golden_missions.py --integrator {args.integrator} on ocnet commit {commit}",
+           "integrator": args.integrator, "missions": {}}
+    for name, (target, actions, dt) in MISSIONS.items():
+        out["missions"][name] = {"target": target, "actions": actions, "record_interval_s": dt, **flown[name]}
+        print(name, flown[name]["outcome"]["cqi_settled"], file=sys.stderr)
     json.dump(out, sys.stdout, indent=1)
 
 
