@@ -43,9 +43,10 @@ def main(argv: list[str] | None = None) -> None:
     print(f"LQR gains at ignition: {k[0, 0]:.2f} N/m, {k[0, 2]:.2f} N per m/s laterally; "
           f"{k[2, 4]:.2f} N per m/s along the approach ({len(lqr.gains)} scheduled points)")
 
-    # 3. One hard target: 4 m off in X, 3 m in Y, tumbling 3 deg/s about X (across the approach).
+    # 3. One hard target: 5 m off in X (the table's edge), 4 m in Y, tumbling 3 deg/s about X (across the
+    #    approach). Open loop misses it by far (CQI about 11); a milder one is a coin toss for open loop.
     p = nominal_params(base)
-    p.update(x_offset_m=4.0, y_offset_m=3.0, spin_x_rad_s=math.radians(3.0))
+    p.update(x_offset_m=5.0, y_offset_m=4.0, spin_x_rad_s=math.radians(3.0))
     target = scenario_for(base, p)
     for name, controller in (("open loop", None), ("PID", pid), ("LQR", lqr)):
         sensor = NoisySensor(seed=[0, 0, 0]) if controller is not None else None

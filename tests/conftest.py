@@ -61,7 +61,10 @@ def kill_when(cmd: list[str], ready, deadline_s: float = 400.0) -> None:
     deadline = time.time() + deadline_s
     while time.time() < deadline and proc.poll() is None and not ready():
         time.sleep(0.02)
-    os.killpg(proc.pid, signal.SIGKILL)
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:  # it ended by itself, workers and all: the caller's checks say whether in time
+        pass
     proc.wait()
 
 

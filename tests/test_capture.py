@@ -188,7 +188,7 @@ def test_solve_refuses_bad_robust_input_in_one_line(tmp_path, args, field):
 
 
 def test_a_killed_robust_solve_resumes_to_the_uninterrupted_result(tmp_path):
-    """``ocnet solve --robust --method ipopt`` (two targets over Z −51 … −49 m): IPOPT's plan is written first, then each
+    """``ocnet solve --robust --method ipopt`` (two targets over Z −52 … −48 m): IPOPT's plan is written first, then each
     verification mission as it finishes; a run killed during the verification resumes without solving
     again, to what an uninterrupted verification of the same plan gives."""
     from conftest import kill_when
@@ -196,7 +196,7 @@ def test_a_killed_robust_solve_resumes_to_the_uninterrupted_result(tmp_path):
     from ocnet.problems.targets import TargetDistribution
     from ocnet.solvers.robustness import robustness_campaign
 
-    args = ["solve", "--case", "1", "--robust", "--method", "ipopt", "--robust-targets", "2", "--z-range", "-1", "1",
+    args = ["solve", "--case", "1", "--robust", "--method", "ipopt", "--robust-targets", "2", "--z-range", "-2", "2",
             "--samples", "3", "--seed", "3", "--workers", "1", "--json"]
     log = tmp_path / "b" / "campaign" / "evaluations.jsonl"
     kill_when(OCNET + args + ["--out", str(tmp_path / "b")], lambda: log.exists() and len(log.read_text().splitlines()) >= 1)
@@ -208,7 +208,7 @@ def test_a_killed_robust_solve_resumes_to_the_uninterrupted_result(tmp_path):
     assert len(log.read_text().splitlines()) == 3
     a = resumed["actions"]
     whole = robustness_campaign(Actions(tuple(a["psi"]), a["theta"], a["m0"], a["thrust"]), samples=3, seed=3,
-                                distribution=TargetDistribution(ranges={"z_position_m": (-1.0, 1.0)}),
+                                distribution=TargetDistribution(ranges={"z_position_m": (-2.0, 2.0)}),
                                 out_dir=tmp_path / "a", workers=1).summary
     for key in ("successes", "mean_fuel_per_mu_kg", "max_fuel_per_mu_kg"):
         assert resumed["verified"][key] == whole[key]
