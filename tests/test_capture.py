@@ -159,12 +159,19 @@ def test_ipopts_answer_meets_the_learned_constraints_and_captures_on_the_full_mo
     assert full.success, (full.failure, full.cqi_settled, full.locked_pairs)
 
 
-def test_the_learned_constraints_cost_fuel_only_where_the_stand_ins_miss(learned):
-    """Case 1 with the stand-ins: the fuel-minimal answer sits against constraints that do not describe
-    capture; the learned answer differs from it."""
+def test_the_learned_constraints_bind_and_cost_fuel(learned):
+    """Case 1: the learned rows are what the answer pays for — at least one of them is active at the
+    learned answer (the predicted CQI at its backed-off bound, or P(N_L ≥ 8) at its minimum), and the
+    learned answer burns more than the stand-ins' (a different point: the rows moved it)."""
     problem, res = learned[1]
+    o = problem.options
+    pt = res.per_target[0]
+    cqi_slack = math.log(2.5) - o.cqi_backoff - math.log(pt["predicted_cqi"])
+    lock_slack = pt["predicted_lock_probability"] - o.min_lock_probability
+    assert min(cqi_slack, lock_slack) < 1e-3, (cqi_slack, lock_slack)
     stand = ReducedProblem(case_study(1), IpoptOptions(capture_constraints="stand-ins")).solve()
     assert stand.success and res.x != stand.x
+    assert res.fuel_per_mu_kg > stand.fuel_per_mu_kg
 
 
 def test_the_robust_problem_refuses_targets_it_was_not_built_for():

@@ -12,6 +12,7 @@ import contextlib
 import io
 import os
 import re
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -117,8 +118,10 @@ def test_hostile_flags_are_refused_in_one_line(case, where, resume, existing, tm
     code, err = run_cli([*argv, "--out", str(out), *(["--resume"] if resume and argv[0] != "simulate" else [])])
     lines = err.strip().splitlines()
     assert code == 2 and len(lines) == 1, (argv, code, err)
-    names = [n for flag in chosen for n in NAMES[flag]] + ["--resume", "--out"]
-    assert any(n in lines[0] for n in names), (argv, lines[0])
+    # the refusal names a flag the draw made hostile — never --out or --resume, which were fine: every
+    # value is checked before the run folder is looked at
+    names = [n for flag in chosen for n in NAMES[flag]]
+    assert any(n in refused_field(lines[0]) for n in names), (argv, lines[0])
     assert "Traceback" not in err
     assert snapshot(existing) == before
     if where == "new":
@@ -146,18 +149,24 @@ def _field_lines() -> list[tuple[int, str, str]]:
 LINES = _field_lines()
 
 
+SECTIONS = sorted({s for _, s, _ in LINES})
+# what a refusal of a file that is not a whole scenario may name as its field: the file itself
+# ("scenario"), a missing section, or a missing or bad field
+ANY_PART = ["scenario", *SECTIONS, *(f"{s}.{f}" for _, s, f in LINES)]
+
+
 @st.composite
 def broken_scenario(draw):
-    """A scenario file no command may accept, and what a refusal of it may name."""
+    """A scenario file no command may accept, and the fields a refusal of it may name."""
     kind = draw(st.sampled_from(["value", "delete", "extra", "no-section", "truncate", "bytes"]))
     lines = DEFAULT_TOML.splitlines()
     if kind == "bytes":
-        return draw(st.binary(min_size=1, max_size=200)), ["scenario", "section", "field", "must"]
+        return draw(st.binary(min_size=1, max_size=200)), ANY_PART
     if kind == "truncate":
         cut = draw(st.integers(0, len(DEFAULT_TOML) - 40))
-        return DEFAULT_TOML[:cut].encode(), ["scenario", "missing", "field", "section"]
+        return DEFAULT_TOML[:cut].encode(), ANY_PART
     if kind == "no-section":
-        section = draw(st.sampled_from(sorted({s for _, s, _ in LINES})))
+        section = draw(st.sampled_from(SECTIONS))
         keep, skip = [], False
         for line in lines:
             if line.startswith("["):
@@ -173,7 +182,21 @@ def broken_scenario(draw):
     else:
         lines.insert(k, f"{field}_typo = 1.0")
         field = f"{field}_typo"
-    return "\n".join(lines).encode(), [f"{section}.{field}", "scenario"]
+    text = "\n".join(lines)
+    try:
+        tomllib.loads(text)
+    except tomllib.TOMLDecodeError:  # e.g. one line of a multi-line array deleted: the file is not TOML
+        return text.encode(), ["scenario"]
+    return text.encode(), [f"{section}.{field}"]
+
+
+def refused_field(line: str) -> str:
+    """The field a one-line refusal names: ``ocnet CMD: error: FIELD: why`` (argparse's own
+    refusals: ``argument FLAG: why``)."""
+    text = line.split("error: ", 1)[-1]
+    if text.startswith("argument "):
+        text = text[len("argument "):]
+    return text.split(":", 1)[0].split("/")[0].strip()
 
 
 @FUZZ
@@ -181,12 +204,12 @@ def broken_scenario(draw):
                                                        ["solve", "--case", "1", "--budget", "0"]]))
 def test_broken_scenario_files_are_refused_in_one_line(scn, command, tmp_path_factory):
     data, names = scn
-    folder = tmp_path_factory.mktemp("scn")
-    path = folder / "scenario.toml"
+    folder = tmp_path_factory.mktemp("input")
+    path = folder / "input.toml"  # a name no field shares, so the refusal must name the field itself
     path.write_bytes(data)
     out = folder / "run"
     code, err = run_cli([*command, "--scenario", str(path), "--out", str(out)])
     lines = err.strip().splitlines()
     assert code == 2 and len(lines) == 1, (data[:200], code, err)
-    assert any(n in lines[0] for n in names), (data[:200], lines[0])
+    assert refused_field(lines[0]) in names, (data[:200], lines[0])
     assert not out.exists()

@@ -195,12 +195,42 @@ def test_training_decides_the_named_case_over_the_named_targets(trained):
 
 
 def test_pretraining_clones_the_expert_and_sets_the_noise(trained):
+    """The policy before fine-tuning (cloned.zip) reproduces the expert's captured actions on the
+    expert's own observations — measured here, from the run's expert log, not read from the training's
+    report — where an untrained actor does not; its exploration noise is the set one."""
     from stable_baselines3 import PPO
 
+    from ocnet.solvers.rl.distil import TrainOptions
+    from ocnet.solvers.rl.evaluate import actor_mean
+
     result, out, _, _ = trained
-    assert result["pretrain"]["actor_mse"] < 1e-3 and result["pretrain"]["cloned_samples"] >= 1
+    good = [r for r in read_jsonl(out / "expert.jsonl") if r["success"] and r["action"] is not None]
+    assert result["pretrain"]["cloned_samples"] == len(good) >= 1
+
+    def mse(model) -> float:
+        mean = actor_mean(model)
+        return float(np.mean([(mean(np.asarray(r["observation"], np.float32)) - np.clip(r["action"], -1, 1)) ** 2
+                              for r in good]))
+
+    cloned = PPO.load(out / "cloned.zip", device="cpu")
+    assert mse(cloned) < 1e-3
+    untrained = PPO("MlpPolicy", _Spaces(cloned), device="cpu", seed=0,
+                    policy_kwargs={"net_arch": {"pi": [64, 64], "vf": [64, 64]}})
+    assert mse(untrained) > 10 * 1e-3
+    np.testing.assert_array_equal(cloned.policy.log_std.detach().numpy(), TrainOptions().init_log_std)
     model = PPO.load(out / "policy.zip", device="cpu")
     assert model.policy.log_std.detach().numpy().max() < -1.5  # still near the set −3 after a few updates
+
+
+def _Spaces(model):
+    """A stand-in environment with ``model``'s spaces (for a fresh, untrained model of the same shape)."""
+    import gymnasium as gym
+
+    class Spaces(gym.Env):
+        observation_space = model.observation_space
+        action_space = model.action_space
+
+    return Spaces()
 
 
 def test_the_cloned_policy_is_kept_and_rebuilt_to_the_bit(trained, tmp_path):
@@ -395,13 +425,14 @@ def test_the_policys_decision_is_sb3_predicts_bit_for_bit(path):
         assert np.array_equal(p.action(obs), np.clip(np.asarray(a, dtype=float), -1.0, 1.0))
 
 
-def test_a_policy_of_another_form_is_decided_by_sb3_predict():
+def test_a_policy_of_another_form_is_decided_by_sb3_predict(tmp_path):
     """The direct mean is the mode only for a Gaussian unsquashed policy; a state-dependent-noise
-    policy (its own distribution) falls back to predict."""
+    policy (its own distribution) is decided by SB3's predict — seen by counting predict's calls, and
+    by its action being predict's — while a Gaussian one never calls it."""
     import gymnasium as gym
     from stable_baselines3 import PPO
 
-    from ocnet.solvers.rl.evaluate import actor_mean
+    from ocnet.solvers.rl.evaluate import Policy, actor_mean
 
     class Spaces(gym.Env):
         observation_space = gym.spaces.Box(-1.0, 1.0, (5,), np.float32)
@@ -409,6 +440,22 @@ def test_a_policy_of_another_form_is_decided_by_sb3_predict():
 
     assert actor_mean(PPO("MlpPolicy", Spaces(), device="cpu", seed=0)) is not None
     assert actor_mean(PPO("MlpPolicy", Spaces(), use_sde=True, device="cpu", seed=0)) is None
+    obs = np.array([0.3, -0.2, 0.1, 0.05, -0.4], np.float32)
+    for sde in (True, False):
+        PPO("MlpPolicy", Spaces(), use_sde=sde, device="cpu", seed=0).save(tmp_path / f"sde-{sde}.zip")
+        policy = Policy(tmp_path / f"sde-{sde}.zip")
+        calls = []
+        predict = policy.model.predict
+
+        def counted(observation, deterministic=False, _predict=predict):
+            calls.append(deterministic)
+            return _predict(observation, deterministic=deterministic)
+
+        policy.model.predict = counted
+        a = policy.action(obs)
+        assert calls == ([True] if sde else [])
+        expected, _ = predict(obs, deterministic=True)
+        np.testing.assert_array_equal(a, np.clip(np.asarray(expected, float), -1.0, 1.0))
 
 
 @pytest.mark.parametrize("args,field", [(["train", "--budget", "0"], "--budget"),

@@ -83,7 +83,39 @@ def test_bad_input_is_refused_in_one_line(tmp_path, args, field):
     assert not (tmp_path / "x").exists()
 
 
+# The study's brief (issue 15): the paper-silent defaults — closing force, contact stiffness and damping,
+# friction, node radius, knot mass, the tether — and the mission's uncertainties — ejection speed and
+# angle, the target's position and spin, the MUs' thrust error — each as where a factor acts. The tether
+# enters through its damping ratio (its mass model is a choice of model, measured on its own in
+# RESULTS.md, not a range to sample).
+ISSUE_LIST = {
+    "closing force": ("scenario", "closing.force_n"),
+    "contact stiffness": ("scenario", "contact.frequency_rad_s"),
+    "contact damping": ("scenario", "contact.damping_ratio"),
+    "friction": ("scenario", "contact.friction_coefficient"),
+    "node radius": ("scenario", "net.node_radius_m"),
+    "knot mass": ("scenario", "net.knot_mass_kg"),
+    "tether": ("scenario", "tether.damping_ratio"),
+    "ejection speed": ("scenario", "mu.ejection_speed_m_s"),
+    "ejection angle": ("scenario", "mu.shooting_angle_deg"),
+    "target position": ("target_offset", None),
+    "target spin": ("target_spin", None),
+    "thrust error": ("thrust_error", None),
+}
+
+
 def test_factor_names_are_unique_and_cover_the_issue_list():
     names = [f.name for f in FACTORS]
     assert len(set(names)) == len(names) >= 10
     assert factor_named(["friction", "target_z"])[1].name == "target_z"
+    where = {(f.kind, f.field) for f in FACTORS}
+    kinds = {f.kind for f in FACTORS}
+    missing = [item for item, (kind, field) in ISSUE_LIST.items()
+               if (kind, field) not in where and not (field is None and kind in kinds)]
+    assert missing == []
+    # each scenario factor's range holds the scenario's own default (the study varies around it)
+    default = Scenario().to_dict()
+    for f in FACTORS:
+        if f.kind == "scenario":
+            section, field = f.field.split(".")
+            assert f.low <= default[section][field] <= f.high, f.name
