@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ocnet.actions import Actions
-from ocnet.errors import OcnetInputError
+from ocnet.errors import refusals
 from ocnet.files import read_jsonl
 from ocnet.problems.cases import case_study
 from ocnet.runs import RunDir
@@ -26,10 +26,8 @@ from ocnet.solvers.control.nominal import design_flight
 
 
 def tracking(run: Path) -> dict:
-    try:
+    with refusals("bench_planner_tracking"):
         manifest = RunDir.read(run, "evaluate").manifest
-    except OcnetInputError as exc:
-        raise SystemExit(str(exc)) from None
     planner = manifest["settings"]["plan"].get("planner")
     if planner is None:
         raise SystemExit(f"{run}: not a planner campaign (one nominal plan for every target)")

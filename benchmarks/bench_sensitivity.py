@@ -17,6 +17,7 @@ import platform
 import time
 from pathlib import Path
 
+from ocnet.errors import OcnetInputError, refusals
 from ocnet.problems import case1_optimum_actions, known_good_actions
 from ocnet.solvers.sensitivity import sensitivity_study
 from ocnet.viz.sensitivity import sensitivity_figure
@@ -30,6 +31,9 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--resume", action="store_true")
     args = ap.parse_args()
+    if (args.out / "manifest.json").exists():  # --out holds the studies' runs; it is no run itself
+        raise OcnetInputError("--out", f"{args.out} is an ocnet run; give the folder its known-good/ and "
+                                       "case1-optimum/ runs go in")
     t0 = time.perf_counter()
     out: dict = {"machine": platform.platform(), "workers": args.workers, "studies": {}}
     for name, around, n in (("known-good", known_good_actions(), args.known_good_samples),
@@ -53,4 +57,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    with refusals("bench_sensitivity"):
+        main()

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ocnet.errors import refusals
 from ocnet.files import read_jsonl
 from ocnet.problems.cases import PAPER_OPTIMUM_KG, case_study
 from ocnet.solvers.bo import BayesianOptimisation, BOOptions
@@ -135,4 +136,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    with refusals("bench_warm_start"):
+        main()

@@ -16,7 +16,7 @@ import json
 import sys
 from pathlib import Path
 
-from ocnet.errors import OcnetInputError
+from ocnet.errors import refusals
 
 
 def main() -> int:
@@ -26,11 +26,8 @@ def main() -> int:
     args = ap.parse_args()
     from ocnet.solvers.rl.distil import rebuild_cloned
 
-    try:
+    with refusals("cloned_policy"):
         print(json.dumps(rebuild_cloned(args.run, args.out)))
-    except OcnetInputError as exc:
-        print(f"cloned_policy: {exc}", file=sys.stderr)
-        return 2
     return 0
 
 

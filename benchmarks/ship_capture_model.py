@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ocnet import Scenario
+from ocnet.errors import refusals
 
 
 def features(records, base, cache: Path) -> dict:
@@ -125,4 +126,5 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    with refusals("ship_capture_model"):
+        raise SystemExit(main())

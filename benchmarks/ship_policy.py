@@ -18,7 +18,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from ocnet.errors import OcnetInputError
+from ocnet.errors import OcnetInputError, refusals
 from ocnet.problems import POLICY_DIR
 from ocnet.problems.cases import case_study
 from ocnet.runs import RunDir
@@ -31,21 +31,19 @@ def main() -> None:
     ap.add_argument("eval_run", type=Path)
     ap.add_argument("--name", default="ppo_case1", help="the shipped file's name, without .zip (default ppo_case1)")
     args = ap.parse_args()
-    if not args.name.replace("_", "").isalnum():
-        sys.exit(f"--name {args.name!r}: letters, digits and _ only")
-    target = POLICY_DIR / f"{args.name}.zip"
-    try:
+    with refusals("ship_policy"):
+        if not args.name.replace("_", "").isalnum():
+            raise OcnetInputError("--name", f"{args.name!r}: letters, digits and _ only")
         train = RunDir.read(args.train_run, "train", field="train_run")
         ev = RunDir.read(args.eval_run, "evaluate --policy", field="eval_run")
-    except OcnetInputError as exc:
-        sys.exit(str(exc))
-    train_m, eval_m = train.manifest, ev.manifest
-    policy = args.train_run / "policy.zip"
-    for what, m in (("training", train_m), ("evaluation", eval_m)):
-        if not m.get("git_commit") or m["git_commit"].endswith("+dirty"):
-            sys.exit(f"the {what} was made from {m.get('git_commit')!r}, not a clean commit")
-    if eval_m["settings"]["policy_sha256"] != file_sha256(policy):
-        sys.exit("the evaluation is not an `ocnet evaluate --policy` of this policy.zip")
+        train_m, eval_m = train.manifest, ev.manifest
+        for field, what, m in (("train_run", "training", train_m), ("eval_run", "evaluation", eval_m)):
+            if not m.get("git_commit") or m["git_commit"].endswith("+dirty"):
+                raise OcnetInputError(field, f"the {what} was made from {m.get('git_commit')!r}, not a clean commit")
+        policy = args.train_run / "policy.zip"
+        if eval_m["settings"].get("policy_sha256") != file_sha256(policy):
+            raise OcnetInputError("eval_run", "not an `ocnet evaluate --policy` of this policy.zip")
+    target = POLICY_DIR / f"{args.name}.zip"
     result, evaluation = train.read_json("result.json"), ev.read_json("result.json")
     shutil.copyfile(policy, target)
     case = case_study(result.get("case", 1))

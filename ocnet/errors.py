@@ -6,6 +6,10 @@ can print it as a single line and exit with code 2.
 
 from __future__ import annotations
 
+import contextlib
+import sys
+from collections.abc import Iterator
+
 
 class OcnetInputError(ValueError):
     """Input that ocnet refuses: an out-of-range value, a broken file, an impossible combination.
@@ -21,6 +25,18 @@ class OcnetInputError(ValueError):
     def __init__(self, field: str, message: str):
         self.field = field
         super().__init__(f"{field}: {message}")
+
+
+@contextlib.contextmanager
+def refusals(prog: str) -> Iterator[None]:
+    """A script's refusals as the CLI's: an :class:`OcnetInputError` raised inside (a foreign run
+    folder, a bad value) ends the script with one line on stderr, ``PROG: FIELD: why``, and exit code 2
+    — not a traceback and exit code 1. For the scripts under ``benchmarks/``."""
+    try:
+        yield
+    except OcnetInputError as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
 
 
 def check_range(

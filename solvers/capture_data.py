@@ -155,7 +155,10 @@ def refinement_proposals(model_path: str | Path, round_no: int, seed: int, scena
                          None, (-5.0, 5.0, 5)))
     decisions: list[Actions] = []
     targets: list[dict[str, float]] = []
-    with ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
+    from ocnet.sim.batch import die_with_parent
+
+    with ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1, initializer=die_with_parent,
+                             initargs=(os.getpid(),)) as pool:
         for ds, ts in pool.map(_propose, jobs):
             decisions += ds
             targets += ts

@@ -50,3 +50,33 @@ def test_dask_local_cluster(serial):
                                   dashboard_address=None) as cluster:
         results = simulate_many(_jobs(), scheduler=cluster.scheduler_address)
     _check(results, serial)
+
+
+def test_a_sigkilled_campaign_leaves_no_pool_workers_behind(tmp_path):
+    """Only the main process is killed (SIGKILL, not its process group, as an out-of-memory killer or
+    a crashed shell does): its pool workers end by themselves instead of flying on, orphaned."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import psutil
+
+    cmd = [sys.executable, "-m", "ocnet.cli", "evaluate", "--psi", "60", "80", "-80", "-60", "--theta", "45",
+           "--samples", "40", "--workers", "2", "--no-progress", "--out", str(tmp_path / "ev")]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        main = psutil.Process(proc.pid)
+        deadline = time.time() + 120
+        while time.time() < deadline and len(main.children()) < 2:
+            time.sleep(0.05)
+        workers = main.children()
+        assert len(workers) >= 2, "the campaign never started its pool"
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        gone, alive = psutil.wait_procs(workers, timeout=10)
+        assert alive == [], [p.pid for p in alive]
+    finally:
+        with __import__("contextlib").suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)

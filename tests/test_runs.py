@@ -147,3 +147,32 @@ def test_an_out_that_is_a_file_is_refused_before_the_mission_flies(tmp_path, cap
     assert captured.out == ""  # no outcome: refused before the mission, not after it
     err = captured.err.strip().splitlines()
     assert len(err) == 1 and "is a file, not a run directory" in err[0] and f.read_text() == "mine"
+
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+@pytest.mark.parametrize("script, args", [
+    ("cloned_policy.py", ["{run}", "--out", "{tmp}/x.zip"]),
+    ("ship_policy.py", ["{run}", "{run}", "--name", "never_shipped"]),
+    ("bench_planner_tracking.py", ["{run}"]),
+    ("bench_sensitivity.py", ["--out", "{run}", "--known-good-samples", "8", "--optimum-samples", "8"]),
+    ("bench_sensitivity.py", ["--out", "{parent}", "--known-good-samples", "8", "--optimum-samples", "8"]),
+])
+def test_benchmark_scripts_refuse_a_foreign_run_folder_in_one_line_with_exit_2(tmp_path, script, args):
+    """A run folder of another command given to a script that reads or continues runs: refused like
+    the CLI's refusals (one line naming the field, exit 2), the folder untouched, nothing shipped."""
+    import subprocess
+    import sys
+
+    run = RunDir.open(tmp_path / "known-good", "simulate", {"actions": "known-good"})  # also a study's name
+    run.write_json("outcome.json", {"success": True})
+    before = snapshot(tmp_path)
+    argv = [a.format(run=run.path, parent=tmp_path, tmp=tmp_path) for a in args]
+    r = subprocess.run([sys.executable, str(BENCHMARKS / script), *argv], capture_output=True, text=True,
+                       timeout=300)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1, r.stderr
+    assert lines[0].startswith(script.removesuffix(".py") + ": ") and "Traceback" not in r.stderr
+    assert snapshot(tmp_path) == before
+    assert not (BENCHMARKS.parent / "problems" / "policies" / "never_shipped.zip").exists()

@@ -45,6 +45,34 @@ class MissionError:
         return {"error": self.error, "message": self.message}
 
 
+def die_with_parent(parent_pid: int) -> None:
+    """Pool-worker initialiser: the worker ends when the process that started it dies, SIGKILL
+    included (a killed campaign leaves no workers flying missions nobody will read). Linux: the
+    kernel's parent-death signal; elsewhere a daemon thread that polls the parent's pid."""
+    import signal
+    import sys
+    import threading
+    import time
+
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        try:
+            if ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0) == 0:  # PR_SET_PDEATHSIG
+                if os.getppid() != parent_pid:  # the parent died before the signal was armed
+                    os._exit(1)
+                return
+        except (OSError, AttributeError):
+            pass
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
 def fly_one(scenario: Scenario, actions: Actions, reuse_deployment: bool = True,
             cache_dir: str | None = None, controller=None, sensor=None) -> Outcome | MissionError:
     """Fly one member, turning any exception into a :class:`MissionError` (runs in a worker).
@@ -97,7 +125,8 @@ def iter_simulate(
             yield i, fly_one(sc, ac, reuse_deployment, cache_dir, co, se)
         return
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx, initializer=die_with_parent,
+                             initargs=(os.getpid(),)) as pool:
         pending = {pool.submit(fly_one, sc, ac, reuse_deployment, cache_dir, co, se): i
                    for i, (sc, ac, co, se) in enumerate(jobs)}
         while pending:

@@ -127,12 +127,16 @@ def paper_schedule(base: float | None = None) -> Callable[[float], float]:
     return lr
 
 
-def _make_env(options: TrainOptions, rank: int, cache_dir: str | None):
+def _make_env(options: TrainOptions, rank: int, cache_dir: str | None, parent_pid: int | None = None):
     seed = options.seed
 
     def thunk():
         from ocnet.solvers.rl.env import TetherNetEnv
 
+        if parent_pid is not None:  # a SubprocVecEnv worker: it ends with the training that started it
+            from ocnet.sim.batch import die_with_parent
+
+            die_with_parent(parent_pid)
         env = TetherNetEnv(options.case, vary=options.vary, cache_dir=cache_dir)
         env.reset(seed=seed * 1000 + rank)
         return env
@@ -143,10 +147,9 @@ def _make_env(options: TrainOptions, rank: int, cache_dir: str | None):
 def _vec_env(n_envs: int, options: TrainOptions, cache_dir: str | None):
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    fns = [_make_env(options, k, cache_dir) for k in range(n_envs)]
     if n_envs == 1:
-        return DummyVecEnv(fns)
-    return SubprocVecEnv(fns, start_method="fork")
+        return DummyVecEnv([_make_env(options, 0, cache_dir)])
+    return SubprocVecEnv([_make_env(options, k, cache_dir, os.getpid()) for k in range(n_envs)], start_method="fork")
 
 
 def new_model(env, options: TrainOptions, log_std_init: float = 0.0):

@@ -213,11 +213,12 @@ def expert_dataset(params: Iterable[dict[str, float]], run: RunDir, options: Exp
     if progress is not None:
         progress(len(params) - len(todo), len(params))
     if todo:
+        from ocnet.sim.batch import die_with_parent
         from ocnet.sim.mission import ensure_compiled
 
         ensure_compiled()  # compile before forking so the workers share it
         ctx = mp.get_context("fork")
-        with ctx.Pool(workers) as pool:
+        with ctx.Pool(workers, initializer=die_with_parent, initargs=(os.getpid(),)) as pool:
             for rec in pool.imap_unordered(_work, [(p, options) for p in todo]):
                 d = asdict(rec)
                 run.append(log, d)
