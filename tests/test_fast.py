@@ -183,7 +183,7 @@ def test_the_disk_cache_keeps_to_its_budget_dropping_the_least_recently_used(tmp
     assert sum(f.stat().st_size for f in tmp_path.glob("*.npz")) == 3 * size <= cache.max_disk_bytes
 
 
-@pytest.mark.parametrize("value", ["nan", "0", "-5", "lots", "inf"])
+@pytest.mark.parametrize("value", ["nan", "0", "-5", "lots", "inf", "1e-300", "0.5"])
 def test_a_bad_disk_budget_is_refused_naming_it(tmp_path, monkeypatch, capsys, value):
     """By the cache with a directory, and by every command before any work (one line, exit 2); a
     memory-only cache never reads it."""
@@ -210,3 +210,106 @@ def test_deployment_that_touches_the_target_is_keyed_on_it():
     moved = near.with_changes(target={"z_offset_m": 1.0})
     assert not simulate(moved, KG, deployment_cache=cache).deployment_cached
     assert simulate(near, KG, deployment_cache=cache).deployment_cached
+
+
+# ---------------------------------------------------------------- a cache that is only a cache
+def _entry(tmp_path, scenario=None):
+    """A disk cache in ``tmp_path`` holding the known-good deployment of ``scenario``; its file."""
+    sc = scenario or Scenario()
+    simulate(sc, KG, deployment_cache=DeploymentCache(tmp_path))
+    (path,) = tmp_path.glob("free-*.npz")
+    return path
+
+
+def _rewrite(path, **changes):
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays.update(changes)
+    np.savez(path.with_suffix(".tmp.npz"), **arrays)
+    path.with_suffix(".tmp.npz").replace(path)
+
+
+@pytest.mark.parametrize("damage", ["truncated", "not a zip", "nan positions", "another net", "another key",
+                                    "a folder", "a field missing"])
+def test_a_damaged_entry_is_a_miss_and_the_mission_flies_its_deployment(tmp_path, damage):
+    """Never trusted, never a crash: a torn file, garbage, NaN, a state of another model (a 7 x 7 net's
+    under the default's key), a good entry copied under another key's name, a folder, a missing array —
+    each read as a miss; the mission equals one flown with no cache, and the store puts a good entry
+    in its place."""
+    path = _entry(tmp_path)
+    if damage == "truncated":
+        path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    elif damage == "not a zip":
+        path.write_bytes(b"not an npz at all")
+    elif damage == "nan positions":
+        with np.load(path) as data:
+            pos = data["pos"].copy()
+        pos[5, 1] = np.nan
+        _rewrite(path, pos=pos)
+    elif damage == "another net":
+        small = tmp_path / "small"
+        other = _entry(small, Scenario().with_changes(net={"side_length_m": 6.0, "stowed_side_length_m": 0.6}))
+        with np.load(other) as data:
+            _rewrite(path, **{k: data[k] for k in data.files if k != "_key"})
+    elif damage == "another key":
+        with np.load(path) as data:
+            _rewrite(path, _key=np.array("free-" + "0" * 24))
+    elif damage == "a folder":
+        path.unlink()
+        path.mkdir()
+    else:
+        with np.load(path) as data:
+            arrays = {k: data[k] for k in data.files if k != "lock_c"}
+        np.savez(path.with_suffix(".tmp.npz"), **arrays)
+        path.with_suffix(".tmp.npz").replace(path)
+    from ocnet.model.system import build_model
+
+    like = build_model(Scenario(), m0_kg=KG.m0_kg, thrust_n=KG.thrust_n).initial  # what a mission asks with
+    cache = DeploymentCache(tmp_path)
+    assert cache.lookup(Scenario(), KG.m0_kg, like=like) is None
+    out = simulate(Scenario(), KG, deployment_cache=cache)
+    assert not out.deployment_cached and out.mission_dict() == simulate(Scenario(), KG).mission_dict()
+    if damage != "a folder":
+        assert DeploymentCache(tmp_path).lookup(Scenario(), KG.m0_kg) is not None  # replaced by a good one
+
+
+def test_pruning_removes_only_entries_the_cache_wrote(tmp_path):
+    """A user's own .npz, a file named like an entry but not written by the cache, and a folder are left
+    alone however small the budget; the cache's own least recently used entries go."""
+    import time
+
+    s = Scenario()
+    mem = DeploymentCache()
+    simulate(s, KG, deployment_cache=mem)
+    state = mem.lookup(s, KG.m0_kg)
+    np.savez(tmp_path / "my_results.npz", x=np.arange(10000.0))
+    np.savez(tmp_path / ("free-" + "a" * 24 + ".npz"), x=np.arange(10000.0))  # looks like one, is not
+    (tmp_path / ("full-" + "b" * 24 + ".npz")).mkdir()
+    mine = {p.name: p.read_bytes() for p in tmp_path.glob("*.npz") if p.is_file()}
+    cache = DeploymentCache(tmp_path, max_disk_bytes=1)  # every store is over the budget
+    for m0 in (2.00, 2.01, 2.02):
+        time.sleep(0.02)
+        cache.store(s, m0, state)
+    assert {p.name: p.read_bytes() for p in tmp_path.glob("*.npz") if p.name in mine} == mine
+    assert (tmp_path / ("full-" + "b" * 24 + ".npz")).is_dir()
+    assert [DeploymentCache(tmp_path).lookup(s, m0) is not None for m0 in (2.00, 2.01, 2.02)] == [False, False, True]
+
+
+def test_an_unwritable_cache_folder_means_no_disk_cache_said_once(tmp_path, capsys):
+    """``$OCNET_CACHE_DIR`` naming a file: the command still flies (from memory), with one warning."""
+    import subprocess
+    import sys
+
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    cache = DeploymentCache(blocker / "deployments")
+    simulate(Scenario(), KG, deployment_cache=cache)
+    simulate(Scenario().with_changes(target={"z_offset_m": 1.0}), KG, deployment_cache=cache)
+    err = capsys.readouterr().err
+    assert err.count("cannot be written") == 1 and cache.directory is None and blocker.read_text() == "not a folder"
+    assert simulate(Scenario(), KG, deployment_cache=cache).deployment_cached  # the memory still serves
+    r = subprocess.run([sys.executable, "-m", "ocnet.cli", "simulate", "--reuse-deployment", "--json"],
+                       env={**__import__("os").environ, "OCNET_CACHE_DIR": str(blocker)}, capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
+    assert len([line for line in r.stderr.splitlines() if "warning" in line]) == 1

@@ -21,9 +21,14 @@ count of it passes the budget, the least recently used files go until three quar
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import hashlib
 import json
 import os
+import re
+import sys
+import zipfile
 from collections import OrderedDict
 from pathlib import Path
 
@@ -35,10 +40,12 @@ from ..model.system import SystemState
 from ..scenario import Scenario
 
 DEFAULT_MAX_DISK_MB = 512.0
+MIN_DISK_MB = 1.0  # the smallest budget taken: about 30 deployments of the default net (34 kB each)
 RESCAN_EVERY = 32  # stores between two counts of the directory (other processes write to it too)
 CACHE_FORMAT = 7  # 2: per-MU burn times in the scalars; 3: the burn's closest approach too; 4: payout rate;
 #  5: the target-free key keeps the target's nominal Z (the chaser's tether mass); 6: neither key holds the
-#  closing mechanism, the target-free key not the contact law; 7: the kernels' source digest in both keys
+#  closing mechanism, the target-free key not the contact law; 7: the kernels' source digest in both keys,
+#  each entry holding the key it was written under
 
 
 def kernel_digest() -> str:
@@ -74,8 +81,8 @@ def disk_budget_bytes() -> int:
         mb = float(text)
     except ValueError:
         mb = float("nan")
-    if not (0.0 < mb < 1e9):
-        raise OcnetInputError("OCNET_CACHE_MAX_MB", f"{text!r} is not allowed; megabytes in (0, 1e9)")
+    if not (MIN_DISK_MB <= mb < 1e9):  # below a megabyte a budget holds next to no deployment
+        raise OcnetInputError("OCNET_CACHE_MAX_MB", f"{text!r} is not allowed; megabytes in [{MIN_DISK_MB:g}, 1e9)")
     return int(mb * 1e6)
 
 
@@ -124,11 +131,16 @@ class DeploymentCache:
         self.hits = 0
         self.misses = 0
 
-    def lookup(self, scenario: Scenario, m0_kg: float) -> SystemState | None:
-        """The state at ignition for this scenario, placed at its target, or ``None``."""
+    def lookup(self, scenario: Scenario, m0_kg: float, like: SystemState | None = None) -> SystemState | None:
+        """The state at ignition for this scenario, placed at its target, or ``None``.
+
+        An entry read from disk is served only when it is whole: every array of a state, each of the
+        dtype and (with ``like``, the model's initial state) the shape of the model's, finite, and
+        written under this very key — anything else (a torn or truncated file, another model's state,
+        a file copied under another name, NaN) is a miss, and the mission flies its deployment."""
         free, full = deployment_keys(scenario, m0_kg)
         for key in (free, full):
-            state = self._get(key)
+            state = self._get(key, like)
             if state is not None:
                 self.hits += 1
                 state = state.copy()
@@ -145,18 +157,16 @@ class DeploymentCache:
         self._put(key, state.copy())
 
     # ---------------------------------------------------------------- storage
-    def _get(self, key: str) -> SystemState | None:
+    def _get(self, key: str, like: SystemState | None = None) -> SystemState | None:
         if key in self._mem:
             self._mem.move_to_end(key)
             return self._mem[key]
         if self.directory is not None:
             path = self.directory / f"{key}.npz"
-            if path.exists():
-                try:
-                    with np.load(path) as data:
-                        state = SystemState(**{k: data[k].copy() for k in data.files})
-                except (OSError, ValueError, KeyError, TypeError):
-                    return None  # a torn, foreign or just-pruned file: recompute
+            if path.is_file():
+                state = _read_entry(path, key, like)
+                if state is None:
+                    return None  # a torn, foreign or just-pruned file: recompute (the store replaces it)
                 try:
                     os.utime(path)  # recently used: the last to be pruned
                 except OSError:  # pruned meanwhile, or a read-only cache: the state is still good
@@ -167,13 +177,28 @@ class DeploymentCache:
 
     def _put(self, key: str, state: SystemState) -> None:
         self._remember(key, state)
-        if self.directory is not None:
+        if self.directory is None:
+            return
+        tmp = self.directory / f".{key}.{os.getpid()}.tmp.npz"
+        try:
             self.directory.mkdir(parents=True, exist_ok=True)
-            tmp = self.directory / f".{key}.{os.getpid()}.tmp.npz"
-            np.savez(tmp, **state.__dict__)
+            np.savez(tmp, **{KEY_FIELD: np.array(key)}, **state.__dict__)
             size = tmp.stat().st_size
             os.replace(tmp, self.directory / f"{key}.npz")
             self._after_store(self.directory / f"{key}.npz", size)
+        except OSError as exc:  # a file in its place, read-only, full: a cache, not a requirement
+            with contextlib.suppress(OSError):
+                tmp.unlink(missing_ok=True)
+            self._give_up_disk(exc)
+
+    def _give_up_disk(self, exc: OSError) -> None:
+        """The directory cannot be written: go on in memory, said once per directory and process."""
+        where = str(self.directory)
+        if where not in _WARNED:
+            _WARNED.add(where)
+            print(f"ocnet: warning: the deployment cache {where} cannot be written ({exc.strerror or exc}); "
+                  "deployments are kept in memory only", file=sys.stderr)
+        self.directory = None
 
     def _after_store(self, written: Path, size: int) -> None:
         """Count the directory now and then (and whenever this process's count passes the budget) and,
@@ -187,7 +212,7 @@ class DeploymentCache:
         files = []
         with os.scandir(self.directory) as it:
             for entry in it:
-                if entry.name.endswith(".npz") and not entry.name.startswith("."):
+                if ENTRY_NAME.match(entry.name) and entry.is_file(follow_symlinks=False):
                     try:
                         st = entry.stat()
                     except FileNotFoundError:  # pruned by another process meanwhile
@@ -198,7 +223,7 @@ class DeploymentCache:
             for _, nbytes, path in sorted(files):
                 if total <= 0.75 * self.max_disk_bytes:
                     break
-                if path != str(written):
+                if path != str(written) and _is_entry(Path(path)):
                     Path(path).unlink(missing_ok=True)
                     total -= nbytes
         self._disk_bytes, self._stores_since_count = total, 0
@@ -208,6 +233,44 @@ class DeploymentCache:
         self._mem.move_to_end(key)
         while len(self._mem) > self.max_entries:
             self._mem.popitem(last=False)
+
+
+ENTRY_NAME = re.compile(r"^(free|full)-[0-9a-f]{24}\.npz$")
+"""The name of an entry this cache wrote; nothing else in its directory is ever read as one or pruned."""
+KEY_FIELD = "_key"
+"""The array of an entry that holds the key it was written under."""
+_STATE_FIELDS = tuple(f.name for f in dataclasses.fields(SystemState))
+_WARNED: set[str] = set()
+
+
+def _read_entry(path: Path, key: str, like: SystemState | None) -> SystemState | None:
+    """The state of entry ``path`` if it is whole (see :meth:`DeploymentCache.lookup`), else None."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if sorted(data.files) != sorted((KEY_FIELD, *_STATE_FIELDS)) or str(data[KEY_FIELD]) != key:
+                return None
+            arrays = {k: data[k].copy() for k in _STATE_FIELDS}
+    except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile):
+        return None
+    for name, a in arrays.items():
+        ref = getattr(like, name) if like is not None else None
+        if ref is not None and (a.shape != ref.shape or a.dtype != ref.dtype):
+            return None
+        if a.dtype.kind not in "fiu":
+            return None
+        # no NaN anywhere; infinity only among the scalars (the burn's closest approach starts at +inf)
+        if a.dtype.kind == "f" and (np.isnan(a).any() or (name != "scalars" and np.isinf(a).any())):
+            return None
+    return SystemState(**arrays)
+
+
+def _is_entry(path: Path) -> bool:
+    """Whether ``path`` is an entry this cache wrote: its name, and an npz holding the key array."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            return f"{KEY_FIELD}.npy" in z.namelist()
+    except (OSError, zipfile.BadZipFile):
+        return False
 
 
 _PROCESS_CACHES: dict[str | None, DeploymentCache] = {}

@@ -142,7 +142,7 @@ def ignition_state(scenario: Scenario, m0_kg: float, cache: DeploymentCache | No
     ensure_compiled()
     cache = cache if cache is not None else process_cache(default_cache_dir())
     model = build_model(scenario, m0_kg=m0_kg, thrust_n=scenario.thrusters.reference_thrust_n)
-    state = cache.lookup(scenario, m0_kg)
+    state = cache.lookup(scenario, m0_kg, like=model.initial)
     if state is None:
         runner = Stepper(model, scenario)
         runner.advance(int(round(scenario.thrusters.ignition_time_s / model.dt)),
@@ -239,7 +239,7 @@ def simulate(
     model = build_model(scenario, m0_kg=plan.m0_kg, thrust_n=plan.thrust_n)
     ensure_compiled()
     t_wall = time.perf_counter()
-    ignition = deployment_cache.lookup(scenario, plan.m0_kg) if deployment_cache is not None else None
+    ignition = None if deployment_cache is None else deployment_cache.lookup(scenario, plan.m0_kg, like=model.initial)
     mission = _Mission(Stepper(model, scenario, ignition), scenario, plan, controller or OpenLoop(),
                        sensor or PerfectSensor(), record, record_interval_s, progress)
     outcome = mission.fly(deployed=ignition is not None, cache=deployment_cache)
