@@ -102,23 +102,65 @@ def check_controllers(names: Sequence[str]) -> list[str]:
     return out
 
 
+def cell_key(value: float) -> str:
+    """A study cell's name in its log and summary (``f"{value:g}"``, six significant digits)."""
+    return f"{value:g}"
+
+
+def distinct_cells(flag: str, values: Sequence[float]) -> list[float]:
+    """``values`` as a study's cells: refused when two are the same cell — equal, or so close that
+    their names (:func:`cell_key`) coincide and one cell would hold both."""
+    seen: dict[str, float] = {}
+    for v in values:
+        k = cell_key(v)
+        if k in seen:
+            raise OcnetInputError(flag, f"{seen[k]!r} and {v!r} are the same cell ({k}); give distinct values "
+                                        "(they differ in the first six significant digits)")
+        seen[k] = v
+    return list(values)
+
+
 def check_axes(names: Sequence[str]) -> list[str]:
     for n in names:
         if n not in AXES:
             raise OcnetInputError("--axes", f"{n!r} is not a tumbling axis; allowed {', '.join(AXES)}")
     if not names:
         raise OcnetInputError("--axes", "name at least one axis")
-    return list(dict.fromkeys(names))
+    if len(set(names)) != len(names):
+        raise OcnetInputError("--axes", f"{' '.join(names)} names an axis twice; name each once")
+    return list(names)
+
+
+RATE_LIMIT_DEG_S = math.floor(math.degrees(SPIN_LIMIT_RAD_S) * 1000.0) / 1000.0
+"""The fastest tumbling rate a study takes, deg/s: the scenario's spin limit (10 rad/s) in degrees, to
+the thousandth below it — the number ``ocnet study tumbling --help`` prints."""
 
 
 def check_rates(rates_deg_s: Sequence[float]) -> list[float]:
-    limit = math.degrees(SPIN_LIMIT_RAD_S)
+    limit = RATE_LIMIT_DEG_S
     out = []
     for r in rates_deg_s:
         out.append(check_range("--rates", r, 0.0, limit, unit="deg/s"))
     if not out:
         raise OcnetInputError("--rates", "give at least one rate")
-    return out
+    return distinct_cells("--rates", out)
+
+
+def check_scales(scales: Sequence[float], sensing: SensingParams) -> list[float]:
+    """Noise multiples of a sensing study: each in [0, 100], distinct, and each times the scenario's own
+    ``noise_scale`` inside that field's range (the product is what the sensor flies with)."""
+    hi = SensingParams.__dataclass_fields__["noise_scale"].metadata["range"][1]
+    out = []
+    for k in scales:
+        check_range("--scales", k, 0.0, 100.0)
+        if not k * sensing.noise_scale <= hi:
+            raise OcnetInputError("--scales", f"{k!r} times the scenario's sensing.noise_scale "
+                                              f"{sensing.noise_scale!r} is {k * sensing.noise_scale:g}; allowed "
+                                              f"at most {hi:g}")
+        out.append(float(k))
+    if not out:
+        raise OcnetInputError("--scales", "give at least one noise scale")
+    return distinct_cells("--scales", out)
 
 
 def _plain(params: Any) -> Any:
@@ -288,7 +330,7 @@ def tumbling_study(
             omega = tuple(math.radians(rate) * c for c in AXES[axis])
             for i, z in enumerate(zs):
                 sc = scenario_for(scenario, z).with_changes(target={"angular_velocity_rad_s": omega})
-                missions.append({"key": f"{axis}/{rate:g}/{i}", "cell": [axis, rate], "index": i,
+                missions.append({"key": f"{axis}/{cell_key(rate)}/{i}", "cell": [axis, rate], "index": i,
                                  "params": {**z, "omega_rad_s": list(omega)}, "scenario": sc,
                                  "sensor_seed": [seed, 1 + a * len(rates) + r, i]})
     t0 = time.perf_counter()
@@ -300,9 +342,9 @@ def tumbling_study(
         for axis in axes:
             row = []
             for rate in rates:
-                recs = [done[(c, f"{axis}/{rate:g}/{i}")] for i in range(samples)]
+                recs = [done[(c, f"{axis}/{cell_key(rate)}/{i}")] for i in range(samples)]
                 s = _summary(recs, scenario.mu.dry_mass_kg)
-                cells[f"{c}/{axis}/{rate:g}"] = s
+                cells[f"{c}/{axis}/{cell_key(rate)}"] = s
                 row.append(s["success_rate"])
             grid[c][axis] = row
     summary = {"axes": axes, "rates_deg_s": rates, "samples": samples, "seed": seed, "plan": plan.to_dict(),
@@ -336,11 +378,7 @@ def sensing_study(
     scenario = scenario or Scenario()
     distribution = distribution or TargetDistribution()
     controllers = check_controllers(controllers)
-    out_scales = []
-    for k in scales:
-        out_scales.append(check_range("--scales", k, 0.0, 100.0))
-    if not out_scales:
-        raise OcnetInputError("--scales", "give at least one noise scale")
+    out_scales = check_scales(scales, scenario.sensing)
     check_samples(samples)
     plan.check_for(scenario.mu.dry_mass_kg)
     targets = distribution.sample(samples, seed, HELD_OUT, scenario)
@@ -352,13 +390,14 @@ def sensing_study(
     for j, k in enumerate(out_scales):
         sensing = dataclasses.replace(scenario.sensing, noise_scale=scenario.sensing.noise_scale * k)
         for i, t in enumerate(targets):
-            missions.append({"key": f"{k:g}/{i}", "cell": k, "index": i, "params": t, "sensing": sensing,
+            missions.append({"key": f"{cell_key(k)}/{i}", "cell": k, "index": i, "params": t, "sensing": sensing,
                              "scenario": scenario_for(scenario, t), "sensor_seed": [seed, 0, i]})
     t0 = time.perf_counter()
     done = _fly(run, missions, plan, controllers, scenario, scenario.sensing, workers, progress, None)
-    cells = {f"{c}/{k:g}": _summary([done[(c, f"{k:g}/{i}")] for i in range(samples)], scenario.mu.dry_mass_kg)
+    cells = {f"{c}/{cell_key(k)}": _summary([done[(c, f"{cell_key(k)}/{i}")] for i in range(samples)],
+                                           scenario.mu.dry_mass_kg)
              for c in controllers for k in out_scales}
-    curve = {c: [cells[f"{c}/{k:g}"]["success_rate"] for k in out_scales] for c in controllers}
+    curve = {c: [cells[f"{c}/{cell_key(k)}"]["success_rate"] for k in out_scales] for c in controllers}
     summary = {"scales": out_scales, "samples": samples, "seed": seed, "targets": distribution.describe(),
                "plan": plan.to_dict(), "curve": curve, "cells": cells, "campaign_wall_time_s": time.perf_counter() - t0}
     run.write_json("summary.json", summary)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import pytest
 
@@ -105,3 +107,56 @@ def test_known_good_actions_are_valid():
     a = known_good_actions()
     a.check_for(Scenario().mu.dry_mass_kg)
     assert len(a.psi_deg) == 4
+
+
+# ---------------------------------------------------------------- cells are keys; flags checked up front
+@pytest.mark.parametrize("argv, field", [
+    (["evaluate", "--controller", "open-loop", "--control-rate", "nan"], "--control-rate"),
+    (["evaluate", "--controller", "open-loop", "--control-rate", "-1"], "--control-rate"),
+    (["evaluate", "--controller", "lqr", "--control-rate", "nan"], "--control-rate"),
+    (["evaluate", "--controller", "lqr", "--control-rate", "2000"], "--control-rate"),
+    (["simulate", "--controller", "lqr", "--control-rate", "nan"], "--control-rate"),
+    (["evaluate", "--controller", "lqr", "--sensing", ""], "--sensing"),
+    (["simulate", "--controller", "lqr", "--sensing", " "], "--sensing"),
+    (["study", "tumbling", "--rates", "1", "1"], "--rates"),
+    (["study", "tumbling", "--rates", "1", "1.0000001"], "--rates"),
+    (["study", "tumbling", "--rates", "572.958"], "--rates"),
+    (["study", "tumbling", "--axes", "x", "x"], "--axes"),
+    (["study", "sensing", "--scales", "0.5", "0.5000001"], "--scales"),
+    (["study", "sensing", "--scales", "2", "2"], "--scales"),
+])
+def test_closed_loop_flags_are_refused_before_anything_is_written(tmp_path, argv, field, capsys):
+    """A rate open loop cannot use, out of range or NaN, an empty --sensing, two cells with one name: one
+    line naming the flag, exit 2, and no run folder."""
+    from ocnet.cli import main
+
+    out = tmp_path / "run"
+    assert main([*argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"error: {field}: " in err[0], err
+    assert not out.exists()
+
+
+def test_the_tumbling_rate_limit_in_the_help_is_the_one_enforced(tmp_path):
+    """``--rates``' help prints the limit the study enforces, and the limit itself is taken."""
+    import re
+
+    from ocnet.solvers.closed_loop import RATE_LIMIT_DEG_S, check_rates
+
+    r = subprocess.run([sys.executable, "-m", "ocnet.cli", "study", "tumbling", "--help"], capture_output=True,
+                       text=True)
+    shown = float(re.search(r"each in \[0, ([0-9.]+)\]", " ".join(r.stdout.split())).group(1))
+    assert shown == RATE_LIMIT_DEG_S and check_rates([shown]) == [shown]
+
+
+def test_a_noise_scale_that_leaves_the_sensing_range_is_refused():
+    """The sensor flies with the scenario's noise_scale times each --scales: the product keeps to the
+    field's range [0, 100]."""
+    import dataclasses
+
+    from ocnet.solvers.closed_loop import check_scales
+
+    loud = dataclasses.replace(Scenario().sensing, noise_scale=50.0)
+    assert check_scales([0.0, 2.0], loud) == [0.0, 2.0]
+    with pytest.raises(OcnetInputError, match=r"^--scales: 4\.0 times the scenario's sensing\.noise_scale 50\.0"):
+        check_scales([0.0, 4.0], loud)

@@ -116,6 +116,23 @@ def add_control_flags(p: argparse.ArgumentParser, *, many: bool) -> None:
                           "table (fields left out keep their defaults); default: default")
 
 
+def check_control_rate(args: argparse.Namespace, scenario, names) -> None:
+    """``--control-rate`` checked before anything is flown or written: it needs a closed-loop controller
+    among ``names`` (open loop is called only at its switches) and lies in (0, the integrator's rate]."""
+    from ocnet.errors import OcnetInputError
+
+    rate = getattr(args, "control_rate", None)
+    if rate is None:
+        return
+    if not any(n in ("pid", "lqr") for n in names):
+        raise OcnetInputError("--control-rate", "applies to a closed-loop controller (pid, lqr); open loop "
+                                                "measures nothing and is called only at its switches")
+    top = 1.0 / scenario.time_step_s
+    if not 0.0 < rate <= top * (1.0 + 1e-9):
+        raise OcnetInputError("--control-rate", f"{rate!r} Hz is out of range; allowed (0, {top:g}] Hz "
+                                                "(the integrator's rate)")
+
+
 def controller_options(args: argparse.Namespace, names) -> dict:
     """Options per closed-loop controller from ``--control-rate`` (empty: their defaults)."""
     rate = getattr(args, "control_rate", None)
@@ -130,7 +147,11 @@ def controller_options(args: argparse.Namespace, names) -> dict:
 
 def resolve_sensing(args: argparse.Namespace, scenario):
     """``SensingParams`` for ``--sensing`` (``None`` for none: the controller sees the truth)."""
-    choice = args.sensing or "default"
+    choice = "default" if args.sensing is None else args.sensing
+    if not choice.strip():
+        from ocnet.errors import OcnetInputError
+
+        raise OcnetInputError("--sensing", f"{choice!r} is empty; give none, default or a TOML file")
     if choice == "none":
         return None
     if choice == "default":

@@ -191,6 +191,7 @@ def _closed_loop(args: argparse.Namespace) -> int:
         scenario = common.resolve_scenario(args)
         plan = common.resolve_nominal(args, scenario)
     sensing = common.resolve_sensing(args, scenario)
+    common.check_control_rate(args, scenario, args.controller)
     vary = _vary(args)
     ranges = {"z_position_m": tuple(args.z_range)} if args.z_range is not None else {}
     distribution = TargetDistribution(vary=vary, ranges=ranges)

@@ -62,6 +62,8 @@ def run(args: argparse.Namespace) -> int:
                                         "measures nothing and is called only at its switches")
     actions = common.resolve_nominal(args, scenario) if closed else common.resolve_actions(args, scenario)
     sensing = common.resolve_sensing(args, scenario) if closed else None
+    if closed:
+        common.check_control_rate(args, scenario, [args.controller])
     if args.record_interval is not None:
         check_range("--record-interval", args.record_interval, scenario.time_step_s, 100.0, unit="s")
     wants_files = args.plot or args.animate

@@ -29,7 +29,7 @@ def add_parser(sub) -> None:
     tu.add_argument("--axes", nargs="+", choices=AXES, default=["x", "xz", "z", "y"], metavar="AXIS",
                     help="tumbling axes (default x xz z y)")
     tu.add_argument("--rates", nargs="+", type=common.number, default=[0.0, 1.0, 2.0, 5.0, 10.0], metavar="DEG_S",
-                    help="tumbling rates in deg/s, each in [0, 573] (the scenario's 10 rad/s; default 0 1 2 5 10)")
+                    help="tumbling rates in deg/s, distinct, each in [0, 572.957] (the scenario's 10 rad/s; default 0 1 2 5 10)")
     _shared(tu, samples=10)
     tu.set_defaults(func=_tumbling)
     se = kinds.add_parser(
@@ -39,7 +39,8 @@ def add_parser(sub) -> None:
                     "--scales (the controllers stay designed for the default noise). Writes summary.json (curve: "
                     "controller -> success rate per scale) and sensing_curve.png.")
     se.add_argument("--scales", nargs="+", type=common.number, default=[0.0, 0.5, 1.0, 2.0, 4.0], metavar="K",
-                    help="noise multiples, each in [0, 100] (default 0 0.5 1 2 4)")
+                    help="noise multiples, distinct, each in [0, 100] and, times the scenario's sensing.noise_scale, at "
+                         "most 100 (default 0 0.5 1 2 4)")
     se.add_argument("--vary", default="z,x,y,spin_x,spin_z", metavar="LIST",
                     help="the target parameters drawn (default z,x,y,spin_x,spin_z: the paper's whole table)")
     _shared(se, samples=20)
