@@ -9,9 +9,61 @@ from __future__ import annotations
 
 import json
 import os
+import stat
 import tempfile
 from pathlib import Path
 from typing import Any
+
+from .errors import OcnetInputError
+
+MAX_INPUT_BYTES = 4 * 2**20
+"""The largest input file ocnet reads whole (a scenario, a sensing file, a manifest): 4 MiB, a
+thousand times a real one; a link to ``/dev/zero`` or a runaway file is refused, not read into memory."""
+
+
+def read_input_text(path: str | Path, field: str, max_bytes: int = MAX_INPUT_BYTES) -> str:
+    """The text of an input file: a regular file (a link is followed; a FIFO, a device or a folder is
+    refused instead of blocking or reading forever), at most ``max_bytes``, UTF-8. Every refusal is an
+    :class:`~ocnet.errors.OcnetInputError` naming ``field``."""
+    p = Path(path)
+    try:
+        st = os.stat(p)
+        if not stat.S_ISREG(st.st_mode):
+            raise OcnetInputError(field, f"{p} is not a regular file")
+        if st.st_size > max_bytes:
+            raise OcnetInputError(field, f"{p} is {st.st_size} bytes; at most {max_bytes} are read")
+        with open(p, "rb") as f:
+            data = f.read(max_bytes + 1)
+    except OSError as exc:
+        raise OcnetInputError(field, f"cannot read {p}: {exc.strerror or exc}") from None
+    if len(data) > max_bytes:  # it grew while being read
+        raise OcnetInputError(field, f"{p} is over {max_bytes} bytes; at most {max_bytes} are read")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise OcnetInputError(field, f"{p} is not a text (UTF-8) file") from None
+
+
+def parse_toml(text: str, field: str, source: str) -> dict[str, Any]:
+    """TOML text as a dict; invalid or absurdly nested TOML refused naming ``field``."""
+    import tomllib
+
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise OcnetInputError(field, f"{source} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise OcnetInputError(field, f"{source} is nested too deeply to be a scenario or sensing file") from None
+
+
+def parse_json(text: str, field: str, source: str) -> Any:
+    """JSON text; invalid or absurdly nested JSON refused naming ``field``."""
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise OcnetInputError(field, f"{source} is not valid JSON: {exc}") from None
+    except RecursionError:
+        raise OcnetInputError(field, f"{source} is nested too deeply") from None
 
 
 def write_text_atomic(path: str | Path, text: str) -> None:

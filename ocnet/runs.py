@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from .errors import OcnetInputError
-from .files import append_jsonl, read_jsonl, write_json, write_text_atomic
+from .files import append_jsonl, parse_json, read_input_text, read_jsonl, write_json, write_text_atomic
 
 MANIFEST = "manifest.json"
 TRACKED_PACKAGES = ("ocnet", "numpy", "scipy", "numba", "matplotlib", "casadi", "scikit-optimize",
@@ -177,9 +177,9 @@ class RunDir:
         if not f.exists():
             why = " to resume" if field == "--resume" else ""
             raise OcnetInputError(field, f"{path} holds no ocnet run{why} (no {MANIFEST})")
-        try:
-            data = json.loads(f.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        try:  # a regular file of bounded size (a FIFO or a link to /dev/zero would block or fill memory)
+            data = parse_json(read_input_text(f, field), field, str(f))
+        except OcnetInputError:
             raise OcnetInputError(field, f"{f} is not a readable ocnet manifest") from None
         if not isinstance(data, dict) or "command" not in data or "settings" not in data:
             raise OcnetInputError(field, f"{f} is not an ocnet manifest (no command and settings)")
@@ -217,6 +217,6 @@ class RunDir:
         """A JSON file of this run; a broken one is refused naming the file."""
         f = self.path / name
         try:
-            return json.loads(f.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+            return parse_json(read_input_text(f, "--resume"), "--resume", str(f))
+        except OcnetInputError:
             raise OcnetInputError("--resume", f"{f} is not readable JSON; the run cannot be resumed") from None

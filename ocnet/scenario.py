@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -380,17 +379,10 @@ class Scenario:
     @classmethod
     def load(cls, path: str | Path) -> "Scenario":
         """Read a complete scenario from a TOML file (see ``problems/scenarios/default.toml``)."""
+        from .files import parse_toml, read_input_text
+
         p = Path(path)
-        try:
-            text = p.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise OcnetInputError("scenario", f"cannot read {p}: {exc.strerror or exc}") from None
-        except UnicodeDecodeError:
-            raise OcnetInputError("scenario", f"{p} is not a text (UTF-8) TOML file") from None
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise OcnetInputError("scenario", f"{p} is not valid TOML: {exc}") from None
+        data = parse_toml(read_input_text(p, "scenario"), "scenario", str(p))
         return cls.from_dict(data, source=str(p))
 
     def save(self, path: str | Path) -> None:
@@ -411,13 +403,10 @@ class Scenario:
 def load_sensing(path: str | Path) -> SensingParams:
     """A ``[sensing]`` table from a TOML file (a sensing file or a whole scenario); fields it leaves out
     keep their defaults, unknown ones are refused by name."""
+    from .files import parse_toml, read_input_text
+
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise OcnetInputError("--sensing", f"cannot read {p}: {exc.strerror or exc}") from None
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise OcnetInputError("--sensing", f"{p} is not valid TOML: {exc}") from None
+    data = parse_toml(read_input_text(p, "--sensing"), "--sensing", str(p))
     table = data.get("sensing")
     if not isinstance(table, dict):
         raise OcnetInputError("--sensing", f"{p} holds no [sensing] table")

@@ -160,3 +160,54 @@ def test_a_noise_scale_that_leaves_the_sensing_range_is_refused():
     assert check_scales([0.0, 2.0], loud) == [0.0, 2.0]
     with pytest.raises(OcnetInputError, match=r"^--scales: 4\.0 times the scenario's sensing\.noise_scale 50\.0"):
         check_scales([0.0, 4.0], loud)
+
+
+# ---------------------------------------------------------------- files read with bounds
+def _hostile_file(tmp_path, kind: str):
+    import os
+
+    path = tmp_path / f"{kind}.toml"
+    if kind == "fifo":
+        os.mkfifo(path)
+    elif kind == "dev-zero":
+        path.symlink_to("/dev/zero")
+    elif kind == "folder":
+        path.mkdir()
+    elif kind == "nested":
+        path.write_text("a = " + "[" * 5000 + "]" * 5000 + "\n")
+    elif kind == "huge":
+        with open(path, "wb") as f:
+            f.truncate(64 * 2**20)  # sparse: 64 MiB of zeros
+    return path
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev-zero", "folder", "nested", "huge"])
+@pytest.mark.parametrize("argv", [["simulate", "--scenario", "{f}"],
+                                  ["simulate", "--controller", "lqr", "--sensing", "{f}"]])
+def test_an_unreadable_input_file_is_refused_in_one_line_without_blocking(tmp_path, kind, argv):
+    """A FIFO (it would block), a link to /dev/zero (it would fill memory), a folder, TOML nested five
+    thousand deep (Python's recursion limit), a 64 MiB file: refused naming the flag's field, exit 2,
+    within the time limit, nothing written."""
+    f = _hostile_file(tmp_path, kind)
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, "-m", "ocnet.cli", *[a.format(f=f) for a in argv], "--out", str(out)],
+                       capture_output=True, text=True, timeout=120)
+    lines = r.stderr.strip().splitlines()
+    field = "scenario" if "--scenario" in argv else "--sensing"
+    assert r.returncode == 2 and len(lines) == 1 and f"error: {field}: " in lines[0], r.stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev-zero", "nested"])
+def test_a_manifest_that_cannot_be_read_whole_is_refused_on_resume(tmp_path, kind):
+    from ocnet.runs import RunDir
+
+    run = RunDir.open(tmp_path / "run", "evaluate", {"samples": 3})
+    manifest = run.path / "manifest.json"
+    manifest.unlink()
+    if kind == "nested":
+        manifest.write_text("[" * 100000 + "]" * 100000)
+    else:
+        _hostile_file(tmp_path, kind).rename(manifest)
+    with pytest.raises(OcnetInputError, match=r"^--resume: .*manifest\.json is not a readable ocnet manifest"):
+        RunDir.open(run.path, "evaluate", {"samples": 3}, resume=True)
