@@ -367,8 +367,11 @@ def test_policy_plans_each_closed_loop_mission_and_the_controller_tracks_its_pla
     recs = read_jsonl(tmp_path / "a" / "evaluations.jsonl")
     after = read_jsonl(part / "evaluations.jsonl")
     key = lambda r: (r["controller"], r["key"])  # noqa: E731
-    assert after[: len(kept)] == kept and {key(r): r["outcome"]["cqi_settled"] for r in after} == \
-        {key(r): r["outcome"]["cqi_settled"] for r in recs}
+    # a mission is flown (its outcome) or, where the LQR cannot be designed for the policy's plan (its
+    # reduced flight never arrives), logged as that design error — the same in both runs either way
+    result = lambda r: r["outcome"]["cqi_settled"] if "outcome" in r else r["error"]  # noqa: E731
+    assert after[: len(kept)] == kept and {key(r): result(r) for r in after} == {key(r): result(r) for r in recs}
+    assert sum("outcome" in r for r in recs if r["controller"] == "lqr") >= 1  # the LQR did fly
     assert {c: a["controllers"][c]["successes"] for c in ("open-loop", "lqr")} == \
         {c: b["controllers"][c]["successes"] for c in ("open-loop", "lqr")}
     policy = Policy(policy_zip)
@@ -378,6 +381,9 @@ def test_policy_plans_each_closed_loop_mission_and_the_controller_tracks_its_pla
         i = int(r["key"])
         assert r["believed"] == measured_at_launch(r["params"], sensing, [3, 0, i, LAUNCH_STREAM]) != r["params"]
         assert r["plan"] == policy.actions(r["believed"]).to_dict()
+        if "error" in r:
+            assert r["controller"] == "lqr" and r["error"]["error"] == "design", r["error"]
+            continue
         o = r["outcome"]
         assert o["controller"] == {"open-loop": "OpenLoop", "lqr": "LQRGuidance"}[r["controller"]]
         # the policy's m0 (Case 2) is what the MUs carry, whichever controller flies them

@@ -176,3 +176,53 @@ def test_benchmark_scripts_refuse_a_foreign_run_folder_in_one_line_with_exit_2(t
     assert lines[0].startswith(script.removesuffix(".py") + ": ") and "Traceback" not in r.stderr
     assert snapshot(tmp_path) == before
     assert not (BENCHMARKS.parent / "problems" / "policies" / "never_shipped.zip").exists()
+
+
+# ---------------------------------------------------------------- the rebuild of shipped artefacts
+def _rebuild():
+    import importlib.util
+
+    import sys
+
+    spec = importlib.util.spec_from_file_location("rebuild", BENCHMARKS / "rebuild.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("rebuild", mod)  # dataclasses look their module up
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_every_shipped_artefact_has_a_rebuild_rule_whose_commands_parse():
+    """Every file under problems/scenarios, models and policies is either made by a rule of
+    benchmarks/rebuild.py or one of the two hand-written inputs; every ocnet step parses with ocnet's
+    own parser (flags and values as the command takes them) and every script step exists."""
+    from ocnet.cli import build_parser
+
+    rb = _rebuild()
+    shipped = {str(p.relative_to(rb.PROBLEMS)) for d in ("scenarios", "models", "policies")
+               for p in (rb.PROBLEMS / d).iterdir() if p.is_file()}
+    made = [f for a in rb.ARTEFACTS for f in a.files]
+    assert len(made) == len(set(made)) and shipped == set(made) | set(rb.HAND_WRITTEN)
+    parser = build_parser()
+    for a in rb.ARTEFACTS:
+        for step in a.steps:
+            argv = [s.replace("{runs}", "/tmp/r") for s in step]
+            if argv[0] == "ocnet":
+                assert parser.parse_args(argv[1:]).command == argv[1], step
+            else:
+                assert (BENCHMARKS.parent / argv[1]).is_file(), step
+
+
+def test_the_rebuild_refuses_an_unknown_artefact_and_a_dirty_tree(tmp_path):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, str(BENCHMARKS / "rebuild.py"), "--check", "nope"], capture_output=True,
+                       text=True)
+    assert r.returncode == 2 and r.stderr.startswith("rebuild: --check nope: unknown; allowed robust_case1")
+    clone = tmp_path / "clone"
+    subprocess.run(["git", "clone", "-q", str(BENCHMARKS.parent), str(clone)], check=True)
+    (clone / "README.md").write_text("changed\n")
+    r = subprocess.run([sys.executable, str(clone / "benchmarks" / "rebuild.py"), "--only", "robust_case1",
+                        "--runs", str(tmp_path / "runs")], capture_output=True, text=True, cwd=clone)
+    assert r.returncode == 2 and "uncommitted changes" in r.stderr, r.stderr
+    assert not (tmp_path / "runs").exists()
