@@ -44,26 +44,25 @@ def read_input_text(path: str | Path, field: str, max_bytes: int = MAX_INPUT_BYT
         raise OcnetInputError(field, f"{p} is not a text (UTF-8) file") from None
 
 
+def _parse(loads, errors, text: str, field: str, source: str, kind: str) -> Any:
+    try:
+        return loads(text)
+    except errors as exc:
+        raise OcnetInputError(field, f"{source} is not valid {kind}: {exc}") from None
+    except RecursionError:  # nesting beyond Python's recursion limit: no real input file does that
+        raise OcnetInputError(field, f"{source} is nested too deeply") from None
+
+
 def parse_toml(text: str, field: str, source: str) -> dict[str, Any]:
     """TOML text as a dict; invalid or absurdly nested TOML refused naming ``field``."""
     import tomllib
 
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise OcnetInputError(field, f"{source} is not valid TOML: {exc}") from None
-    except RecursionError:
-        raise OcnetInputError(field, f"{source} is nested too deeply to be a scenario or sensing file") from None
+    return _parse(tomllib.loads, tomllib.TOMLDecodeError, text, field, source, "TOML")
 
 
 def parse_json(text: str, field: str, source: str) -> Any:
     """JSON text; invalid or absurdly nested JSON refused naming ``field``."""
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise OcnetInputError(field, f"{source} is not valid JSON: {exc}") from None
-    except RecursionError:
-        raise OcnetInputError(field, f"{source} is nested too deeply") from None
+    return _parse(json.loads, json.JSONDecodeError, text, field, source, "JSON")
 
 
 def write_text_atomic(path: str | Path, text: str) -> None:
