@@ -48,7 +48,8 @@ class MissionError:
 def die_with_parent(parent_pid: int) -> None:
     """Pool-worker initialiser: the worker ends when the process that started it dies, SIGKILL
     included (a killed campaign leaves no workers flying missions nobody will read). Linux: the
-    kernel's parent-death signal; elsewhere a daemon thread that polls the parent's pid."""
+    kernel's parent-death signal (it follows the thread that started the worker — the caller's, which
+    outlives its pool); elsewhere a daemon thread that polls the parent's pid."""
     import signal
     import sys
     import threading

@@ -11,7 +11,8 @@ The Z of ``target.position_m`` stays in the key: it sets the tether's nominal le
 lumped on the chaser, which is part of the state.
 The target's attitude at ignition (a spinning target turns during deployment) is part of the state,
 and its spin is part of the key. A deployment that did touch the target is keyed on the whole scenario.
-Either way a cached mission is bit-for-bit the mission flown from t = 0 (a test checks it).
+Either way a cached mission is bit-for-bit the mission flown from t = 0 (a test checks it). Both keys
+hold a digest of the kernels' sources, so a state flown by other arithmetic is never served.
 
 Entries live in memory (per process) and, when a directory is given, on disk as ``.npz`` files, so
 the workers of a process pool share them. The directory is kept under a size budget
@@ -135,7 +136,8 @@ class DeploymentCache:
         """The state at ignition for this scenario, placed at its target, or ``None``.
 
         An entry read from disk is served only when it is whole: every array of a state, each of the
-        dtype and (with ``like``, the model's initial state) the shape of the model's, finite, and
+        dtype and (with ``like``, the model's initial state) the shape of the model's, no NaN (and no
+        infinity but among the scalars, where the burn's closest approach starts at +inf), and
         written under this very key — anything else (a torn or truncated file, another model's state,
         a file copied under another name, NaN) is a miss, and the mission flies its deployment."""
         free, full = deployment_keys(scenario, m0_kg)
