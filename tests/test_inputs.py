@@ -211,3 +211,27 @@ def test_a_manifest_that_cannot_be_read_whole_is_refused_on_resume(tmp_path, kin
         _hostile_file(tmp_path, kind).rename(manifest)
     with pytest.raises(OcnetInputError, match=r"^--resume: .*manifest\.json is not a readable ocnet manifest"):
         RunDir.open(run.path, "evaluate", {"samples": 3}, resume=True)
+
+
+@pytest.mark.parametrize("address, why", [("not a url", "is not a scheduler address"),
+                                          ("tcp://127.0.0.1:0", "is not a scheduler address"),
+                                          ("http://127.0.0.1:8786", "is not a scheduler address"),
+                                          ("tcp://127.0.0.1:{closed}", "nothing answers at")])
+def test_a_bad_or_unreachable_scheduler_is_refused_before_the_campaign(tmp_path, capsys, address, why):
+    """A malformed address, or one where nothing listens (a loopback port just closed): one line, exit 2,
+    no run folder."""
+    import socket
+    import time
+
+    from ocnet.cli import main
+
+    with socket.socket() as s:  # a port that was free a moment ago: nothing listens there now
+        s.bind(("127.0.0.1", 0))
+        closed = s.getsockname()[1]
+    out = tmp_path / "run"
+    t0 = time.time()
+    code = main(["evaluate", "--psi", "60", "80", "-80", "-60", "--theta", "45", "--samples", "2",
+                 "--scheduler", address.format(closed=closed), "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "error: --scheduler: " in err[0] and why in err[0], err
+    assert not out.exists() and time.time() - t0 < 15

@@ -51,7 +51,8 @@ def add_parser(sub) -> None:
                          "(the paper's table: Z -55 ... -45 m, X and Y offsets +-5 m, spins +-0.1 rad/s; default z)")
     common.add_run_flags(ev, "runs/evaluate-<UTC time>", "the campaign")
     ev.add_argument("--scheduler", metavar="ADDR", help="fixed action only: run on this Dask distributed scheduler, "
-                                                        "e.g. tcp://host:8786")
+                                                        "tcp://HOST:PORT (e.g. tcp://host:8786); it must answer "
+                                                        "within 10 s")
     ev.add_argument("--against", metavar="LIST",
                     help="policy only: the contenders flown beside it, comma-separated from fixed_optimum, "
                          "known_good, robust (the shipped fixed actions), aimed, expert (the per-target planners, "
@@ -94,6 +95,10 @@ def _fixed(args: argparse.Namespace) -> int:
     ranges = {"z_position_m": tuple(args.z_range)} if args.z_range is not None else {}
     vary = _vary(args)
     distribution = TargetDistribution(vary=vary, ranges=ranges)
+    if args.scheduler is not None:
+        from ocnet.sim.batch import check_scheduler
+
+        check_scheduler(args.scheduler)
     out_dir = common.default_out("evaluate-", args)
     bar, progress = common.progress_bar(args, args.samples, "evaluating", "mission")
     res = robustness_campaign(actions, samples=args.samples, seed=args.seed, scenario=scenario,

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import re
 import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
@@ -72,6 +73,32 @@ def die_with_parent(parent_pid: int) -> None:
         os._exit(1)
 
     threading.Thread(target=watch, daemon=True).start()
+
+
+SCHEDULER_ADDRESS = re.compile(r"^(tcp|tls)://(\[[0-9a-fA-F:]+\]|[A-Za-z0-9.-]+):([0-9]{1,5})$")
+
+
+def check_scheduler(address: str, timeout_s: float = 10.0) -> str:
+    """``--scheduler``: a Dask scheduler's address, ``tcp://HOST:PORT`` (or ``tls://``), that answers a
+    TCP connection within ``timeout_s`` — checked before a campaign writes anything, so a typo or a
+    scheduler that is down is one line, not a traceback after a half-made run folder."""
+    import socket
+
+    from ..errors import OcnetInputError
+
+    m = SCHEDULER_ADDRESS.match(address or "")
+    if m is None or not 0 < int(m.group(3)) < 65536:
+        raise OcnetInputError("--scheduler", f"{address!r} is not a scheduler address; give tcp://HOST:PORT "
+                                             "(port 1 ... 65535), e.g. tcp://127.0.0.1:8786")
+    host = m.group(2).strip("[]")
+    try:
+        with socket.create_connection((host, int(m.group(3))), timeout=timeout_s):
+            pass
+    except OSError as exc:
+        why = "no answer" if isinstance(exc, TimeoutError) else (exc.strerror or type(exc).__name__)
+        raise OcnetInputError("--scheduler", f"nothing answers at {address} ({why} within {timeout_s:g} s); "
+                                             "is the scheduler running?") from None
+    return address
 
 
 def fly_one(scenario: Scenario, actions: Actions, reuse_deployment: bool = True,
