@@ -192,9 +192,9 @@ def contact_candidate(pos, i, radius, tx, bound2, R, Rc, H):
 @njit(cache=True, inline="always")
 def any_near_target(pos, radius, tx, bound2) -> bool:
     """Whether any body with a contact radius passes :func:`contact_candidate`'s broad phase (a NaN
-    position does): when none does, a contact pass would change nothing and can be skipped. A
-    branch-free sweep (an integer OR, which vectorises), cheaper than the pass it saves while the net
-    is far from the target (the deployment and most of the burn)."""
+    position does): when none does, a contact pass would change nothing and can be skipped. One
+    branch-free sweep (an OR of the per-body tests), cheaper than the pass it saves while the net is
+    far from the target (the deployment and most of the burn: ≈ 10 % of a deployment step, measured)."""
     near = 0
     for i in range(pos.shape[0]):
         rx = pos[i, 0] - tx[0]
