@@ -127,10 +127,9 @@ def check_control_rate(args: argparse.Namespace, scenario, names) -> None:
     if not any(n in ("pid", "lqr") for n in names):
         raise OcnetInputError("--control-rate", "applies to a closed-loop controller (pid, lqr); open loop "
                                                 "measures nothing and is called only at its switches")
-    top = 1.0 / scenario.time_step_s
-    if not 0.0 < rate <= top * (1.0 + 1e-9):
-        raise OcnetInputError("--control-rate", f"{rate!r} Hz is out of range; allowed (0, {top:g}] Hz "
-                                                "(the integrator's rate)")
+    from ocnet.solvers.control import check_control_rate as check_rate  # the design's own rule
+
+    check_rate(rate, scenario)
 
 
 def controller_options(args: argparse.Namespace, names) -> dict:

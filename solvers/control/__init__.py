@@ -34,6 +34,14 @@ def check_name(name: str) -> str:
     return name
 
 
+def check_control_rate(rate, scenario: Scenario) -> None:
+    """A closed-loop controller's rate: (0, the integrator's rate] Hz (``None``: its default)."""
+    dt = scenario.time_step_s
+    if rate is not None and (not isinstance(rate, (int, float)) or not rate * dt <= 1.0 + 1e-9 or rate <= 0.0):
+        raise OcnetInputError("--control-rate", f"{rate!r} Hz is out of range; allowed (0, {1.0 / dt:g}] Hz "
+                                                "(the integrator's rate)")
+
+
 def design_controller(name: str, scenario: Scenario, plan: Plan, options=None, cache=None,
                       target: dict[str, float] | None = None) -> Controller:
     """The controller ``name`` (one of :data:`CONTROLLERS`) for ``plan`` in ``scenario``: open loop
@@ -48,9 +56,5 @@ def design_controller(name: str, scenario: Scenario, plan: Plan, options=None, c
         from ocnet.solvers.control.pid import PIDGuidance as cls
     else:
         from ocnet.solvers.control.lqr import LQRGuidance as cls
-    rate = getattr(options, "control_rate_hz", None)
-    dt = scenario.time_step_s
-    if rate is not None and (not isinstance(rate, (int, float)) or not rate * dt <= 1.0 + 1e-9 or rate <= 0.0):
-        raise OcnetInputError("--control-rate", f"{rate!r} Hz is out of range; allowed (0, {1.0 / dt:g}] Hz "
-                                                "(the integrator's rate)")
+    check_control_rate(getattr(options, "control_rate_hz", None), scenario)
     return cls(design_flight(scenario, plan, cache, target), options)
