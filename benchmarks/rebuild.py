@@ -152,15 +152,9 @@ def argv_of(step: tuple[str, ...], runs: Path) -> list[str]:
 
 def run_steps(art: Artefact, runs: Path, commit: str, log: Path) -> None:
     """The artefact's steps in order, each skipped when the log holds it finished on this commit."""
-    done = set()
-    if log.exists():
-        for line in log.read_text(encoding="utf-8").splitlines():
-            try:
-                r = json.loads(line)
-            except json.JSONDecodeError:
-                continue  # a torn last line of a killed run
-            if isinstance(r, dict) and r.get("commit") == commit:
-                done.add((r.get("artefact"), r.get("step")))
+    from ocnet.files import append_jsonl, read_jsonl
+
+    done = {(r.get("artefact"), r.get("step")) for r in read_jsonl(log) if r.get("commit") == commit}
     for i, step in enumerate(art.steps):
         if (art.name, i) in done:
             continue
@@ -174,10 +168,9 @@ def run_steps(art: Artefact, runs: Path, commit: str, log: Path) -> None:
         if r.returncode != 0:
             print(f"rebuild: {art.name} step {i + 1} exited {r.returncode}: {' '.join(argv)}", file=sys.stderr)
             raise SystemExit(1)
-        with open(log, "a", encoding="utf-8") as f:
-            f.write(json.dumps({"artefact": art.name, "step": i, "command": " ".join(step), "commit": commit,
-                                "wall_s": round(time.time() - t0, 1), "finished_utc": time.strftime(
-                                    "%Y-%m-%dT%H:%M:%SZ", time.gmtime())}) + "\n")
+        append_jsonl(log, {"artefact": art.name, "step": i, "command": " ".join(step), "commit": commit,
+                           "wall_s": round(time.time() - t0, 1),
+                           "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
 
 
 def write_plan(name: str, solve_run: Path) -> None:
