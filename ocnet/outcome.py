@@ -179,3 +179,11 @@ def _json_safe(v: Any) -> Any:
     if isinstance(v, list):
         return [_json_safe(x) for x in v]
     return v
+
+
+def outcome_schema(fields: tuple[str, ...] | None = None) -> dict[str, Any]:
+    """An :class:`Outcome` as :meth:`Outcome.to_dict` writes it (a non-finite float as ``null``), as a
+    JSON Schema typed from the dataclass's own annotations; ``fields`` narrows it to those a log keeps."""
+    from .records import dataclass_schema
+
+    return dataclass_schema(Outcome, fields, skip=("trajectory",))

@@ -11,9 +11,15 @@ the seed, the package versions, the git commit and the platform — next to the 
 * **resume**: the folder must hold a manifest written by the *same* command with the *same* settings;
   a different command or any differing setting is refused, naming both. ``details`` (a bigger budget,
   another number of workers) may change between resumes; each resume is recorded in the manifest.
+  Everything in the folder must be this run's own well-formed output: the manifest of its schema
+  (:data:`~ocnet.records.MANIFEST_SCHEMA`), every log a regular file of JSON records (each checked
+  against its reader's schema by :meth:`RunDir.records`), every result file a regular file, nothing
+  a link. The resume entry is written last — when the resumed run first writes — so a refused
+  resume has changed nothing.
 
 Refusals are :class:`~ocnet.errors.OcnetInputError` (one line, exit code 2 at the CLI), raised before
-anything is written.
+anything is written: a new folder that cannot be made (under a file, a dangling link, a name too
+long, a read-only parent) is refused too, and the folders made on the way are removed.
 
 Examples
 --------
@@ -27,7 +33,9 @@ OcnetInputError: --resume: runs/demo was made by `ocnet evaluate`, not `ocnet tr
 
 from __future__ import annotations
 
+import errno
 import json
+import os
 import platform
 import subprocess
 import sys
@@ -37,9 +45,14 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from .errors import OcnetInputError
-from .files import append_jsonl, parse_json, read_input_text, read_jsonl, write_json, write_text_atomic
+from .files import append_jsonl, parse_json, parse_toml, read_input_text, write_json, write_text_atomic
+from .records import MANIFEST_SCHEMA, Schema, check
 
 MANIFEST = "manifest.json"
+MAX_LOG_BYTES = 2**30
+"""The largest log a resume reads (1 GiB: a million missions' records)."""
+FILE_SUFFIXES = (".json", ".jsonl", ".toml", ".npz", ".npy", ".zip", ".png", ".gif", ".csv", ".txt")
+"""Names that ocnet writes as regular files: a folder or a device under such a name is not a run's."""
 TRACKED_PACKAGES = ("ocnet", "numpy", "scipy", "numba", "matplotlib", "casadi", "scikit-optimize",
                     "stable-baselines3", "torch", "gymnasium", "control", "dask")
 
@@ -104,6 +117,8 @@ class RunDir:
         self.path = path
         self.manifest = manifest
         self.resumed = resumed
+        self._pending: dict[str, Any] | None = None  # the resume entry, written with the run's first write
+        self._tails: dict[str, tuple[int, bool]] = {}  # log -> (end of its last whole line, tail is a record)
 
     # ---------------------------------------------------------------- opening
     @classmethod
@@ -118,6 +133,14 @@ class RunDir:
         path = Path(path)
         settings = as_json(settings)
         details = as_json(details or {})
+        try:
+            path.lstat()
+        except (FileNotFoundError, NotADirectoryError):  # to be made (a parent that is a file: refused then)
+            pass
+        except OSError as exc:  # a name too long, a loop of links, no permission to look
+            raise OcnetInputError("--out", f"{str(path)[:80]}: {exc.strerror or exc}") from None
+        if path.is_symlink() and not path.exists():
+            raise OcnetInputError("--out", f"{path} is a link to nothing; give a folder")
         if path.exists() and not path.is_dir():
             raise OcnetInputError("--out", f"{path} is a file, not a run directory")
         if resume:
@@ -130,10 +153,10 @@ class RunDir:
                 key, was, now = diff
                 raise OcnetInputError(f"--resume ({key})", f"the run in {path} has {_short(was)}, this one "
                                                            f"{_short(now)}; resume with the same settings")
-            old.setdefault("resumes", []).append({"utc": _now(), "argv": sys.argv, "details": details,
-                                                  "git_commit": git_commit()})
-            write_json(path / MANIFEST, old)
-            return cls(path, old, resumed=True)
+            run = cls(path, old, resumed=True)
+            run._check_folder()
+            run._pending = {"utc": _now(), "argv": sys.argv, "details": details, "git_commit": git_commit()}
+            return run
         if path.exists() and any(path.iterdir()):
             what = "files that are not an ocnet run"
             if (path / MANIFEST).exists():
@@ -143,7 +166,6 @@ class RunDir:
                     pass
             raise OcnetInputError("--out", f"{path} already holds {what}; choose another folder"
                                            + (" or pass --resume to continue that run" if resumable else ""))
-        path.mkdir(parents=True, exist_ok=True)
         manifest = {
             "command": command,
             "settings": settings,
@@ -156,9 +178,17 @@ class RunDir:
             "platform": platform.platform(),
             "resumes": [],
         }
-        write_json(path / MANIFEST, manifest)
-        if scenario is not None:
-            scenario.save(path / "scenario.toml")
+        made = _make_folder(path)
+        try:
+            write_json(path / MANIFEST, manifest)
+            if scenario is not None:
+                scenario.save(path / "scenario.toml")
+        except OSError as exc:
+            for p in [path / MANIFEST, path / "scenario.toml"]:
+                p.unlink(missing_ok=True)
+            for folder in reversed(made):
+                folder.rmdir()
+            raise OcnetInputError("--out", f"cannot write into {path}: {exc.strerror or exc}") from None
         return cls(path, manifest, resumed=False)
 
     @classmethod
@@ -183,15 +213,58 @@ class RunDir:
             raise OcnetInputError(field, f"{f} is not a readable ocnet manifest") from None
         if not isinstance(data, dict) or "command" not in data or "settings" not in data:
             raise OcnetInputError(field, f"{f} is not an ocnet manifest (no command and settings)")
+        check(data, MANIFEST_SCHEMA, str(f), field)
         return data
+
+    # ---------------------------------------------------------------- a resume's checks
+    def _check_folder(self) -> None:
+        """Refuse a resume of a folder holding anything that is not this run's own output (see the
+        module docstring), before anything is written."""
+        if not os.access(self.path, os.W_OK | os.X_OK) or _read_only_mount(self.path):
+            raise OcnetInputError("--resume", f"{self.path} is read-only; a resume appends to it")
+        for entry in sorted(self.path.iterdir()):
+            if entry.name.startswith("."):  # a temporary file an atomic write left when it was killed
+                continue
+            if entry.is_symlink():
+                raise OcnetInputError("--resume", f"{entry} is a link; a run folder holds none")
+            if entry.name.endswith(FILE_SUFFIXES) and not entry.is_file():
+                raise OcnetInputError("--resume", f"{entry} is not a regular file; the run cannot be resumed")
+            if entry.is_file() and not os.access(entry, os.W_OK):
+                raise OcnetInputError("--resume", f"{entry} is read-only; a resume rewrites it")
+            if entry.name.endswith(".jsonl"):
+                self.records(entry.name)
+            elif entry.name.endswith(".json") and entry.name != MANIFEST:
+                self.read_json(entry.name)
+            elif entry.name.endswith(".toml"):
+                parse_toml(read_input_text(entry, "--resume"), "--resume", str(entry))
+
+    def _commit(self) -> None:
+        """Before a resumed run's first write: end each log's torn last line (drop it, or end it with a
+        newline where it is a whole record), then record the resume in the manifest — last."""
+        if self._pending is None:
+            return
+        for log, (end, whole) in self._tails.items():
+            f = self.path / log
+            if whole:
+                with open(f, "a", encoding="utf-8") as fh:
+                    fh.write("\n")
+            else:
+                os.truncate(f, end)
+        self._tails.clear()
+        self.manifest.setdefault("resumes", []).append(self._pending)
+        self._pending = None
+        write_json(self.path / MANIFEST, self.manifest)
 
     def child(self, name: str, command: str, settings: dict[str, Any], **kwargs: Any) -> "RunDir":
         """A run nested in this one (e.g. a pipeline's BO stage), resumed with its parent."""
+        self._commit()
         resume = self.resumed and (self.path / name / MANIFEST).exists()
         return RunDir.open(self.path / name, command, settings, resume=resume, **kwargs)
 
     # ---------------------------------------------------------------- files
     def file(self, name: str) -> Path:
+        """The path of this run's file ``name``, to write (a resumed run records its resume first)."""
+        self._commit()
         return self.path / name
 
     def exists(self, name: str) -> bool:
@@ -199,24 +272,127 @@ class RunDir:
 
     def append(self, log: str, record: dict[str, Any]) -> None:
         """Append one record to the log ``log`` (JSON lines, fsynced)."""
+        self._commit()
         append_jsonl(self.path / log, record)
 
-    def records(self, log: str) -> list[dict[str, Any]]:
-        """Every complete record of the log ``log`` (a torn last line is ignored)."""
-        return read_jsonl(self.path / log)
+    def records(self, log: str, schema: Schema | None = None) -> list[dict[str, Any]]:
+        """Every record of the log ``log``, each a JSON object of ``schema``'s shape; a torn last line (a
+        kill mid-write) is left out. Anything else — a line that is not a record, invalid UTF-8, a folder
+        in the log's place — is refused naming the file and the line (``--resume``)."""
+        f = self.path / log
+        if not f.exists() and not f.is_symlink():
+            return []
+        data = _read_log_bytes(f, MAX_LOG_BYTES)
+        lines = data.split(b"\n")
+        tail = lines.pop()  # b"" when the log ends with a newline
+        out: list[dict[str, Any]] = []
+        for n, raw in enumerate(lines, start=1):
+            out.append(self._record(raw, f"{f} line {n}", schema))
+        if tail:
+            end = len(data) - len(tail)
+            try:
+                out.append(self._record(tail, f"{f} line {len(lines) + 1}", schema))
+                self._tails[log] = (end, True)
+            except OcnetInputError:
+                self._tails[log] = (end, False)  # a torn line: a kill mid-write; dropped on the next write
+        return out
+
+    @staticmethod
+    def _record(raw: bytes, where: str, schema: Schema | None) -> dict[str, Any]:
+        try:
+            rec = parse_json(raw.decode("utf-8"), "--resume", where)
+        except UnicodeDecodeError:
+            raise OcnetInputError("--resume", f"{where} is not UTF-8 text; the log is not ocnet's") from None
+        except OcnetInputError:
+            raise OcnetInputError("--resume", f"{where} is not a JSON record; the log is not ocnet's") from None
+        if not isinstance(rec, dict):
+            raise OcnetInputError("--resume", f"{where} is not a record (a JSON object)")
+        if schema is not None:
+            check(rec, schema, where, "--resume")
+        return rec
 
     def rewrite(self, log: str, records: list[dict[str, Any]]) -> None:
         """Replace the log ``log`` by ``records`` atomically (a resume dropping what a checkpoint undid)."""
+        self._commit()
+        self._tails.pop(log, None)
         write_text_atomic(self.path / log, "".join(json.dumps(r) + "\n" for r in records))
 
     def write_json(self, name: str, data: Any) -> Path:
+        self._commit()
         write_json(self.path / name, data)
         return self.path / name
 
-    def read_json(self, name: str) -> Any:
-        """A JSON file of this run; a broken one is refused naming the file."""
+    def read_json(self, name: str, schema: Schema | None = None) -> Any:
+        """A JSON file of this run, of ``schema``'s shape; a broken one is refused naming the file."""
         f = self.path / name
         try:
-            return parse_json(read_input_text(f, "--resume"), "--resume", str(f))
+            data = parse_json(read_input_text(f, "--resume"), "--resume", str(f))
         except OcnetInputError:
             raise OcnetInputError("--resume", f"{f} is not readable JSON; the run cannot be resumed") from None
+        if schema is not None:
+            check(data, schema, str(f), "--resume")
+        return data
+
+
+def _read_log_bytes(path: Path, max_bytes: int) -> bytes:
+    """The bytes of a run's log: a regular file of at most ``max_bytes`` (refused naming ``--resume``)."""
+    import stat
+
+    try:
+        st = os.stat(path)
+        if not stat.S_ISREG(st.st_mode):
+            raise OcnetInputError("--resume", f"{path} is not a regular file; the run cannot be resumed")
+        if st.st_size > max_bytes:
+            raise OcnetInputError("--resume", f"{path} is {st.st_size} bytes; at most {max_bytes} are read")
+        with open(path, "rb") as f:
+            return f.read(max_bytes)
+    except OSError as exc:
+        raise OcnetInputError("--resume", f"cannot read {path}: {exc.strerror or exc}") from None
+
+
+def _read_only_mount(path: Path) -> bool:
+    try:
+        return bool(os.statvfs(path).f_flag & os.ST_RDONLY)
+    except (OSError, AttributeError):
+        return False
+
+
+def _make_folder(path: Path) -> list[Path]:
+    """Make ``path`` and its missing parents; the folders made, outermost first. Refused (naming
+    ``--out``, with every folder it made removed again) when a parent is a file or a dangling link, a
+    name is longer than the file system allows, or the parent cannot be written."""
+    missing = []
+    p = path
+    while not p.exists():
+        if p.is_symlink():
+            raise OcnetInputError("--out", f"{p} is a link to nothing; give a folder")
+        missing.append(p)
+        if p.parent == p:
+            break
+        p = p.parent
+    if not p.is_dir():
+        raise OcnetInputError("--out", f"{p} is a file, so {path} cannot be made under it")
+    # what would fail half-way is refused before the first folder is made (a made-then-removed folder
+    # still changes its parent's time)
+    try:
+        name_max = os.pathconf(p, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        name_max = 255
+    long = next((m.name for m in missing if len(os.fsencode(m.name)) > name_max), None)
+    if long is not None:
+        raise OcnetInputError("--out", f"the name {long[:40]}... is longer than the file system allows "
+                                       f"({name_max} bytes)")
+    if missing and not os.access(p, os.W_OK | os.X_OK):
+        raise OcnetInputError("--out", f"{p} is read-only, so {path} cannot be made in it")
+    made: list[Path] = []
+
+    try:
+        for folder in reversed(missing):
+            folder.mkdir()
+            made.append(folder)
+    except OSError as exc:
+        for folder in reversed(made):
+            folder.rmdir()
+        why = "a name in it is too long" if exc.errno == errno.ENAMETOOLONG else (exc.strerror or str(exc))
+        raise OcnetInputError("--out", f"cannot make {path}: {why}") from None
+    return made

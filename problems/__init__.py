@@ -21,11 +21,11 @@
 
 from __future__ import annotations
 
-import tomllib
 from importlib.resources import files
 from pathlib import Path
 
 from ocnet.actions import Actions, ThrustPlan
+from ocnet.errors import OcnetInputError
 from ocnet.scenario import Scenario
 
 SCENARIO_DIR = Path(str(files(__name__).joinpath("scenarios")))
@@ -44,9 +44,19 @@ def default_scenario() -> Scenario:
     return Scenario.load(DEFAULT_SCENARIO_PATH)
 
 
+def _shipped_table(path: Path, table: str) -> dict:
+    """The ``[table]`` of a shipped artefact, read like any input file (bounded, UTF-8, TOML checked);
+    a broken or edited one is refused naming the file, never a traceback."""
+    from ocnet.files import parse_toml, read_input_text
+
+    data = parse_toml(read_input_text(path, str(path)), str(path), str(path))
+    if not isinstance(data.get(table), dict):
+        raise OcnetInputError(str(path), f"holds no [{table}] table; rebuild it with benchmarks/rebuild.py")
+    return data[table]
+
+
 def _shipped_actions(path: Path) -> Actions:
-    data = tomllib.loads(path.read_text(encoding="utf-8"))
-    return Actions.from_dict(data["actions"], source=str(path))
+    return Actions.from_dict(_shipped_table(path, "actions"), source=str(path))
 
 
 def known_good_actions() -> Actions:
@@ -66,5 +76,5 @@ def robust_case1_actions() -> Actions:
 
 def guidance_nominal_plan() -> ThrustPlan:
     """The nominal plan of the closed-loop controllers (``scenarios/guidance_nominal.toml``)."""
-    data = tomllib.loads(GUIDANCE_NOMINAL_PATH.read_text(encoding="utf-8"))
-    return ThrustPlan.from_dict(data["plan"], source=str(GUIDANCE_NOMINAL_PATH))
+    return ThrustPlan.from_dict(_shipped_table(GUIDANCE_NOMINAL_PATH, "plan"), source=str(GUIDANCE_NOMINAL_PATH))
+

@@ -36,6 +36,8 @@ from typing import Any
 import numpy as np
 
 from ocnet.errors import OcnetInputError, check_range
+from ocnet.records import NUMBER, obj
+
 from ocnet.scenario import Scenario
 
 TRAIN = 1
@@ -63,6 +65,8 @@ TABLE: tuple[TargetParameter, ...] = (
     TargetParameter("spin_z_rad_s", 0.0, 0.1, "rad/s", "target angular velocity about Z"),
 )
 NAMES = tuple(p.name for p in TABLE)
+PARAMS_SCHEMA = obj({n: NUMBER for n in NAMES})
+"""A target's parameters as a log records them: every name of the table, a number each."""
 _BY_NAME = {p.name: p for p in TABLE}
 SPIN_LIMIT_RAD_S = 10.0
 """The largest spin a study may ask for (the scenario's own limit on the angular velocity)."""
@@ -154,11 +158,35 @@ class TargetDistribution:
                 p[t.name] = float((p[t.name] + centre) + half * rng.uniform(-1.0, 1.0))
         return p
 
+    def check_for(self, base: Scenario) -> None:
+        """Refuse a distribution that can draw a target ``base`` does not allow (the scenario's own range
+        of the target's position, offset and spin) — for every seed, not only the draw in hand: each
+        varied parameter at both ends of its range, the others nominal, then all at their low and all
+        at their high end."""
+        nominal = nominal_params(base)
+        ends = {n: tuple(nominal[n] + e for e in self.offset_range(n)) for n in self.vary}
+        trials = [(n, {**nominal, n: v}) for n in self.vary for v in ends[n]]
+        trials += [(None, {**nominal, **{n: ends[n][k] for n in self.vary}}) for k in (0, 1)] if len(self.vary) > 1 else []
+        for name, params in trials:
+            try:
+                scenario_for(base, params)
+            except OcnetInputError as exc:
+                t = _BY_NAME[name] if name else None
+                what = (f"{t.description} range {list(self.offset_range(name))} {t.unit}" if t
+                        else "the corners of the drawn targets' ranges")
+                why = str(exc)[len(exc.field) + 2:]
+                raise OcnetInputError(exc.field, f"{why} — reached by the {what}") from None
+
+
     def sample(self, n: int, seed: int, stream: int, base: Scenario | None = None) -> list[dict[str, float]]:
-        """``n`` targets from ``default_rng([seed, stream])``."""
+        """``n`` targets from ``default_rng([seed, stream])``; with ``base``, a distribution that could
+        draw a target ``base`` does not allow is refused first (:meth:`check_for`)."""
         if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
             raise OcnetInputError("--seed", f"{seed!r} is not allowed; allowed integers >= 0")
+        if base is not None:
+            self.check_for(base)
         rng = np.random.default_rng([seed, stream])
+
         return [self.draw(rng, base) for _ in range(n)]
 
     def describe(self) -> dict[str, Any]:

@@ -65,13 +65,25 @@ from scipy.stats import norm
 
 from ocnet.actions import Actions
 from ocnet.errors import OcnetInputError
-from ocnet.outcome import Outcome
+from ocnet.outcome import Outcome, outcome_schema
 from ocnet.problems.cases import CaseStudy
+from ocnet.records import BOOLEAN, COUNT, NUMBER, NUMBER_MAP, NUMBERS, STRING, obj
 from ocnet.runs import RunDir
 from ocnet.scenario import Scenario
+from ocnet.sim.batch import MISSION_ERROR_SCHEMA
 
 LOG_NAME = "evaluations.jsonl"
 PROPOSALS = "proposals.jsonl"
+RECORD = {**obj({"index": COUNT, "phase": STRING, "u": NUMBERS, "x": NUMBER_MAP}),
+          "if": {"required": ["error"]}, "then": obj({"error": MISSION_ERROR_SCHEMA}),
+          "else": {**obj({"fuel_per_mu_kg": NUMBER, "margin": NUMBER, "feasible": BOOLEAN}),
+                   "if": {"required": ["outcomes"]},
+                   "then": obj({"outcomes": {"type": "array", "items": outcome_schema()}, "captures": COUNT}),
+                   "else": obj({"outcome": outcome_schema()})}}
+"""A record of :data:`LOG_NAME`: the evaluation's point (normalised ``u`` and physical ``x``), then its fuel,
+margin and feasibility with the mission's outcome (robust mode: one per target), or the error."""
+PROPOSAL = obj({"indices": {"type": "array", "items": COUNT}, "u": {"type": "array", "items": NUMBERS}})
+"""A record of :data:`PROPOSALS`: a batch of points proposed before they were flown."""
 FUEL_SCALE_KG = 0.1
 COMMAND = "solve --method bo"
 
@@ -337,8 +349,10 @@ class BayesianOptimisation:
         opts, case = self.options, self.case
         if not isinstance(run, RunDir):
             run = self.open(run, resume)
-        records = {int(r["index"]): r for r in run.records(LOG_NAME)}
-        proposed = {i: np.asarray(u, float) for r in run.records(PROPOSALS) for i, u in zip(r["indices"], r["u"])}
+        records = {int(r["index"]): r for r in run.records(LOG_NAME, RECORD)}
+        proposed = {i: np.asarray(u, float)
+                    for r in run.records(PROPOSALS, PROPOSAL) for i, u in zip(r["indices"], r["u"])}
+
         data = _Data()
         for rec in records.values():
             data.add(rec)

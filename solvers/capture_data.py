@@ -36,10 +36,13 @@ from typing import Any, Callable
 import numpy as np
 
 from ocnet.actions import Actions
+from ocnet.outcome import outcome_schema
 from ocnet.problems.cases import BOUNDS
 from ocnet.problems.targets import TargetDistribution, scenario_for
+from ocnet.records import ANY_OBJECT, COUNT, NUMBER_MAP
 from ocnet.runs import RunDir
 from ocnet.scenario import Scenario
+from ocnet.sim.batch import mission_record
 
 LOG_NAME = "evaluations.jsonl"
 COMMAND = "capture-data"
@@ -118,13 +121,16 @@ def fly_records(run: RunDir, log: str, decisions: list[Actions], targets: list[d
 
     n = len(decisions)
     done = fly_logged(run, log, range(n), lambda i: (scenario_for(scenario, targets[i]), decisions[i]), record,
-                      lambda r: int(r["index"]), workers=workers, progress=progress)
+                      lambda r: int(r["index"]), schema=RECORD, workers=workers, progress=progress)
     return [done[i] for i in range(n)]
 
 
 KEPT = ("success", "diverged", "cqi_settled", "locked_pairs", "fuel_per_mu_kg", "final_mu_mass_kg", "burn_time_s",
         "closing_triggered", "burn_end", "com_offset_at_closing_m", "mu_offset_at_closing_m", "failure")
 """The outcome fields a record keeps."""
+RECORD = mission_record({"index": COUNT, "actions": ANY_OBJECT, "params": NUMBER_MAP}, outcome_schema(KEPT))
+"""A record of a capture-data log: the decision and the target, then the outcome's kept fields or the error."""
+
 
 
 def refinement_proposals(model_path: str | Path, round_no: int, seed: int, scenario: Scenario,

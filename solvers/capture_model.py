@@ -255,14 +255,17 @@ class CaptureModel:
 
     @classmethod
     def load(cls, path: str | Path) -> "CaptureModel":
+        from ocnet.files import parse_json, read_input_text
+
         path = Path(path)
+        d = parse_json(read_input_text(path, "capture_model"), "capture_model", str(path))
         try:
-            d = json.loads(path.read_text(encoding="utf-8"))
             if d.get("features") != list(FEATURES):
                 raise ValueError(f"its features are {d.get('features')}, not {list(FEATURES)}")
             heads = {k: MLP.from_dict(d["heads"][k]) for k in HEADS}
-        except (OSError, ValueError, KeyError, TypeError) as exc:
+        except (AttributeError, ValueError, KeyError, TypeError) as exc:
             raise OcnetInputError("capture_model", f"{path} is not a capture model: {exc}") from None
+
         return cls(heads, d.get("calibration", {}), d.get("record", {}))
 
 

@@ -44,13 +44,19 @@ import numpy as np
 from ocnet.actions import Actions, Plan, ThrustPlan
 from ocnet.errors import OcnetInputError, check_range
 from ocnet.problems.targets import HELD_OUT, NAMES, SPIN_LIMIT_RAD_S, TargetDistribution, scenario_for
+from ocnet.records import ANY_OBJECT, COUNT, NUMBER_MAP, STRING
 from ocnet.runs import RunDir
 from ocnet.scenario import Scenario, SensingParams
 from ocnet.sensing import NoisySensor, PerfectSensor
+from ocnet.sim.batch import mission_record
 from ocnet.solvers.control import check_name, design_controller
 from ocnet.solvers.robustness import check_samples
 
 LOG_NAME = "evaluations.jsonl"
+RECORD = mission_record({"controller": STRING, "key": STRING, "cell": {}, "index": COUNT, "params": NUMBER_MAP},
+                        optional={"believed": NUMBER_MAP, "plan": ANY_OBJECT})
+"""A record of :data:`LOG_NAME`: the controller and the mission (its study cell, the target, with a planner
+the target it was planned for and the plan), then its outcome or why it was not flown."""
 AXES: dict[str, tuple[float, float, float]] = {
     "x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0),
     "xz": (math.sqrt(0.5), 0.0, math.sqrt(0.5)), "xy": (math.sqrt(0.5), math.sqrt(0.5), 0.0),
@@ -232,11 +238,12 @@ def _fly(run: RunDir, missions: list[dict[str, Any]], plan: Plan | None, control
 
     keys = [(c, m["key"]) for c in controllers for m in missions]
     if plan is None:  # a planner's plan the controller finds no path for: that controller's miss, not flown
-        logged = {key_of(r) for r in run.records(LOG_NAME)}
+        logged = {key_of(r) for r in run.records(LOG_NAME, RECORD)}
         for key in keys:
             if key not in logged and isinstance(design(key), MissionError):
                 run.append(LOG_NAME, record(key, designed[key]))
-    return fly_logged(run, LOG_NAME, keys, job, record, key_of, workers=workers, progress=progress)
+    return fly_logged(run, LOG_NAME, keys, job, record, key_of, schema=RECORD, workers=workers, progress=progress)
+
 
 
 def closed_loop_campaign(

@@ -31,10 +31,14 @@ from ocnet.actions import Actions
 from ocnet.errors import OcnetInputError
 from ocnet.metrics import mission_reward
 from ocnet.problems.targets import HELD_OUT, TargetDistribution, scenario_for
+from ocnet.records import COUNT, NUMBER, NUMBER_MAP, nullable
 from ocnet.runs import RunDir
 from ocnet.scenario import Scenario
+from ocnet.sim.batch import mission_record
 
 LOG_NAME = "evaluations.jsonl"
+RECORD = mission_record({"index": COUNT, "params": NUMBER_MAP, "z_offset_m": NUMBER}, optional={"reward": nullable(NUMBER)})
+"""A record of :data:`LOG_NAME`: the target, then its outcome and reward or the error that kept it from flying."""
 COMMAND = "evaluate"
 MAX_SAMPLES = 100_000
 
@@ -107,7 +111,7 @@ def robustness_campaign(
                 "scenario": scenario.to_dict()}
     run = RunDir.open(out_dir, COMMAND, settings, resume=resume, seed=seed, details={"workers": workers},
                       scenario=scenario)
-    resumed_from = len(run.records(LOG_NAME))
+    resumed_from = len(run.records(LOG_NAME, RECORD))
 
     def record(i: int, res) -> dict[str, Any]:
         sc = scenario_for(scenario, targets[i])
@@ -121,7 +125,9 @@ def robustness_campaign(
 
     t0 = time.perf_counter()
     done = fly_logged(run, LOG_NAME, range(samples), lambda i: (scenario_for(scenario, targets[i]), actions), record,
-                      lambda r: int(r["index"]), workers=workers, scheduler=scheduler, progress=progress)
+                      lambda r: int(r["index"]), schema=RECORD, workers=workers, scheduler=scheduler,
+                      progress=progress)
+
     records = [done[i] for i in range(samples)]
     summary = summarise(records)
     summary["campaign_wall_time_s"] = time.perf_counter() - t0

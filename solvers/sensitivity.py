@@ -39,10 +39,17 @@ import numpy as np
 
 from ocnet.actions import Actions
 from ocnet.errors import OcnetInputError
+from ocnet.outcome import outcome_schema
+from ocnet.records import COUNT, NUMBERS
 from ocnet.runs import RunDir
 from ocnet.scenario import Scenario
+from ocnet.sim.batch import mission_record
 
 LOG_NAME = "evaluations.jsonl"
+KEPT = ("success", "diverged", "cqi_settled", "locked_pairs", "fuel_per_mu_kg", "burn_end", "wall_time_s")
+"""The outcome fields a record keeps."""
+RECORD = mission_record({"index": COUNT, "x": NUMBERS}, outcome_schema(KEPT))
+"""A record of :data:`LOG_NAME`: the design row, then the outcome's kept fields or the error."""
 COMMAND = "study sensitivity"
 OUTPUTS = ("log10_cqi", "locked_pairs", "capture")
 CQI_CAP = 1e3  # a settled CQI above this (or a diverged mission) counts as this on the log scale
@@ -136,6 +143,23 @@ def mission(row: Sequence[float], factors: Sequence[Factor], around: Actions, sc
     return scenario.with_changes(**changes), actions
 
 
+def check_design(factors: Sequence[Factor], around: Actions, scenario: Scenario) -> None:
+    """Refuse a design whose missions the scenario or the decision does not allow — each factor at both
+    ends of its range (the others at their midpoints), then all at their low and all at their high end
+    — before a run folder exists: a design row is a box corner at worst, so no row can fail later."""
+    mid = [0.5 * (f.low + f.high) for f in factors]
+    trials = [(f, [f.low if j == k else m for j, m in enumerate(mid)]) for k, f in enumerate(factors)]
+    trials += [(f, [f.high if j == k else m for j, m in enumerate(mid)]) for k, f in enumerate(factors)]
+    trials += [(None, [f.low for f in factors]), (None, [f.high for f in factors])]
+    for f, row in trials:
+        try:
+            _, actions = mission(row, factors, around, scenario)
+            actions.check_for(scenario.mu.dry_mass_kg)
+        except OcnetInputError as exc:
+            what = f"factor {f.name} over [{f.low}, {f.high}] {f.unit}".rstrip() if f else "the design's corners"
+            raise OcnetInputError(exc.field, f"{str(exc)[len(exc.field) + 2:]} — reached by {what}") from None
+
+
 def outputs_of(rec: dict[str, Any]) -> tuple[float, float, float]:
     """(log10 CQI, N_L, capture) of one log record; a diverged or failed-to-fly mission is no capture at
     the CQI cap."""
@@ -180,6 +204,8 @@ def sensitivity_study(
     check_base_samples(base_samples)
     around.check_for(scenario.mu.dry_mass_kg)
     factors = tuple(factors)
+    check_design(factors, around, scenario)
+
     rows = design(factors, base_samples, seed)
     settings = {"around": around.to_dict(), "base_samples": base_samples, "seed": seed,
                 "factors": [f.__dict__ for f in factors], "scenario": scenario.to_dict()}
@@ -190,15 +216,16 @@ def sensitivity_study(
         rec: dict[str, Any] = {"index": i, "x": [float(v) for v in rows[i]]}
         if hasattr(res, "cqi_settled"):
             o = res.to_dict()
-            rec["outcome"] = {k: o[k] for k in ("success", "diverged", "cqi_settled", "locked_pairs",
-                                                 "fuel_per_mu_kg", "burn_end", "wall_time_s")}
+            rec["outcome"] = {k: o[k] for k in KEPT}
         else:
             rec["error"] = res.to_dict()
         return rec
 
     t0 = time.perf_counter()
     done = fly_logged(run, LOG_NAME, range(len(rows)), lambda i: mission(rows[i], factors, around, scenario), record,
-                      lambda r: int(r["index"]), workers=workers, scheduler=scheduler, progress=progress)
+                      lambda r: int(r["index"]), schema=RECORD, workers=workers, scheduler=scheduler,
+                      progress=progress)
+
     y = np.array([outputs_of(done[i]) for i in range(len(rows))])
     problem = salib_problem(factors)
     indices: dict[str, Any] = {}

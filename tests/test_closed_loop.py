@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import functools
 import json
+import os
 import subprocess
 import sys
 
@@ -241,8 +242,11 @@ def test_study_cli_writes_the_map_and_refuses_bad_input(tmp_path):
     out = tmp_path / "t"
     r = subprocess.run(OCNET + ["study", "tumbling", "--axes", "x", "--rates", "0", "5", "--samples", "1",
                                 "--controller", "open-loop", "lqr", "--workers", "1", "--out", str(out), "--json"],
-                       capture_output=True, text=True, check=True)
+                       capture_output=True, text=True, check=True,
+                       env={**os.environ, "OCNET_CACHE_DIR": str(tmp_path / "cache")})
+    assert not (tmp_path / "cache").exists(), "the LQR's design used the disk cache nobody asked for"
     res = json.loads(r.stdout)
+
     assert set(res["map"]) == {"open-loop", "lqr"} and len(res["map"]["lqr"]["x"]) == 2
     assert (out / "tumbling_map.png").stat().st_size > 1000
     r = subprocess.run(OCNET + ["study", "sensing", "--scales", "0", "4", "--samples", "1", "--controller", "lqr",

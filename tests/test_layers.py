@@ -15,7 +15,7 @@ PACKAGES = {"ocnet": ROOT / "ocnet", "ocnet.problems": ROOT / "problems", "ocnet
 # outcome depend on nothing but the scenario, and the mission phases (sim) compute the outcome, so
 # they sit beside the model, below sim. A module may import its own layer and the ones below.
 LAYERS = [
-    ("ocnet.errors", 0), ("ocnet.files", 0),
+    ("ocnet.errors", 0), ("ocnet.files", 0), ("ocnet.records", 0),
     ("ocnet.runs", 1), ("ocnet.scenario", 1), ("ocnet.actions", 1), ("ocnet.sensing", 1), ("ocnet.controller", 1),
     ("ocnet.model.frames", 1),  # pure attitude arithmetic on numpy, no ocnet import: the sensors use it too
     ("ocnet.model", 2), ("ocnet.metrics", 2), ("ocnet.outcome", 2),

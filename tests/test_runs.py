@@ -27,8 +27,13 @@ def test_a_new_run_records_its_command_settings_seed_and_provenance(tmp_path):
     run.append("log.jsonl", {"i": 0})
     again = RunDir.open(tmp_path / "r", "evaluate", {"samples": 3, "pair": [1, 2]}, resume=True, details={"workers": 1})
     assert again.resumed and again.records("log.jsonl") == [{"i": 0}]
+    # the resume entry is written last: with the resumed run's first write, after every check
+    assert json.loads((tmp_path / "r" / "manifest.json").read_text())["resumes"] == []
+    again.append("log.jsonl", {"i": 1})
     m = json.loads((tmp_path / "r" / "manifest.json").read_text())
     assert m["created_utc"] and [r["details"] for r in m["resumes"]] == [{"workers": 1}]
+    assert again.records("log.jsonl") == [{"i": 0}, {"i": 1}]
+
 
 
 @pytest.mark.parametrize("setup, kwargs, message", [
@@ -226,3 +231,54 @@ def test_the_rebuild_refuses_an_unknown_artefact_and_a_dirty_tree(tmp_path):
                         "--runs", str(tmp_path / "runs")], capture_output=True, text=True, cwd=clone)
     assert r.returncode == 2 and "uncommitted changes" in r.stderr, r.stderr
     assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize("tail, kept", [('{"i": 2, "par', [{"i": 0}, {"i": 1}]),  # torn: dropped
+                                        ('{"i": 2}', [{"i": 0}, {"i": 1}, {"i": 2}])])  # whole, unterminated
+def test_a_resume_ends_a_killed_logs_last_line_before_it_appends(tmp_path, tail, kept):
+    """A kill mid-write leaves a last line without its newline: the resume drops it when torn (the
+    mission flies again) or ends it when whole, so the next record never lands on the same line."""
+    run = RunDir.open(tmp_path / "r", "evaluate", {"samples": 3})
+    run.append("log.jsonl", {"i": 0})
+    run.append("log.jsonl", {"i": 1})
+    with open(tmp_path / "r" / "log.jsonl", "a") as f:
+        f.write(tail)
+    again = RunDir.open(tmp_path / "r", "evaluate", {"samples": 3}, resume=True)
+    assert again.records("log.jsonl") == kept
+    again.append("log.jsonl", {"i": 9})
+    assert RunDir.open(tmp_path / "r", "evaluate", {"samples": 3}, resume=True).records("log.jsonl") == [*kept, {"i": 9}]
+
+
+def test_a_distribution_that_can_leave_the_scenario_is_refused_for_every_seed(tmp_path):
+    """A target offset that leaves the scenario's range only for some draws is refused whatever the
+    seed — before a run folder exists — naming the field and the offset that reaches it."""
+    from ocnet.errors import OcnetInputError
+    from ocnet.problems.targets import HELD_OUT, TargetDistribution
+    from ocnet.scenario import Scenario
+
+    edge = Scenario().with_changes(target={"position_m": (9.0, 9998.0, -50.0)})  # Y ± 5 m reaches 10003
+    dist = TargetDistribution(("y_offset_m",))
+    for seed in range(3):
+        with pytest.raises(OcnetInputError, match=r"target.position_m\[1\].*Y offset"):
+            dist.sample(1, seed, HELD_OUT, edge)
+    assert len(TargetDistribution(("y_offset_m",), {"y_offset_m": (-1.0, 1.0)}).sample(3, 0, HELD_OUT, edge)) == 3
+
+
+def test_a_sensitivity_design_that_leaves_the_scenario_is_refused_before_its_folder(tmp_path):
+    from ocnet.errors import OcnetInputError
+    from ocnet.problems import known_good_actions
+    from ocnet.scenario import Scenario
+    from ocnet.solvers.sensitivity import factor_named, sensitivity_study
+
+    edge = Scenario().with_changes(target={"position_m": (9.0, -9999.0, -50.0)})  # target_y ± 2 m reaches -10001
+    with pytest.raises(OcnetInputError, match=r"target.position_m\[1\].*factor target_y"):
+        sensitivity_study(known_good_actions(), base_samples=8, factors=factor_named(["target_y", "friction"]),
+                          scenario=edge, out_dir=tmp_path / "s")
+    from ocnet import Actions
+    from ocnet.actions import THRUST_MAX_N
+
+    near_cap = Actions((60, 80, -80, -60), 45, 2.5, 0.99 * THRUST_MAX_N)  # · (1 + 5 %) passes the cap
+    with pytest.raises(OcnetInputError, match=r"thrust_n.*factor thrust_error"):
+        sensitivity_study(near_cap, base_samples=8, factors=factor_named(["thrust_error", "friction"]),
+                          out_dir=tmp_path / "s")
+    assert not (tmp_path / "s").exists()

@@ -103,7 +103,9 @@ def run(args: argparse.Namespace) -> int:
         from ocnet.solvers.control import design_controller
 
         controller = design_controller(args.controller, scenario, actions,
-                                       common.controller_options(args, [args.controller]).get(args.controller))
+                                       common.controller_options(args, [args.controller]).get(args.controller),
+                                       cache=cache)
+
         sensor = PerfectSensor() if sensing is None else NoisySensor(sensing, seed=[args.seed, 0, 0])
     outcome = simulate(scenario, actions, controller=controller, sensor=sensor, record=run_dir is not None,
                        record_interval_s=args.record_interval, progress=progress, deployment_cache=cache)

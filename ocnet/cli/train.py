@@ -22,7 +22,10 @@ def add_parser(sub) -> None:
             "episodes (expert flights included) are spent. --from-scratch trains the same PPO with no expert, "
             "the baseline. Every episode is appended to DIR/episodes.jsonl; the model is checkpointed after each "
             "PPO update and --resume continues a killed run. Writes DIR/policy.zip (and, distilled, cloned.zip: the "
-            "policy before fine-tuning), result.json and rewards.png."
+            "policy before fine-tuning), result.json and rewards.png. The training workers share the deployments "
+            "they fly through the disk cache ($OCNET_CACHE_DIR or ~/.cache/ocnet; a folder that cannot be written "
+            "means memory only, with one warning)."
+
         ),
     )
     tr.add_argument("--budget", type=int, default=3000, metavar="EPISODES",

@@ -26,7 +26,8 @@ from dataclasses import dataclass
 from typing import Callable, Hashable, Iterable, Iterator, Sequence
 
 from ..actions import Actions
-from ..outcome import Outcome
+from ..outcome import Outcome, outcome_schema
+from ..records import STRING, Schema, obj
 from ..scenario import Scenario
 from .cache import process_cache
 
@@ -44,6 +45,20 @@ class MissionError:
 
     def to_dict(self) -> dict:
         return {"error": self.error, "message": self.message}
+
+
+MISSION_ERROR_SCHEMA = obj({"error": STRING, "message": STRING})
+"""A :class:`MissionError` as a log holds it (:meth:`MissionError.to_dict`)."""
+
+
+def mission_record(keys: dict[str, Schema], outcome: Schema | None = None,
+                   optional: dict[str, Schema] | None = None) -> Schema:
+    """The schema of a campaign's log record (:func:`fly_logged`): its key fields, then either the
+    mission's ``outcome`` (default: the whole :class:`~ocnet.outcome.Outcome`) or the ``error`` that
+    kept it from flying."""
+    return {**obj(keys, optional), "if": {"required": ["outcome"]},
+            "then": obj({"outcome": outcome or outcome_schema()}), "else": obj({"error": MISSION_ERROR_SCHEMA})}
+
 
 
 def die_with_parent(parent_pid: int) -> None:
@@ -216,6 +231,7 @@ def fly_logged(
     record: Callable[[Hashable, Outcome | MissionError], dict],
     key_of: Callable[[dict], Hashable],
     *,
+    schema: dict | None = None,
     workers: int | None = None,
     scheduler: str | None = None,
     progress: Callable[[int, int], None] | None = None,
@@ -225,10 +241,24 @@ def fly_logged(
 
     ``job(key)`` builds the member's ``(scenario, plan[, controller, sensor])`` (only for those still to
     fly), ``record(key, result)`` its log record, ``key_of(record)`` reads the key back from the log.
-    Returns every record by key; ``progress(done, total)`` is called as they land."""
+    Returns every record by key; ``progress(done, total)`` is called as they land.
+
+    A resumed log must hold only this run's records: each of ``schema``'s shape, each for a member of
+    ``keys``, none twice — anything else is refused (``--resume``) before a mission is flown."""
+    from ..errors import OcnetInputError
     from .mission import ensure_compiled
 
-    done = {key_of(r): r for r in run.records(log)}
+    members = set(keys)
+    done: dict[Hashable, dict] = {}
+    for n, r in enumerate(run.records(log, schema), start=1):
+        k = key_of(r)
+        where = f"{run.path / log} line {n}"
+        if k not in members:
+            raise OcnetInputError("--resume", f"{where} is a record of {k!r}, which this run does not fly")
+        if k in done:
+            raise OcnetInputError("--resume", f"{where} records {k!r} a second time; the log is not ocnet's")
+        done[k] = r
+
     todo = [k for k in keys if k not in done]
     if progress is not None:
         progress(len(keys) - len(todo), len(keys))

@@ -15,7 +15,10 @@ Either way a cached mission is bit-for-bit the mission flown from t = 0 (a test 
 hold a digest of the kernels' sources, so a state flown by other arithmetic is never served.
 
 Entries live in memory (per process) and, when a directory is given, on disk as ``.npz`` files, so
-the workers of a process pool share them. The directory is kept under a size budget
+the workers of a process pool share them. An entry on disk holds its key and a SHA-256 of its key and
+state: a torn, truncated, foreign or altered file is a miss, recomputed, never served and never a
+crash. The directory is kept under a size budget
+
 (``$OCNET_CACHE_MAX_MB``, default 512 MB, about 15 000 deployments of the default net): once a process's
 count of it passes the budget, the least recently used files go until three quarters of it is left.
 """
@@ -184,7 +187,8 @@ class DeploymentCache:
         tmp = self.directory / f".{key}.{os.getpid()}.tmp.npz"
         try:
             self.directory.mkdir(parents=True, exist_ok=True)
-            np.savez(tmp, **{KEY_FIELD: np.array(key)}, **state.__dict__)
+            np.savez(tmp, **{KEY_FIELD: np.array(key), DIGEST_FIELD: np.array(_digest(key, state.__dict__))},
+                     **state.__dict__)
             size = tmp.stat().st_size
             os.replace(tmp, self.directory / f"{key}.npz")
             self._after_store(self.directory / f"{key}.npz", size)
@@ -241,19 +245,35 @@ ENTRY_NAME = re.compile(r"^(free|full)-[0-9a-f]{24}\.npz$")
 """The name of an entry this cache wrote; nothing else in its directory is ever read as one or pruned."""
 KEY_FIELD = "_key"
 """The array of an entry that holds the key it was written under."""
+DIGEST_FIELD = "_sha256"
+"""The array of an entry that holds the SHA-256 of its key and its state's bytes: a flipped bit is a miss."""
 _STATE_FIELDS = tuple(f.name for f in dataclasses.fields(SystemState))
 _WARNED: set[str] = set()
+
+
+def _digest(key: str, arrays: dict[str, np.ndarray]) -> str:
+    h = hashlib.sha256(key.encode())
+    for name in _STATE_FIELDS:
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"{name}:{a.dtype.str}:{a.shape}".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
 
 
 def _read_entry(path: Path, key: str, like: SystemState | None) -> SystemState | None:
     """The state of entry ``path`` if it is whole (see :meth:`DeploymentCache.lookup`), else None."""
     try:
         with np.load(path, allow_pickle=False) as data:
-            if sorted(data.files) != sorted((KEY_FIELD, *_STATE_FIELDS)) or str(data[KEY_FIELD]) != key:
+            if sorted(data.files) != sorted((KEY_FIELD, DIGEST_FIELD, *_STATE_FIELDS)) \
+                    or str(data[KEY_FIELD]) != key:
                 return None
             arrays = {k: data[k].copy() for k in _STATE_FIELDS}
+            digest = str(data[DIGEST_FIELD])
     except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile):
         return None
+    if digest != _digest(key, arrays):  # a bit changed since it was written
+        return None
+
     for name, a in arrays.items():
         ref = getattr(like, name) if like is not None else None
         if ref is not None and (a.shape != ref.shape or a.dtype != ref.dtype):

@@ -135,12 +135,14 @@ class Stepper:
 
 def ignition_state(scenario: Scenario, m0_kg: float, cache: DeploymentCache | None = None):
     """(model, state) of the full model at ignition for MUs of mass ``m0_kg``: from ``cache`` (default:
-    this process's disk cache) or flown and stored there. The deployment does not depend on the thrust,
-    so the model is built with the reference thrust; only its constant arrays and the state matter."""
-    from .cache import default_cache_dir, process_cache
+    this process's cache in memory — the disk cache only where the caller asked for it) or flown and
+    stored there. The deployment does not depend on the thrust, so the model is built with the
+    reference thrust; only its constant arrays and the state matter."""
+    from .cache import process_cache
 
     ensure_compiled()
-    cache = cache if cache is not None else process_cache(default_cache_dir())
+    cache = cache if cache is not None else process_cache(None)
+
     model = build_model(scenario, m0_kg=m0_kg, thrust_n=scenario.thrusters.reference_thrust_n)
     state = cache.lookup(scenario, m0_kg, like=model.initial)
     if state is None:

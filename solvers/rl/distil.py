@@ -42,12 +42,19 @@ from stable_baselines3.common.callbacks import BaseCallback
 from ocnet.errors import OcnetInputError
 from ocnet.problems.cases import case_study
 from ocnet.problems.targets import TRAIN, TargetDistribution, params_key
+from ocnet.records import ANY_OBJECT, BOOLEAN, COUNT, NUMBER, NUMBER_MAP, STRING, nullable, obj
 from ocnet.runs import RunDir
-from ocnet.solvers.rl.expert import EXPERT_LOG, ExpertOptions, expert_dataset
+from ocnet.solvers.rl.expert import EXPERT_LOG, EXPERT_RECORD, ExpertOptions, expert_dataset
 
 PAPER_EPISODES = 11_712
 PAPER_HOURS = 511.0
 EPISODES = "episodes.jsonl"
+EPISODE = obj({"episode": nullable(COUNT), "phase": STRING, "reward": nullable(NUMBER), "success": BOOLEAN},
+              {"params": NUMBER_MAP, "fuel_per_mu_kg": nullable(NUMBER), "actions": nullable(ANY_OBJECT)})
+"""A record of :data:`EPISODES`: one full-model episode of the budget (the expert's flights, then PPO's)."""
+CHECKPOINT = obj({"episodes": COUNT, "num_timesteps": COUNT, "random_state": ANY_OBJECT,
+                  "zip": {"type": "string", "pattern": r"^checkpoint-[0-9]{7}\.zip$"}})
+"""``checkpoint.json``: the PPO episodes done, the zip of the policy then (a name in the run folder), the random states."""
 
 
 CLONED = "cloned.zip"
@@ -294,14 +301,17 @@ def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: b
     try:
         done = 0
         if run.resumed and run.exists("checkpoint.json"):
-            ck = run.read_json("checkpoint.json")
+            ck = run.read_json("checkpoint.json", CHECKPOINT)
+            if not run.exists(ck["zip"]):
+                raise OcnetInputError("--resume", f"{run.path}/checkpoint.json names {ck['zip']}, which is not there")
             model = PPO.load(run.file(ck["zip"]), env=env, device="cpu")
             _restore_random_state(model, ck["random_state"])
             done = int(ck["episodes"])
             if run.exists("pretrain.json"):
                 bc = run.read_json("pretrain.json")
             # the episodes flown after the checkpoint trained nothing that was kept: fly them again
-            run.rewrite(EPISODES, [r for r in run.records(EPISODES) if r["phase"] != "ppo" or r["episode"] <= done])
+            run.rewrite(EPISODES, [r for r in run.records(EPISODES, EPISODE)
+                                   if r["phase"] != "ppo" or r["episode"] <= done])
         else:
             model = new_model(env, options, 0.0)
             episodes = []
@@ -323,7 +333,7 @@ def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: b
         model.save(run.file("policy.zip"))
     finally:
         env.close()
-    eps = run.records(EPISODES)
+    eps = run.records(EPISODES, EPISODE)
     result = {
         "mode": "from_scratch" if options.from_scratch else "distilled",
         "case": options.case, "vary": list(options.vary),
@@ -356,7 +366,8 @@ def rebuild_cloned(run_dir: str | Path, out_path: str | Path) -> dict[str, Any]:
         raise OcnetInputError("run", f"{run.path} is not a run directory of ocnet train") from None
     if options.from_scratch or not run.exists("pretrain.json"):
         raise OcnetInputError("run", f"{run.path} is not a distilled run with its pretrain.json")
-    by_key = {r["key"]: r for r in run.records(EXPERT_LOG)}
+    by_key = {r["key"]: r for r in run.records(EXPERT_LOG, EXPERT_RECORD)}
+
     params = TargetDistribution(options.vary).sample(options.expert_samples, options.seed, TRAIN)
     if any(params_key(p) not in by_key for p in params):
         raise OcnetInputError("run", f"{run.path}/{EXPERT_LOG} lacks some of the run's expert targets")

@@ -30,18 +30,27 @@ from ocnet.problems.cases import case_study
 from ocnet.problems.targets import (
     HELD_OUT,
     NAMES,
+    PARAMS_SCHEMA,
     TargetDistribution,
+
     nominal_params,
     observe,
     params_key,
     scenario_for,
 )
+from ocnet.records import ANY_OBJECT, BOOLEAN, NUMBER, STRING, nullable, obj
+
 from ocnet.runs import RunDir
 from ocnet.solvers.rl.expert import ExpertOptions, anchor_actions, expert_dataset
 from ocnet.solvers.robustness import check_samples
 
 COMMAND = "evaluate --policy"
 LOG_NAME = "evaluations.jsonl"
+RECORD = obj({"who": STRING, "key": STRING, "params": PARAMS_SCHEMA, "actions": nullable(ANY_OBJECT),
+              "success": nullable(BOOLEAN),
+              "fuel_per_mu_kg": nullable(NUMBER), "reward": nullable(NUMBER)},
+             {"cqi_settled": nullable(NUMBER), "locked_pairs": nullable({"type": "integer"})})
+"""A record of :data:`LOG_NAME`: a contender's flight against one target."""
 LABELS = {"policy": "PPO policy", "fixed_optimum": "fixed Case 1 optimum", "known_good": "known-good action",
           "robust": "robust Case 1 plan", "aimed": "robust plan, aimed", "expert": "IPOPT expert"}
 """Every contender of :func:`compare`, in the order reported, with its label."""
@@ -209,7 +218,9 @@ def compare(policy_path: str | Path, out_dir: str | Path, samples: int = 50, see
     distribution = TargetDistribution(tuple(vary))
     fixed = {who: a for who, a in fixed_actions().items() if who in against}
     case = policy.case
+    distribution.check_for(case.scenario)
     params = held_out_params(samples, seed, distribution.vary)
+
     settings = {"policy_sha256": file_sha256(policy_path), "samples": samples, "seed": seed, "case": case.number,
                 "fixed_actions": {k: a.to_dict() for k, a in fixed.items()}, "targets": distribution.describe(),
                 "scenario": case.scenario.to_dict()}
@@ -218,7 +229,8 @@ def compare(policy_path: str | Path, out_dir: str | Path, samples: int = 50, see
         settings["against"] = list(against)
     run = RunDir.open(out_dir, COMMAND, settings, resume=resume, seed=seed,
                       details={"policy_path": str(policy_path), "workers": workers}, scenario=case.scenario)
-    done = {(r["who"], r["key"]): r for r in run.records(LOG_NAME)}
+    done = {(r["who"], r["key"]): r for r in run.records(LOG_NAME, RECORD)}
+
     jobs, meta = [], []
     for p in params:
         for who, actions in (("policy", policy.actions(p)), *fixed.items()):

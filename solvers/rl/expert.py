@@ -39,6 +39,7 @@ from ocnet.errors import OcnetInputError
 from ocnet.metrics import mission_reward
 from ocnet.problems.cases import case_study
 from ocnet.problems.targets import observe, params_key, scenario_for
+from ocnet.records import dataclass_schema
 from ocnet.runs import RunDir
 from ocnet.solvers.rl.env import action_of
 
@@ -112,6 +113,9 @@ class ExpertRecord:
     tries: int = 1
     extra: dict[str, Any] = field(default_factory=dict)
 
+
+EXPERT_RECORD = dataclass_schema(ExpertRecord)
+"""A record of an expert log: an :class:`ExpertRecord` as :func:`dataclasses.asdict` writes it."""
 
 _PROBLEMS: dict[tuple, Any] = {}
 _AIMERS: dict[int, Any] = {}
@@ -207,7 +211,8 @@ def expert_dataset(params: Iterable[dict[str, float]], run: RunDir, options: Exp
     options = options or ExpertOptions()
     options.check()
     params = list(params)
-    done = {r["key"]: r for r in run.records(log)}
+    done = {r["key"]: r for r in run.records(log, EXPERT_RECORD)}
+
     todo = [p for p in params if params_key(p) not in done]
     workers = options.workers or os.cpu_count() or 1
     if progress is not None:

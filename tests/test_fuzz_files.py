@@ -1,0 +1,390 @@
+"""Hostile files, generated (hypothesis): run folders given to ``--resume``, sensing files, output
+folders and deployment-cache entries. A run folder or an input file that is not what ocnet wrote must
+end in one line naming the file and field, exit code 2, and a file system exactly as it was (every
+path's kind, bytes, mode and modification time); a cache entry that is not whole is a miss — the
+mission flies its deployment and comes out as if there had been no cache. A run folder that is only
+*killed* (its log cut anywhere) must resume to the same figures as the uninterrupted run.
+
+CI runs a small budget; ``OCNET_FUZZ_EXAMPLES=500 python -m pytest tests/test_fuzz_files.py`` a large one.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import io
+import json
+import os
+import shutil
+import stat
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from ocnet import Scenario, simulate
+from ocnet.cli import main
+from ocnet.problems import DEFAULT_SCENARIO_PATH, known_good_actions
+from ocnet.sim.cache import DeploymentCache, deployment_keys
+
+EXAMPLES = int(os.environ.get("OCNET_FUZZ_EXAMPLES", "40"))
+FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=True,
+                suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+
+# the two kinds of campaign log: a fixed action's (solvers.robustness) and a controller's (solvers.closed_loop)
+RUNS = {
+    "fixed": ["evaluate", "--theta", "45", "--samples", "3", "--seed", "4"],
+    "open-loop": ["evaluate", "--controller", "open-loop", "--samples", "2", "--seed", "4"],
+}
+COMMON = ["--workers", "1", "--no-progress", "--no-plot", "--json"]
+LOG = "evaluations.jsonl"
+
+
+def run_cli(argv: list[str]) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+        try:
+            code = main(argv)
+        except SystemExit as exc:  # argparse's refusals
+            code = exc.code
+    return code, out.getvalue(), err.getvalue()
+
+
+def tree(folder: Path) -> dict[str, tuple]:
+    """Every path under ``folder`` (itself included): its kind, mode, modification time and, for a
+    file, its bytes' digest; a link's target, never followed."""
+    out = {}
+    for p in [folder, *sorted(folder.rglob("*"))]:
+        st_ = p.lstat()
+        kind = stat.S_IFMT(st_.st_mode)
+        body = os.readlink(p) if stat.S_ISLNK(st_.st_mode) else \
+            hashlib.sha256(p.read_bytes()).hexdigest() if stat.S_ISREG(st_.st_mode) else None
+        out[str(p.relative_to(folder))] = (kind, st_.st_mode, st_.st_mtime_ns, body)
+    return out
+
+
+def figures(summary: dict) -> dict:
+    """The figures of a campaign's summary that two flights of the same targets share."""
+    if "controllers" in summary:
+        summary = next(iter(summary["controllers"].values()))
+    return {k: summary[k] for k in ("samples", "successes", "mean_fuel_per_mu_kg", "diverged", "errors")}
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    """One finished run of each kind, with its printed result."""
+    base = tmp_path_factory.mktemp("finished")
+    runs = {}
+    for kind, argv in RUNS.items():
+        code, out, err = run_cli([*argv, *COMMON, "--out", str(base / kind)])
+        assert code == 0, err
+        runs[kind] = (base / kind, json.loads(out))
+    return runs
+
+
+JSON = st.recursive(st.none() | st.booleans() | st.integers(-10**6, 10**6) | st.floats(allow_nan=False)
+                    | st.text(max_size=8), lambda inner: st.lists(inner, max_size=3)
+                    | st.dictionaries(st.text(max_size=6), inner, max_size=3), max_leaves=6)
+
+
+def _lines(path: Path) -> list[str]:
+    return path.read_text(encoding="utf-8").splitlines()
+
+
+def _write_lines(path: Path, lines: list[str]) -> None:
+    path.write_text("".join(line + "\n" for line in lines), encoding="utf-8")
+
+
+OTHER_VALUES = [None, True, False, 7, -3, 2.5, 1e300, "x", "", [1], [], {"a": 1}, {}]
+
+
+def _json_kind(v) -> str:
+    return "number" if isinstance(v, (int, float)) and not isinstance(v, bool) else type(v).__name__
+
+
+def _other_type(rnd, value):
+    """A JSON value of another type than ``value`` (an integer and a float are one type: a number)."""
+    return rnd.choice([v for v in OTHER_VALUES if _json_kind(v) != _json_kind(value)])
+
+
+@st.composite
+def hostile_folder(draw):
+    """(run kind, what to do to a copy of its folder, whether a resume must be refused)."""
+    kind = draw(st.sampled_from(sorted(RUNS)))
+    how = draw(st.sampled_from(["line", "drop-key", "retype", "retype-outcome", "bytes", "duplicate", "foreign",
+                                "kind", "manifest", "truncate"]))
+    return kind, how, draw(st.randoms(use_true_random=False)), draw(JSON)
+
+
+def _mutate(folder: Path, how: str, rnd, value) -> bool | None:
+    """Apply ``how`` to ``folder``; whether the resume must be refused (``None``: either answer, but
+    one line and no traceback)."""
+    log = folder / LOG
+    lines = _lines(log)
+    k = rnd.randrange(len(lines))
+    rec = json.loads(lines[k])
+    if how == "line":  # a line that is not a record of this run
+        lines[k] = json.dumps(value)
+        _write_lines(log, lines)
+        return True
+    if how == "drop-key":
+        rec.pop(rnd.choice(sorted(rec)))
+        lines[k] = json.dumps(rec)
+        _write_lines(log, lines)
+        return None  # an optional key (the reward) may go
+    if how in ("retype", "retype-outcome"):
+        target = rec["outcome"] if how == "retype-outcome" and "outcome" in rec else rec
+        key = rnd.choice(sorted(target))
+        target[key] = _other_type(rnd, target[key])
+        lines[k] = json.dumps(rec)
+        _write_lines(log, lines)
+        return None  # a number may become null where the field is nullable
+    if how == "bytes":
+        data = log.read_bytes()
+        at = rnd.randrange(len(data))
+        log.write_bytes(data[:at] + bytes(rnd.randrange(256) for _ in range(rnd.randint(1, 4))) + data[at:])
+        return None  # a space between two tokens keeps the record whole
+    if how == "duplicate":
+        lines.insert(rnd.randrange(len(lines) + 1), lines[k])
+        _write_lines(log, lines)
+        return True
+    if how == "foreign":  # a record of a target this run does not fly
+        if "controller" in rec:
+            rec["key"] = "999"
+        else:
+            rec["index"] = 999
+        lines[k] = json.dumps(rec)
+        _write_lines(log, lines)
+        return True
+    if how == "kind":
+        name = rnd.choice([LOG, "summary.json", "scenario.toml", "manifest.json"])
+        f = folder / name
+        f.unlink()
+        what = rnd.choice(["folder", "fifo", "devzero", "dangling"])
+        if what == "folder":
+            f.mkdir()
+        elif what == "fifo":
+            os.mkfifo(f)
+        elif what == "devzero":
+            f.symlink_to("/dev/zero")
+        else:
+            f.symlink_to(folder / "nothing-here")
+        return True
+    if how == "manifest":
+        m = json.loads((folder / "manifest.json").read_text())
+        key = rnd.choice(["command", "settings", "seed", "details", "resumes", "argv"])
+        m[key] = _other_type(rnd, m[key])
+        if key == "seed" and m[key] is None:  # a run without a seed records null: still a manifest
+            m[key] = "x"
+        (folder / "manifest.json").write_text(json.dumps(m))
+        return True
+    # truncate: the log cut anywhere, as a kill leaves it
+    data = log.read_bytes()
+    log.write_bytes(data[:rnd.randrange(len(data) + 1)])
+    return False
+
+
+@FUZZ
+@given(case=hostile_folder())
+def test_a_hostile_run_folder_is_refused_on_resume_with_nothing_changed(case, finished, tmp_path_factory):
+    kind, how, rnd, value = case
+    original, result = finished[kind]
+    folder = tmp_path_factory.mktemp("hostile") / kind
+    shutil.copytree(original, folder, symlinks=True)
+    must_refuse = _mutate(folder, how, rnd, value)
+    before = tree(folder)
+    code, out, err = run_cli([*RUNS[kind], *COMMON, "--out", str(folder), "--resume"])
+    assert "Traceback" not in err, err
+    if must_refuse is True:
+        assert code == 2, (how, code, err)
+    if code == 2:
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and ("--resume" in lines[0] or "--out" in lines[0]), (how, err)
+        assert tree(folder) == before, f"{how}: a refused resume changed the folder"
+        return
+    assert code == 0, (how, code, err)
+    if must_refuse is False:  # a killed run: nothing lost, nothing doubled
+        assert figures(json.loads(out)) == figures(result)
+        records = [json.loads(line) for line in _lines(folder / LOG)]
+        keys = [(r.get("controller"), r.get("key", r.get("index"))) for r in records]
+        assert len(keys) == len(set(keys)) == figures(result)["samples"]
+
+
+# ---------------------------------------------------------------- sensing files
+SENSING_FIELDS = {"target_position_sigma_m": 10.0, "target_velocity_sigma_m_s": 10.0, "target_attitude_sigma_deg": 180.0,
+                  "target_rate_sigma_deg_s": 100.0, "mu_position_sigma_m": 10.0, "mu_velocity_sigma_m_s": 10.0,
+                  "latency_s": 5.0, "rate_hz": 1e4, "noise_scale": 100.0}
+"""Every field of a sensing file with the top of its range (SensingParams)."""
+SENSING_BAD = ["nan", "inf", "-inf", "-1.0", '"0.1"', "[0.1]", "true", "{}", "1e999"]
+
+
+@st.composite
+def broken_sensing(draw):
+    """A sensing file no command may accept, and the fields its refusal may name."""
+    fields = {f: str(top / 2) for f, top in SENSING_FIELDS.items()}
+    kind = draw(st.sampled_from(["value", "above", "unknown", "no-table", "nested", "bytes"]))
+    name = draw(st.sampled_from(sorted(SENSING_FIELDS)))
+    if kind == "value":
+        fields[name] = draw(st.sampled_from(SENSING_BAD))
+    elif kind == "above":
+        fields[name] = repr(SENSING_FIELDS[name] * draw(st.floats(1.001, 1e6)))
+    elif kind == "unknown":
+        name = name + "_typo"
+        fields[name] = "1.0"
+    body = "".join(f"{k} = {v}\n" for k, v in fields.items())
+    if kind == "no-table":
+        return body.encode(), ["--sensing"]
+    if kind == "nested":
+        depth = draw(st.integers(200, 5000))
+        return f"[sensing]\nrate_hz = {'[' * depth}{']' * depth}\n".encode(), ["--sensing", "sensing.rate_hz"]
+    if kind == "bytes":
+        return b"[sensing]\n" + draw(st.binary(min_size=1, max_size=100)) + b" = 1\n", ["--sensing", "sensing"]
+    return f"[sensing]\n{body}".encode(), [f"sensing.{name}", "--sensing"]
+
+
+@FUZZ
+@given(case=broken_sensing(), single=st.booleans())
+def test_a_broken_sensing_file_is_refused_in_one_line_with_nothing_written(case, single, tmp_path_factory):
+    data, names = case
+    folder = tmp_path_factory.mktemp("sensing")
+    (folder / "input.toml").write_bytes(data)
+    before = tree(folder)
+    argv = (["simulate", "--controller", "open-loop"] if single else
+
+            ["evaluate", "--controller", "open-loop", "--samples", "1"])
+    code, _, err = run_cli([*argv, "--sensing", str(folder / "input.toml"), "--out", str(folder / "run")])
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and "Traceback" not in err, (data[:120], err)
+    named = lines[0].split("error: ", 1)[-1].split(":", 1)[0].strip()
+    assert any(named == n or named.startswith(n) for n in names), (data[:120], lines[0])
+    assert tree(folder) == before
+
+
+# ---------------------------------------------------------------- output folders
+HOSTILE_PARTS = ["a-file", "dangling", "fifo", "devzero", "x" * 300]
+
+
+@st.composite
+def hostile_out(draw):
+    """A path under which no run folder can be made: a hostile entry of the folder (a file, a dangling
+    link, a FIFO, a link to a device) or a name longer than any file system allows, then plain names
+    (the long name may come after some)."""
+    plain = st.sampled_from(["run", "sub", "deeper"])
+    first = draw(st.sampled_from(HOSTILE_PARTS))
+    if first == HOSTILE_PARTS[-1]:
+        return [*draw(st.lists(plain, max_size=2)), first, *draw(st.lists(plain, max_size=2))]
+    return [first, *draw(st.lists(plain, max_size=3))]
+
+
+
+@FUZZ
+@given(parts=hostile_out(), command=st.sampled_from([["simulate"], ["evaluate", "--theta", "45", "--samples", "1"],
+                                                     ["study", "tumbling", "--samples", "1", "--rates", "0"]]))
+def test_an_out_folder_that_cannot_be_made_is_refused_with_nothing_left_behind(parts, command, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("out")
+    (folder / "a-file").write_text("mine")
+    (folder / "dangling").symlink_to(folder / "nothing-here")
+    os.mkfifo(folder / "fifo")
+    (folder / "devzero").symlink_to("/dev/zero")
+    before = tree(folder)
+    code, _, err = run_cli([*command, "--no-progress", "--out", str(folder.joinpath(*parts))])
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and "Traceback" not in err, (parts, err)
+    assert "--out" in lines[0], lines[0]
+    assert tree(folder) == before
+
+
+# ---------------------------------------------------------------- deployment-cache entries
+@pytest.fixture(scope="module")
+def entry(tmp_path_factory):
+    """A whole cache entry of the default deployment: (scenario, m0, the entry's bytes, the state)."""
+    from ocnet.sim.mission import ignition_state
+
+    folder = tmp_path_factory.mktemp("cache")
+    scenario, m0 = Scenario(), known_good_actions().m0_kg
+    cache = DeploymentCache(folder)
+    model, state = ignition_state(scenario, m0, cache)
+    path = folder / f"{deployment_keys(scenario, m0)[0]}.npz"
+    return scenario, m0, path.read_bytes(), state, model.initial
+
+
+@st.composite
+def hostile_entry(draw):
+    how = draw(st.sampled_from(["truncate", "flip", "shape", "dtype", "nan", "key", "folder", "fifo", "devzero", "bytes"]))
+    return how, draw(st.randoms(use_true_random=False))
+
+
+def _rewrite(path: Path, arrays: dict) -> None:
+    with open(path, "wb") as f:
+        np.savez(f, **arrays)
+
+
+@FUZZ
+@given(case=hostile_entry())
+def test_a_cache_entry_that_is_not_whole_is_a_miss_never_a_crash(case, entry, tmp_path_factory):
+    from ocnet.sim import cache as cache_module
+
+    scenario, m0, good, state, like = entry
+    how, rnd = case
+    folder = tmp_path_factory.mktemp("entry")
+    path = folder / f"{deployment_keys(scenario, m0)[0]}.npz"
+    path.write_bytes(good)
+    with np.load(path) as data:
+        arrays = {k: data[k].copy() for k in data.files}
+    name = rnd.choice(sorted(k for k in arrays if not k.startswith("_")))
+    if how == "truncate":
+        path.write_bytes(good[:rnd.randrange(len(good))])
+    elif how == "flip":  # one bit of the file: the zip's CRC or the entry's own digest sees it
+        at = rnd.randrange(len(good))
+        path.write_bytes(good[:at] + bytes([good[at] ^ (1 << rnd.randrange(8))]) + good[at + 1:])
+    elif how == "shape":
+        arrays[name] = np.zeros(arrays[name].size + 1, arrays[name].dtype)
+        _rewrite(path, arrays)
+    elif how == "dtype":
+        arrays[name] = arrays[name].astype(np.float32 if arrays[name].dtype != np.float32 else np.float64)
+        _rewrite(path, arrays)
+    elif how == "nan":  # NaN under a digest that matches: the finiteness check alone refuses it
+        a = arrays[name].astype(float).ravel()
+        a[rnd.randrange(a.size)] = np.nan
+        arrays[name] = a.reshape(arrays[name].shape).astype(arrays[name].dtype) if arrays[name].dtype.kind == "f" else a
+        arrays["_sha256"] = np.array(cache_module._digest(str(arrays["_key"]), {k: arrays[k] for k in cache_module._STATE_FIELDS}))
+        _rewrite(path, arrays)
+    elif how == "key":  # another entry's state copied under this name
+        arrays["_key"] = np.array("free-" + "0" * 24)
+        _rewrite(path, arrays)
+    elif how == "folder":
+        path.unlink()
+        path.mkdir()
+    elif how == "fifo":
+        path.unlink()
+        os.mkfifo(path)
+    elif how == "devzero":
+        path.unlink()
+        path.symlink_to("/dev/zero")
+    else:
+        path.write_bytes(bytes(rnd.randrange(256) for _ in range(rnd.randint(0, 400))))
+    got = DeploymentCache(folder).lookup(scenario, m0, like=like)  # never raises
+    if got is None:  # a miss: the mission flies its deployment
+        return
+    # served: only a bit flipped where neither the state nor its key lies (the zip's own metadata),
+    # and then exactly the state that was written
+    assert how == "flip", f"a {how} entry was served"
+    for f in cache_module._STATE_FIELDS:
+        np.testing.assert_array_equal(getattr(got, f), getattr(state, f))
+
+
+
+def test_a_broken_cache_entry_is_flown_again_as_if_there_were_no_cache(entry, tmp_path):
+    """The mission over a torn entry is the mission without a cache, bit for bit, and the entry is
+    replaced by a whole one."""
+    scenario, m0, good, _, _ = entry
+    path = tmp_path / f"{deployment_keys(scenario, m0)[0]}.npz"
+    path.write_bytes(good[: len(good) // 2])
+    actions = known_good_actions()
+    cached = simulate(scenario, actions, deployment_cache=DeploymentCache(tmp_path))
+    plain = simulate(scenario, actions)
+    assert not cached.deployment_cached and cached.mission_dict() == plain.mission_dict()
+    assert path.read_bytes() != good[: len(good) // 2]
+    assert DeploymentCache(tmp_path).lookup(scenario, m0) is not None
