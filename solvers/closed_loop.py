@@ -44,7 +44,7 @@ import numpy as np
 from ocnet.actions import Actions, Plan, ThrustPlan
 from ocnet.errors import OcnetInputError, check_range
 from ocnet.problems.targets import HELD_OUT, NAMES, SPIN_LIMIT_RAD_S, TargetDistribution, scenario_for
-from ocnet.records import ANY_OBJECT, COUNT, NUMBER_MAP, STRING
+from ocnet.records import ANY_OBJECT, COUNT, NUMBER, NUMBER_MAP, NUMBERS, STRING
 from ocnet.runs import RunDir
 from ocnet.scenario import Scenario, SensingParams
 from ocnet.sensing import NoisySensor, PerfectSensor
@@ -53,7 +53,9 @@ from ocnet.solvers.control import check_name, design_controller
 from ocnet.solvers.robustness import check_samples
 
 LOG_NAME = "evaluations.jsonl"
-RECORD = mission_record({"controller": STRING, "key": STRING, "cell": {}, "index": COUNT, "params": NUMBER_MAP},
+RECORD = mission_record({"controller": STRING, "key": STRING, "cell": {}, "index": COUNT,
+                         "params": {"type": "object", "additionalProperties": {"anyOf": [NUMBER, NUMBERS]}}},
+
                         optional={"believed": NUMBER_MAP, "plan": ANY_OBJECT})
 """A record of :data:`LOG_NAME`: the controller and the mission (its study cell, the target, with a planner
 the target it was planned for and the plan), then its outcome or why it was not flown."""

@@ -33,12 +33,16 @@ EXAMPLES = int(os.environ.get("OCNET_FUZZ_EXAMPLES", "40"))
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=True,
                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 
-# the two kinds of campaign log: a fixed action's (solvers.robustness) and a controller's (solvers.closed_loop)
+# every kind of campaign log: a fixed action's (solvers.robustness), a controller's and both studies'
+# (solvers.closed_loop: plain, with a spin and with a noise cell per mission)
 RUNS = {
     "fixed": ["evaluate", "--theta", "45", "--samples", "3", "--seed", "4"],
     "open-loop": ["evaluate", "--controller", "open-loop", "--samples", "2", "--seed", "4"],
+    "tumbling": ["study", "tumbling", "--axes", "x", "--rates", "0", "2", "--samples", "1", "--controller", "open-loop"],
+    "sensing": ["study", "sensing", "--scales", "0", "1", "--samples", "1", "--controller", "open-loop"],
 }
 COMMON = ["--workers", "1", "--no-progress", "--no-plot", "--json"]
+VOLATILE = ("wall_time_s", "controller_time_s", "deployment_cached")
 LOG = "evaluations.jsonl"
 
 
@@ -65,11 +69,15 @@ def tree(folder: Path) -> dict[str, tuple]:
     return out
 
 
-def figures(summary: dict) -> dict:
-    """The figures of a campaign's summary that two flights of the same targets share."""
-    if "controllers" in summary:
-        summary = next(iter(summary["controllers"].values()))
-    return {k: summary[k] for k in ("samples", "successes", "mean_fuel_per_mu_kg", "diverged", "errors")}
+def missions(folder: Path) -> list:
+    """A campaign log's records as two flights of the same missions share them (no timings), sorted."""
+    out = []
+    for line in _lines(folder / LOG):
+        rec = json.loads(line)
+        if "outcome" in rec:
+            rec["outcome"] = {k: v for k, v in rec["outcome"].items() if k not in VOLATILE}
+        out.append(json.dumps(rec, sort_keys=True))
+    return sorted(out)
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +88,7 @@ def finished(tmp_path_factory):
     for kind, argv in RUNS.items():
         code, out, err = run_cli([*argv, *COMMON, "--out", str(base / kind)])
         assert code == 0, err
-        runs[kind] = (base / kind, json.loads(out))
+        runs[kind] = (base / kind, missions(base / kind))
     return runs
 
 
@@ -186,8 +194,26 @@ def _mutate(folder: Path, how: str, rnd, value) -> bool | None:
     return False
 
 
+@pytest.mark.parametrize("kind", sorted(RUNS))
+@pytest.mark.parametrize("cut", ["none", "mid-line", "whole-line"])
+def test_every_kind_of_run_resumes_whole_or_killed_to_the_same_missions(kind, cut, finished, tmp_path):
+    """The baseline the fuzz below departs from: a finished folder of each kind resumes (exit 0), as
+    does one whose log a kill cut in a record or after one — to the very same missions."""
+    original, result = finished[kind]
+    folder = tmp_path / kind
+    shutil.copytree(original, folder)
+    data = (folder / LOG).read_bytes()
+    if cut != "none":
+        end = data.rstrip(b"\n").rfind(b"\n") + 1  # the start of the last record
+        (folder / LOG).write_bytes(data[:end + 10] if cut == "mid-line" else data[:end])
+    code, _, err = run_cli([*RUNS[kind], *COMMON, "--out", str(folder), "--resume"])
+    assert code == 0, err
+    assert missions(folder) == result
+
+
 @FUZZ
 @given(case=hostile_folder())
+
 def test_a_hostile_run_folder_is_refused_on_resume_with_nothing_changed(case, finished, tmp_path_factory):
     kind, how, rnd, value = case
     original, result = finished[kind]
@@ -205,11 +231,9 @@ def test_a_hostile_run_folder_is_refused_on_resume_with_nothing_changed(case, fi
         assert tree(folder) == before, f"{how}: a refused resume changed the folder"
         return
     assert code == 0, (how, code, err)
-    if must_refuse is False:  # a killed run: nothing lost, nothing doubled
-        assert figures(json.loads(out)) == figures(result)
-        records = [json.loads(line) for line in _lines(folder / LOG)]
-        keys = [(r.get("controller"), r.get("key", r.get("index"))) for r in records]
-        assert len(keys) == len(set(keys)) == figures(result)["samples"]
+    if must_refuse is False:  # a killed run: nothing lost, nothing doubled, every mission as it was
+        assert missions(folder) == result
+
 
 
 # ---------------------------------------------------------------- sensing files
