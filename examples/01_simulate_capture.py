@@ -1,7 +1,10 @@
-"""Tutorial 1 — simulate one capture mission on the full model.
+"""Tutorial 1 — simulate one capture mission on the full model
+===========================================================
 
 Builds a scenario (the paper's, with the target 2 m nearer than nominal), flies ocnet's known-good
 thrust angles, prints the outcome and saves the paper-style figures.
+
+Run it (from the repository root)::
 
     python examples/01_simulate_capture.py            # full: figures + animation in examples/output/01
     python examples/01_simulate_capture.py --fast     # what CI runs: figures, no animation
@@ -10,6 +13,7 @@ thrust angles, prints the outcome and saves the paper-style figures.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from ocnet import Actions, Scenario, simulate
@@ -20,7 +24,7 @@ from ocnet.viz import figures
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--fast", action="store_true", help="skip the animation (CI)")
-    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "output" / "01")
+    parser.add_argument("--out", type=Path, default=Path(sys.argv[0]).resolve().parent / "output" / "01")
     args = parser.parse_args(argv)
 
     # 1. A scenario: every physical parameter of the mission, the paper's values by default.

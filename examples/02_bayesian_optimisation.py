@@ -1,8 +1,11 @@
-"""Tutorial 2 — fuel-optimal thrust angles by Bayesian optimisation on the full model (Case 1).
+"""Tutorial 2 — fuel-optimal thrust angles by Bayesian optimisation (Case 1)
+=========================================================================
 
 A case study is an object that says what is decided (variables and bounds), what is minimised (fuel
 per MU) and what must hold (settled CQI <= 2.5, N_L >= 8, m_f >= 2.0 kg). The optimiser only sees its
 unit box; every point it proposes is a whole mission on the full model, logged as it finishes.
+
+Run it (from the repository root)::
 
     python examples/02_bayesian_optimisation.py          # 40 initial points + 60 iterations (~1 min)
     python examples/02_bayesian_optimisation.py --fast   # what CI runs: 12 + 6
@@ -13,6 +16,7 @@ The paper's budget (80 + 500) is `ocnet solve --case 1`.
 from __future__ import annotations
 
 import argparse
+import sys
 import shutil
 from pathlib import Path
 
@@ -25,7 +29,7 @@ from ocnet.viz.optimisation import convergence_figure
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--fast", action="store_true", help="a tiny budget (CI)")
-    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "output" / "02")
+    parser.add_argument("--out", type=Path, default=Path(sys.argv[0]).resolve().parent / "output" / "02")
     args = parser.parse_args(argv)
 
     # 1. The problem: Case 1 (four in-plane angles and theta; m0 = 2.5 kg, F = 8.9 N fixed).

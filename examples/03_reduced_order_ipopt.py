@@ -1,4 +1,5 @@
-"""Tutorial 3 — the reduced-order model and IPOPT: each case study solved in about a second.
+"""Tutorial 3 — the reduced-order model and IPOPT: each case study in about a second
+=================================================================================
 
 The reduced model keeps what decides the approach: the net's centre of mass (driven exactly by the
 four thrusts, as in the full model), the four MUs and a 3 x 3 coarse net with smooth tension-only
@@ -7,6 +8,8 @@ uses; on the reduced model it becomes a free-final-time NLP (fuel = propellant r
 closing distance reached, exact dry-mass constraint, and stand-ins for CQI and N_L: net centred,
 MUs past the target, mouth open around it; tutorial 7 poses learned ones instead). Then the answer is
 flown on the full model and the gap between the two models is printed, never hidden.
+
+Run it (from the repository root)::
 
     python examples/03_reduced_order_ipopt.py          # all three cases + the approach figure
     python examples/03_reduced_order_ipopt.py --fast   # what CI runs: the same, Case 1 and 3 only
@@ -17,6 +20,7 @@ From the command line: `ocnet solve --case 3 --method ipopt`.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -58,7 +62,10 @@ def approach_figure(problem: ReducedProblem, result, path: Path) -> None:
     ax.set_aspect("equal")
     ax.set_xlabel("X (m)")
     ax.set_ylabel("Z (m)")
-    ax.set_title(f"Case {case.number}: the burn in both models (IPOPT's answer)")
+    ax.set_title(f"Case {case.number}: the burn in both models (IPOPT's answer)\n"
+                 "side view: MUs 2 and 3 (−Y side) lie under MUs 1 and 4, mirror images across Y = 0",
+                 fontsize=9)
+
     ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -68,7 +75,7 @@ def approach_figure(problem: ReducedProblem, result, path: Path) -> None:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--fast", action="store_true", help="Cases 1 and 3 only (CI)")
-    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "output" / "03")
+    parser.add_argument("--out", type=Path, default=Path(sys.argv[0]).resolve().parent / "output" / "03")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
 

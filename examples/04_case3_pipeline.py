@@ -1,4 +1,5 @@
-"""Tutorial 4 — the main job: Case 3 by the pipeline (IPOPT -> warm-started BO -> verification).
+"""Tutorial 4 — the main job: Case 3 by IPOPT, warm-started BO and verification
+============================================================================
 
 IPOPT's answer on the reduced model, with the learned capture constraints, is usually a capture
 already — but the reduced model has no contact and no closing phase, so the pipeline flies it on the
@@ -6,6 +7,8 @@ full model first. When it captures, Bayesian optimisation on the full model refi
 seed cloud around it, m0 kept above the dry-mass constraint, then 20 evaluations); when it does not,
 BO searches the whole box from the seed cloud and a Latin hypercube. The final answer is the best
 verified capture.
+
+Run it (from the repository root)::
 
     python examples/04_case3_pipeline.py          # the CLI's defaults (10 seeds + 20 after a capture)
     python examples/04_case3_pipeline.py --fast   # what CI runs: 4 seeds + 4
@@ -16,6 +19,7 @@ The same from the command line: `ocnet solve --case 3`.
 from __future__ import annotations
 
 import argparse
+import sys
 import shutil
 from pathlib import Path
 
@@ -28,7 +32,7 @@ from ocnet.viz.optimisation import convergence_figure
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--fast", action="store_true", help="a tiny BO budget (CI)")
-    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "output" / "04")
+    parser.add_argument("--out", type=Path, default=Path(sys.argv[0]).resolve().parent / "output" / "04")
     args = parser.parse_args(argv)
 
     # 1. Options: the BO budget and the seed cloud around IPOPT's answer.

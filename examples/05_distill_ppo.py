@@ -1,4 +1,5 @@
-"""Tutorial 5 — a PPO policy distilled from the IPOPT expert, then fine-tuned on the full model.
+"""Tutorial 5 — a PPO policy distilled from the IPOPT expert, fine-tuned on the full model
+=======================================================================================
 
 The paper trained PPO from scratch: 11 712 episodes, 511 h. ocnet has an optimiser that solves a
 target in a second, so it uses it as the teacher:
@@ -10,6 +11,8 @@ target in a second, so it uses it as the teacher:
 3. PPO fine-tunes on the full model (one environment per core) until the episode budget is spent;
 4. the policy, the fixed Case 1 optimum and the expert are flown on the same held-out targets.
 
+Run it (from the repository root)::
+
     python examples/05_distill_ppo.py           # the shipped policy's recipe: 2000 episodes (~15 min on 2 cores)
     python examples/05_distill_ppo.py --fast    # what CI runs: 18 episodes, 1 held-out target
 
@@ -19,6 +22,7 @@ The same from the command line: `ocnet train --budget 2000`, then `ocnet evaluat
 from __future__ import annotations
 
 import argparse
+import sys
 import shutil
 from pathlib import Path
 
@@ -29,7 +33,7 @@ from ocnet.solvers.rl.evaluate import compare
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--fast", action="store_true", help="a tiny budget (CI)")
-    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "output" / "05")
+    parser.add_argument("--out", type=Path, default=Path(sys.argv[0]).resolve().parent / "output" / "05")
     args = parser.parse_args(argv)
     out = args.out / ("fast" if args.fast else "full")
     shutil.rmtree(out, ignore_errors=True)

@@ -1,10 +1,14 @@
-"""Tutorial 6 — closed-loop guidance: an LQR with a Kalman filter steers the MUs onto an offset,
-tumbling target seen through noisy sensors.
+"""Tutorial 6 — closed-loop guidance: an LQR and a Kalman filter on an offset, tumbling target
+===========================================================================================
+
+The MUs are steered through noisy sensors.
 
 Designs the LQR guidance (python-control, on ocnet's reduced model linearised about the shipped
 nominal plan, against the *nominal* target only), looks at its gains, flies one offset and tumbling
 target open loop, with PID and with LQR through the default sensing, and compares the three on a few
 held-out targets of the paper's whole table. The MUs' tracks of the LQR mission are drawn.
+
+Run it (from the repository root)::
 
     python examples/06_closed_loop.py            # 12 held-out targets, figures in examples/output/06
     python examples/06_closed_loop.py --fast     # what CI runs: 3 targets
@@ -13,6 +17,7 @@ held-out targets of the paper's whole table. The MUs' tracks of the LQR mission 
 from __future__ import annotations
 
 import argparse
+import sys
 import math
 from pathlib import Path
 
@@ -28,7 +33,8 @@ from ocnet.viz import figures
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--fast", action="store_true", help="3 held-out targets instead of 12 (CI)")
-    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "output" / "06")
+    parser.add_argument("--out", type=Path, default=Path(sys.argv[0]).resolve().parent / "output" / "06")
+    parser.add_argument("--workers", type=int, default=None, help="missions flown at once (default: all cores)")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
 
@@ -60,7 +66,8 @@ def main(argv: list[str] | None = None) -> None:
     run_dir = args.out / f"campaign-{n}"  # a second run continues (resumes) the first: nothing is flown twice
     res = closed_loop_campaign(plan, ["open-loop", "pid", "lqr"], samples=n, seed=0, scenario=base,
                                distribution=TargetDistribution(vary=NAMES), sensing=base.sensing, out_dir=run_dir,
-                               resume=(run_dir / "manifest.json").exists(), workers=2)
+                               resume=(run_dir / "manifest.json").exists(), workers=args.workers)
+
     for name, r in res["controllers"].items():
         print(f"  {name:9} {r['successes']}/{r['samples']} captures, mean fuel {r['mean_fuel_per_mu_kg']:.4f} kg/MU, "
               f"{r['controller_ms_per_call']:.3f} ms per call")

@@ -1,4 +1,5 @@
-"""Tutorial 7 — capture-aware planning: IPOPT with learned CQI / N_L constraints, and a robust plan.
+"""Tutorial 7 — capture-aware planning: IPOPT with learned CQI / N_L constraints, and a robust plan
+================================================================================================
 
 The reduced-order model cannot compute the settled CQI or N_L (it has no contact and no closing), but
 it predicts the state at the closing instant, after which the full model's capture phase is fixed.
@@ -15,6 +16,8 @@ CasADi expressions inside the NLP. This tutorial
    21 targets over the range, feasible when it captures them all) and verifies it the same way: the
    plan RESULTS.md reports (96–98 % of held-out targets), about 6 minutes on 2 cores.
 
+Run it (from the repository root)::
+
     python examples/07_capture_aware_planning.py          # both robust plans verified on 50 held-out targets
     python examples/07_capture_aware_planning.py --fast   # what CI runs: 2 NLP targets, a 6-evaluation
                                                           # BO over 3 targets, 4 held-out targets
@@ -26,6 +29,7 @@ and `ocnet solve --case 1 --robust` (robust BO, the default method with --robust
 from __future__ import annotations
 
 import argparse
+import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -43,7 +47,7 @@ from ocnet.viz.optimisation import reliability_figure
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--fast", action="store_true", help="a 2-target robust NLP verified on 4 targets (CI)")
-    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "output" / "07")
+    parser.add_argument("--out", type=Path, default=Path(sys.argv[0]).resolve().parent / "output" / "07")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
 

@@ -6,7 +6,7 @@ the burn (``None``: only at ignition), it calls ``controller(observation)`` with
 :class:`~ocnet.sensing.Sensor` measured and holds the returned :class:`Command` until the next call:
 each MU's thrust vector in newtons, magnitude 0 … F (the plan's ``thrust_n``), and whether to end
 the burn now. The burn also ends, whatever the controller says, at the closing distance or the miss
-cap (SPEC §1). Fuel is the integral of each MU's thrust magnitude times its propellant rate per
+cap (model §1). Fuel is the integral of each MU's thrust magnitude times its propellant rate per
 newton; the dry-mass rule applies to every MU.
 
 A controller may also help close the mouth: with an attribute ``closing_assist_s`` > 0 and a method

@@ -1,4 +1,4 @@
-"""Capture quality: convex hull, CQI, the success rule and the paper's reward (SPEC §2, §4).
+"""Capture quality: convex hull, CQI, the success rule and the paper's reward (model §2, §4).
 
 Examples
 --------
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from .scenario import CaptureQualityParams, Scenario
+from .scenario import Scenario
 
 
 def hull_volume_area(points: np.ndarray) -> tuple[float, float]:
@@ -57,14 +57,15 @@ class CQI:
 
 
 def capture_quality(points: np.ndarray, net_com: np.ndarray, target_com: np.ndarray,
-                    cq: CaptureQualityParams) -> CQI:
-    """J = 0.1·|V−V_t|/V_t + 0.1·|S−S_t|/S_t + 0.8·|q|/L_c for the net's hull and COM distance."""
+                    references: tuple[float, float, float]) -> CQI:
+    """``J = 0.1·|V − V_t|/V_t + 0.1·|S − S_t|/S_t + 0.8·|q|/L_c`` for the net's hull and COM distance;
+    ``references`` is (V_t, S_t, L_c), :attr:`ocnet.Scenario.cqi_references`."""
+    v_t, s_t, l_c = references
     v, s = hull_volume_area(points)
     q = float(np.linalg.norm(np.asarray(net_com) - np.asarray(target_com)))
-    j = (0.1 * abs(v - cq.target_volume_m3) / cq.target_volume_m3
-         + 0.1 * abs(s - cq.target_area_m2) / cq.target_area_m2
-         + 0.8 * q / cq.characteristic_length_m)
+    j = 0.1 * abs(v - v_t) / v_t + 0.1 * abs(s - s_t) / s_t + 0.8 * q / l_c
     return CQI(j, v, s, q)
+
 
 
 def mean_over_mus(values) -> float:
@@ -74,7 +75,7 @@ def mean_over_mus(values) -> float:
 
 
 def violations(cqi_settled: float, locked_pairs: int, final_mu_mass_kg: float, scenario: Scenario) -> list[str]:
-    """Which of the three success constraints a run breaks (SPEC §2), as readable reasons.
+    """Which of the three success constraints a run breaks (model §2), as readable reasons.
 
     The limits are the scenario's (``capture_quality.max_settled_cqi``, ``capture_quality.min_locked_pairs``,
     ``mu.dry_mass_kg``): their one home. A non-finite CQI breaks the first."""
@@ -98,7 +99,7 @@ def is_success(cqi_settled: float, locked_pairs: int, final_mu_mass_kg: float, s
 
 def paper_reward(m0_kg: float, propellant_rate_kg_s: float, burn_time_s: float, cqi_settled: float,
                  locked_pairs: int, final_mu_mass_kg: float, success: bool, scenario: Scenario) -> float:
-    """The paper's one-step reward R = r_fuel + r_CQI + r_NL + r_mass + r_end (SPEC §4), its
+    """The paper's one-step reward R = r_fuel + r_CQI + r_NL + r_mass + r_end (model §4), its
     thresholds the scenario's success limits."""
     cq, dry_mass_kg = scenario.capture_quality, scenario.mu.dry_mass_kg
     r = m0_kg - 1.2 * propellant_rate_kg_s * burn_time_s

@@ -1,4 +1,4 @@
-"""What a mission returns: :class:`Outcome` (the figures of SPEC §2) and, optionally, a
+"""What a mission returns: :class:`Outcome` (the figures of model §2) and, optionally, a
 :class:`Trajectory` sampled at a user-set interval."""
 
 from __future__ import annotations
@@ -87,7 +87,8 @@ class Outcome:
     """How long the thrusters were on, s (the burn phase, whatever each MU's throttle)."""
     sim_time_s: float
     closing_triggered: bool
-    """True when the closing distance was reached; False when closing started at the miss cap."""
+    """True when the burn ended on reaching the closing distance; False when closing started otherwise
+    (a miss past its closest approach, the miss cap, or the controller ending the burn): see ``burn_end``."""
     closing_time_s: float | None
     success: bool
     diverged: bool
@@ -115,7 +116,9 @@ class Outcome:
     fuel_per_mu_max_kg: float | None = None
     """The most any one MU burnt, kg."""
     burn_end: str | None = None
-    """What ended the burn: ``closing_distance``, ``closing_cap`` or ``controller`` (None: diverged before)."""
+    """What ended the burn: ``closing_distance`` (the paper's rule), ``closest_approach`` (a miss, once past
+    its closest approach), ``closing_cap`` (the miss cap), or ``controller`` (None: diverged before)."""
+
     controller: str = "OpenLoop"
     controller_calls: int = 0
     controller_time_s: float = 0.0

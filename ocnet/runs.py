@@ -133,16 +133,7 @@ class RunDir:
         path = Path(path)
         settings = as_json(settings)
         details = as_json(details or {})
-        try:
-            path.lstat()
-        except (FileNotFoundError, NotADirectoryError):  # to be made (a parent that is a file: refused then)
-            pass
-        except OSError as exc:  # a name too long, a loop of links, no permission to look
-            raise OcnetInputError("--out", f"{str(path)[:80]}: {exc.strerror or exc}") from None
-        if path.is_symlink() and not path.exists():
-            raise OcnetInputError("--out", f"{path} is a link to nothing; give a folder")
-        if path.exists() and not path.is_dir():
-            raise OcnetInputError("--out", f"{path} is a file, not a run directory")
+        _probe(path, "--out", "a run directory")
         if resume:
             old = cls._read_manifest(path)
             if old.get("command") != command:
@@ -357,35 +348,73 @@ def _read_only_mount(path: Path) -> bool:
         return False
 
 
-def _make_folder(path: Path) -> list[Path]:
-    """Make ``path`` and its missing parents; the folders made, outermost first. Refused (naming
-    ``--out``, with every folder it made removed again) when a parent is a file or a dangling link, a
-    name is longer than the file system allows, or the parent cannot be written."""
+def _probe(path: Path, field: str, what: str = "a folder") -> None:
+    """Refuse ``path`` where it cannot be a folder at all: a name too long to look up, a dangling link,
+    a file."""
+    try:
+        path.lstat()
+    except (FileNotFoundError, NotADirectoryError):  # to be made (a parent that is a file: refused then)
+        pass
+    except OSError as exc:  # a name too long, a loop of links, no permission to look
+        raise OcnetInputError(field, f"{str(path)[:80]}: {exc.strerror or exc}") from None
+    if path.is_symlink() and not path.exists():
+        raise OcnetInputError(field, f"{path} is a link to nothing; give a folder")
+    if path.exists() and not path.is_dir():
+        raise OcnetInputError(field, f"{path} is a file, not {what}")
+
+
+def _missing_folders(path: Path, field: str) -> list[Path]:
+    """The folders to make for ``path``, outermost last — refused (naming ``field``) before anything is
+    made when a parent is a file or a dangling link, a name is longer than the file system allows, or
+    the parent cannot be written (a made-then-removed folder would still change its parent's time)."""
     missing = []
     p = path
     while not p.exists():
         if p.is_symlink():
-            raise OcnetInputError("--out", f"{p} is a link to nothing; give a folder")
+            raise OcnetInputError(field, f"{p} is a link to nothing; give a folder")
         missing.append(p)
         if p.parent == p:
             break
         p = p.parent
     if not p.is_dir():
-        raise OcnetInputError("--out", f"{p} is a file, so {path} cannot be made under it")
-    # what would fail half-way is refused before the first folder is made (a made-then-removed folder
-    # still changes its parent's time)
+        raise OcnetInputError(field, f"{p} is a file, so {path} cannot be made under it")
     try:
         name_max = os.pathconf(p, "PC_NAME_MAX")
     except (OSError, ValueError):
         name_max = 255
     long = next((m.name for m in missing if len(os.fsencode(m.name)) > name_max), None)
     if long is not None:
-        raise OcnetInputError("--out", f"the name {long[:40]}... is longer than the file system allows "
-                                       f"({name_max} bytes)")
+        raise OcnetInputError(field, f"the name {long[:40]}... is longer than the file system allows "
+                                     f"({name_max} bytes)")
     if missing and not os.access(p, os.W_OK | os.X_OK):
-        raise OcnetInputError("--out", f"{p} is read-only, so {path} cannot be made in it")
-    made: list[Path] = []
+        raise OcnetInputError(field, f"{p} is read-only, so {path} cannot be made in it")
+    return missing
 
+
+def check_output_folder(path: str | Path, field: str) -> Path:
+    """Refuse an output folder (not a run directory: e.g. ``--vtk``) that cannot be made or already
+    holds anything — nothing is ever overwritten — before anything is written; make it with
+    :func:`make_output_folder` once the work is done."""
+    path = Path(path)
+    _probe(path, field)
+    if path.exists() and any(path.iterdir()):
+        raise OcnetInputError(field, f"{path} already holds files; choose a new or empty folder")
+    _missing_folders(path, field)
+    return path
+
+
+def make_output_folder(path: str | Path, field: str) -> Path:
+    """Make the folder :func:`check_output_folder` accepted (refused again if that changed meanwhile)."""
+    path = check_output_folder(path, field)
+    _make_folder(path, field)
+    return path
+
+
+def _make_folder(path: Path, field: str = "--out") -> list[Path]:
+    """Make ``path`` and its missing parents (:func:`_missing_folders`); the folders made, outermost
+    first. A failure that no check foresaw removes every folder it made and is refused."""
+    missing = _missing_folders(path, field)
+    made: list[Path] = []
     try:
         for folder in reversed(missing):
             folder.mkdir()
@@ -394,5 +423,5 @@ def _make_folder(path: Path) -> list[Path]:
         for folder in reversed(made):
             folder.rmdir()
         why = "a name in it is too long" if exc.errno == errno.ENAMETOOLONG else (exc.strerror or str(exc))
-        raise OcnetInputError("--out", f"cannot make {path}: {why}") from None
+        raise OcnetInputError(field, f"cannot make {path}: {why}") from None
     return made

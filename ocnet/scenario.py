@@ -1,4 +1,4 @@
-"""The physical scenario of a capture mission (SPEC §1): frozen dataclasses, TOML in/out, validation.
+"""The physical scenario of a capture mission (model §1): frozen dataclasses, TOML in/out, validation.
 
 Every parameter carries its unit in its name (SI; degrees only where a person types an angle) and an
 allowed range in its field metadata. :func:`Scenario.validate` checks every field against that range
@@ -32,9 +32,10 @@ from .errors import OcnetInputError, check_range
 
 
 def _p(default: Any, lo: float | None, hi: float | None, unit: str = "", *, lo_open: bool = False,
-       hi_open: bool = False, doc: str = "") -> Any:
-    """A scalar parameter with its allowed range (kept in the field's metadata)."""
-    meta = {"range": (lo, hi, lo_open, hi_open), "unit": unit, "doc": doc}
+       hi_open: bool = False, doc: str = "", optional: bool = False) -> Any:
+    """A scalar parameter with its allowed range (kept in the field's metadata); ``optional``: it may
+    be left out (``None``), and is then derived (its ``doc`` says how)."""
+    meta = {"range": (lo, hi, lo_open, hi_open), "unit": unit, "doc": doc, "optional": optional}
     return field(default=default, metadata=meta)
 
 
@@ -44,6 +45,11 @@ def _choice(default: str, choices: tuple[str, ...], doc: str = "") -> Any:
 
 
 INTEGRATORS = ("fast", "reference")
+PAPER_TARGET_RADIUS_M = 1.95
+PAPER_TARGET_LENGTH_M = 11.0
+PAPER_CQI_REFERENCES = (125.3, 159.9, 1.95)
+"""The paper's V_t (m³), S_t (m²) and L_c (m) for its Zenit-2 target (:class:`CaptureQualityParams`)."""
+
 
 
 @dataclass(frozen=True)
@@ -178,15 +184,26 @@ class ClosingParams:
 
 @dataclass(frozen=True)
 class CaptureQualityParams:
-    """CQI constants and the success limits (SPEC §2; the paper's values).
+    """CQI references and the success limits.
+
+    The CQI compares the net's hull with references for the target: the paper gives V_t = 125.3 m³,
+    S_t = 159.9 m² and L_c = 1.95 m for its Zenit-2 stage (3.9 m × 11 m) without deriving them; they
+    sit close to that cylinder's own volume πr²L = 131.4 m³ (125.3 is 95.4 % of it) and area
+    2πr(L + r) = 158.7 m² (159.9 is 100.8 %), and L_c is its radius. Left out (the default), each
+    reference **follows the target**: the paper's value scaled by the target's cylinder against the
+    paper's (V by volume, S by area, L_c by radius) — exactly the paper's numbers for the paper's
+    target, a 2.5 m × 6 m target's own for that one. Given, a value is used as it is.
 
     This section is the one home of the limits: the outcome's verdict, every case study's constraints,
     the reward and the figures read ``max_settled_cqi`` and ``min_locked_pairs`` here (and the
     dry mass in ``mu.dry_mass_kg``)."""
 
-    target_volume_m3: float = _p(125.3, 0.0, 1e6, "m^3", lo_open=True)
-    target_area_m2: float = _p(159.9, 0.0, 1e6, "m^2", lo_open=True)
-    characteristic_length_m: float = _p(1.95, 0.0, 1e3, "m", lo_open=True)
+    target_volume_m3: float | None = _p(None, 0.0, 1e6, "m^3", lo_open=True, optional=True,
+                                        doc="V_t; left out: 125.3 m³ scaled by the target cylinder's volume")
+    target_area_m2: float | None = _p(None, 0.0, 1e6, "m^2", lo_open=True, optional=True,
+                                      doc="S_t; left out: 159.9 m² scaled by the target cylinder's area")
+    characteristic_length_m: float | None = _p(None, 0.0, 1e3, "m", lo_open=True, optional=True,
+                                               doc="L_c; left out: 1.95 m scaled by the target's radius")
     max_settled_cqi: float = _p(2.5, 0.0, 1e6, "", lo_open=True)
     min_locked_pairs: int = _p(8, 0, 12, "")
 
@@ -209,7 +226,7 @@ class MissionParams:
 
 @dataclass(frozen=True)
 class SensingParams:
-    """What a closed-loop controller measures and how well (ocnet defaults; SPEC §7).
+    """What a closed-loop controller measures and how well (ocnet defaults; model §6).
 
     Each measured quantity gets independent zero-mean Gaussian noise of the given standard deviation
     per axis, times ``noise_scale``; every measurement is ``latency_s`` old and refreshed at ``rate_hz``
@@ -282,6 +299,23 @@ class Scenario:
         return self.with_changes(mission={"integrator": integrator, key: time_step_s})
 
     @property
+    def cqi_references(self) -> tuple[float, float, float]:
+        """(V_t, S_t, L_c) of the CQI: ``[capture_quality]``'s where given, else the paper's scaled by
+        this target's cylinder against the paper's (:class:`CaptureQualityParams`)."""
+        cq, t = self.capture_quality, self.target
+        r, length = 0.5 * t.diameter_m, t.length_m
+        # ratios to the paper's cylinder, written so that the paper's target gives exactly 1
+        radius = r / PAPER_TARGET_RADIUS_M
+        volume = radius * radius * (length / PAPER_TARGET_LENGTH_M)  # πr²L / πR²L₀
+        area = radius * ((length + r) / (PAPER_TARGET_LENGTH_M + PAPER_TARGET_RADIUS_M))  # 2πr(L + r) / 2πR(L₀ + R)
+
+        return (cq.target_volume_m3 if cq.target_volume_m3 is not None else PAPER_CQI_REFERENCES[0] * volume,
+                cq.target_area_m2 if cq.target_area_m2 is not None else PAPER_CQI_REFERENCES[1] * area,
+                cq.characteristic_length_m if cq.characteristic_length_m is not None
+                else PAPER_CQI_REFERENCES[2] * radius)
+
+
+    @property
     def nodes_per_side(self) -> int:
         """Nodes along one edge of the net (23 for the paper's 22 m net with a 1 m mesh)."""
         return int(round(self.net.side_length_m / self.net.mesh_length_m)) + 1
@@ -331,7 +365,7 @@ class Scenario:
             names = {f.name for f in dataclasses.fields(section)}
             for key in changes:
                 if key not in names:
-                    raise OcnetInputError(f"{name}.{key}", "unknown field")
+                    raise OcnetInputError(f"{name}.{key}", f"unknown field; {_unknown_field_help(name, names)}")
             fields = {f.name: f for f in dataclasses.fields(section)}
             kwargs[name] = dataclasses.replace(
                 section, **{k: _coerce_value(f"{name}.{k}", fields[k], v) for k, v in changes.items()}
@@ -367,10 +401,13 @@ class Scenario:
             fields = {f.name: f for f in dataclasses.fields(scls)}
             extra = set(table) - set(fields)
             if extra:
-                raise OcnetInputError(f"{name}.{sorted(extra)[0]}", f"unknown field in {source}")
+                raise OcnetInputError(f"{name}.{sorted(extra)[0]}",
+                                      f"unknown field in {source}; {_unknown_field_help(name, set(fields))}")
             values = {}
             for fname, f in fields.items():
                 if fname not in table:
+                    if f.metadata.get("optional"):
+                        continue  # left out: derived (the field's doc says how)
                     raise OcnetInputError(f"{name}.{fname}", f"field missing from {source}")
                 values[fname] = _coerce_value(f"{name}.{fname}", f, table[fname])
             sections[name] = scls(**values)
@@ -395,9 +432,8 @@ class Scenario:
         """The scenario as TOML text."""
         import tomli_w
 
-        return "# ocnet scenario (SI units; angles in degrees where the name says _deg)\n" + tomli_w.dumps(
-            self.to_dict()
-        )
+        plain = {name: {k: v for k, v in table.items() if v is not None} for name, table in self.to_dict().items()}
+        return "# ocnet scenario (SI units; angles in degrees where the name says _deg)\n" + tomli_w.dumps(plain)
 
 
 def load_sensing(path: str | Path) -> SensingParams:
@@ -425,7 +461,19 @@ def _plain(v: Any) -> Any:
     return list(v) if isinstance(v, tuple) else v
 
 
+def _unknown_field_help(section: str, names: set[str]) -> str:
+    """What a refusal of an unknown field says: the known ones, and where a target offset goes."""
+    text = f"known: {', '.join(sorted(names))}"
+    if section == "target":
+        text += (" (an X or Y offset is a change of position_m, Z's is z_offset_m; "
+                 "ocnet.problems.targets.scenario_for applies a target of the paper's table)")
+    return text
+
+
 def _check_field(name: str, f: dataclasses.Field, value: Any) -> None:
+
+    if value is None and f.metadata.get("optional"):
+        return
     if "choices" in f.metadata:
         if value not in f.metadata["choices"]:
             raise OcnetInputError(name, f"{value!r} is not allowed; allowed: {', '.join(f.metadata['choices'])}")
@@ -443,6 +491,8 @@ def _check_field(name: str, f: dataclasses.Field, value: Any) -> None:
 
 def _coerce_value(name: str, f: dataclasses.Field, value: Any) -> Any:
     """Turn a TOML value into the field's type, refusing the wrong shape with the field's name."""
+    if value is None and f.metadata.get("optional"):
+        return None
     if "choices" in f.metadata:
         if not isinstance(value, str):
             raise OcnetInputError(name, f"must be one of {', '.join(f.metadata['choices'])}, got {value!r}")

@@ -1,6 +1,6 @@
 """Scenario files and reference decisions shipped with ocnet (installed as ``ocnet.problems``).
 
-* ``scenarios/default.toml`` — the paper's scenario (SPEC §1) with ocnet's documented defaults.
+* ``scenarios/default.toml`` — the paper's scenario (model §1) with ocnet's documented defaults.
 * ``scenarios/known_good.toml`` — a capture of the default scenario, used by ``ocnet simulate`` when no
   action flags are given. How it was found is recorded in that file.
 * ``scenarios/case1_optimum.toml`` — ocnet's Case 1 optimum (fixed angles), the baseline of the
@@ -16,7 +16,7 @@
   (``ocnet evaluate --policy PATH --vary z,x,y,spin_x,spin_z``), each with its JSON record.
 * ``models/capture_model.json`` — the learned CQI / N_L / capture models of the capture-aware NLP
   (:mod:`ocnet.solvers.capture_model`), with the command and commit that made them.
-* :mod:`ocnet.problems.cases` — the three optimisation case studies (SPEC §3).
+* :mod:`ocnet.problems.cases` — the three optimisation case studies (model §3).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The three optimisation case studies (SPEC §3), declared once for every solver.
+"""The three optimisation case studies (model §3), declared once for every solver.
 
 Minimise the fuel burnt per MU subject to the three capture constraints
 
@@ -134,7 +134,7 @@ PAPER_OPTIMUM_KG = {1: 0.079, 2: 0.077, 3: 0.058}
 
 def paper_to_ocnet_psi(psi_paper: Sequence[float]) -> tuple[float, float, float, float]:
     """The paper's ψ₁..ψ₄ (its numbering, unsigned components) in ocnet's MU numbering and signs:
-    (ψ₂, ψ₁, −ψ₃, −ψ₄) — the mirrored reading of SPEC §3."""
+    (ψ₂, ψ₁, −ψ₃, −ψ₄) — the mirrored reading of model §3."""
     p1, p2, p3, p4 = (float(v) for v in psi_paper)
     return (p2, p1, -p3, -p4)
 

@@ -1,5 +1,5 @@
 """Where the targets of a study come from: the paper's observation table, its ranges and the seed
-streams (SPEC §4, §7), defined once for every campaign, environment, expert and evaluation.
+streams (model §4, §6), defined once for every campaign, environment, expert and evaluation.
 
 The five target parameters of the paper's table, each uniform over its range:
 
@@ -7,7 +7,7 @@ The five target parameters of the paper's table, each uniform over its range:
 name                meaning                                      default range
 ==================  ===========================================  ==============
 ``z_position_m``    the target's centre Z (the scenario's        nominal ± 5 m
-                    nominal −50 m plus the learning task's noise)
+                    nominal −50 m plus the task's noise)
 ``x_offset_m``      X offset from the nominal 9 m                ± 5 m
 ``y_offset_m``      Y offset from the nominal 0 m                ± 5 m
 ``spin_x_rad_s``    angular velocity about X                     ± 0.1 rad/s
@@ -190,7 +190,12 @@ class TargetDistribution:
         return [self.draw(rng, base) for _ in range(n)]
 
     def describe(self) -> dict[str, Any]:
-        return {"vary": list(self.vary), "ranges": {n: list(self.offset_range(n)) for n in self.vary}}
+        """The drawn parameters and their ranges — offsets from the nominal target (Z from the
+        scenario's nominal Z, X and Y from its position, spins from rest), m and rad/s — as run
+        folders and summaries record them."""
+        return {"vary": list(self.vary), "ranges": {n: list(self.offset_range(n)) for n in self.vary},
+                "ranges_are": "offsets from the nominal target (m, rad/s)"}
+
 
 
 def params_key(params: dict[str, float]) -> str:

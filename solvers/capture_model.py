@@ -2,7 +2,7 @@
 state the reduced-order model predicts at the closing instant, written as CasADi expressions so that
 IPOPT differentiates them.
 
-The reduced model has no contact and no closing (SPEC §5): it cannot compute the settled CQI or N_L.
+The reduced model has no contact and no closing (model §5): it cannot compute the settled CQI or N_L.
 It does predict the state at the closing instant — where the net's centre of mass is, how fast it
 moves, where the four MUs (the mouth) are — and after that instant the full model's capture phase is
 fixed (the thrusters are off, the winch and the drawstring do the rest). So the capture constraints

@@ -1,4 +1,4 @@
-"""The case studies posed on the reduced-order model and solved by IPOPT (SPEC §5).
+"""The case studies posed on the reduced-order model and solved by IPOPT (model §5).
 
 A case study (:mod:`ocnet.problems.cases`) becomes a free-final-time optimal-control problem on
 :class:`~ocnet.solvers.reduced.ReducedModel`: the thrust angles, m₀ and F are constant through the

@@ -1,4 +1,4 @@
-"""The reduced-order model of the approach phase (SPEC §5), in CasADi.
+"""The reduced-order model of the approach phase (model §5), in CasADi.
 
 It covers the burn: from ignition, when the full model's net is open, until the net's centre of mass
 comes within the closing distance of the target's. What it keeps, and why:

@@ -1,5 +1,5 @@
 """Robustness campaigns: one fixed decision flown against many targets (the paper's 50-scenario test,
-SPEC §4), written to disk as each mission finishes and resumable after a kill.
+model §4), written to disk as each mission finishes and resumable after a kill.
 
 The targets come from :class:`~ocnet.problems.targets.TargetDistribution` on the held-out seed stream
 (by default the Z position varies over the nominal ± 5 m, the paper's noise), so a campaign with seed

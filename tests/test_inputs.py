@@ -6,6 +6,7 @@ import math
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from ocnet import Actions, OcnetInputError, Scenario
@@ -235,3 +236,43 @@ def test_a_bad_or_unreachable_scheduler_is_refused_before_the_campaign(tmp_path,
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "error: --scheduler: " in err[0] and why in err[0], err
     assert not out.exists() and time.time() - t0 < 15
+
+
+def _cylinder_points(diameter: float, length: float, n: int = 720) -> np.ndarray:
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    ring = np.stack([0.5 * diameter * np.cos(a), np.zeros(n), 0.5 * diameter * np.sin(a)], axis=1)
+    return np.concatenate([ring - [0, length / 2, 0], ring + [0, length / 2, 0]])
+
+
+def test_the_cqi_references_follow_the_target_and_are_the_papers_for_its_target(tmp_path):
+    """Left out, V_t, S_t and L_c are the paper's scaled by the target's cylinder: exactly 125.3 m³,
+    159.9 m² and 1.95 m for the paper's 3.9 m × 11 m stage, and a net hugging a 2.5 m × 6 m target
+    as closely as one hugging the paper's scores the same CQI (with the paper's numbers it would not)."""
+    from ocnet.metrics import capture_quality
+    from ocnet.scenario import PAPER_CQI_REFERENCES
+
+    paper = Scenario()
+    assert paper.cqi_references == PAPER_CQI_REFERENCES == (125.3, 159.9, 1.95)
+    small = paper.with_changes(target={"diameter_m": 2.5, "length_m": 6.0})
+    v, s, lc = small.cqi_references
+    assert v == pytest.approx(125.3 * (1.25 / 1.95) ** 2 * 6 / 11) and lc == pytest.approx(1.25)
+    assert s == pytest.approx(159.9 * (1.25 / 1.95) * (6 + 1.25) / (11 + 1.95))
+    centre = np.zeros(3)
+    own = capture_quality(_cylinder_points(2.5, 6.0), centre, centre, small.cqi_references).value
+    ref = capture_quality(_cylinder_points(3.9, 11.0), centre, centre, paper.cqi_references).value
+    stale = capture_quality(_cylinder_points(2.5, 6.0), centre, centre, PAPER_CQI_REFERENCES).value
+    assert own == pytest.approx(ref, abs=1e-6) and stale > own + 0.1  # polygons: same shape, 720 sides
+    given = small.with_changes(capture_quality={"target_volume_m3": 30.0})
+    assert given.cqi_references == (30.0, s, lc)
+    # a scenario file leaves them out (they follow the target) or gives them (used as they are)
+    given.save(tmp_path / "given.toml")
+    assert Scenario.load(tmp_path / "given.toml").cqi_references == (30.0, s, lc)
+    small.save(tmp_path / "small.toml")
+    assert "target_area_m2" not in (tmp_path / "small.toml").read_text()
+    assert Scenario.load(tmp_path / "small.toml") == small
+
+
+def test_an_unknown_field_is_refused_listing_the_known_ones():
+    with pytest.raises(OcnetInputError, match=r"target.x_offset_m: unknown field; known: angular_velocity_rad_s, "
+                                              r"axis, .*position_m.*scenario_for"):
+        Scenario().with_changes(target={"x_offset_m": 3.0})

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from ocnet.metrics import capture_quality, hull_volume_area, is_success, paper_reward, violations
-from ocnet.scenario import CaptureQualityParams, Scenario
+from ocnet.scenario import Scenario
 
-CQ = CaptureQualityParams()
+CQ = Scenario().cqi_references  # the paper's (125.3 m³, 159.9 m², 1.95 m) for its target
 
 
 def test_hull_of_box():

@@ -112,7 +112,7 @@ def add_control_flags(p: argparse.ArgumentParser, *, many: bool) -> None:
                           "rate (1000 Hz for the fast integrator; default 10)")
     ctl.add_argument("--sensing", metavar="none|default|FILE", default=None,
                      help="what a closed-loop controller measures: none (the truth), default (the scenario's [sensing] "
-                          "section: seeded noise, 0.1 s latency, 10 Hz; see SPEC 7) or a TOML file with a [sensing] "
+                          "section: seeded noise, 0.1 s latency, 10 Hz; see model §6) or a TOML file with a [sensing] "
                           "table (fields left out keep their defaults); default: default")
 
 

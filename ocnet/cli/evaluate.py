@@ -13,7 +13,7 @@ from . import common
 def add_parser(sub) -> None:
     ev = sub.add_parser(
         "evaluate",
-        help="robustness test: a policy (or one fixed action) against many targets with Z noise",
+        help="robustness test: a policy, fixed actions or controllers against many held-out targets (--vary)",
         description=(
             "The paper's robustness test on --samples held-out targets whose Z position gets U(-5, +5) m noise "
             "(and, with --vary, any other parameter of the paper's table its own range) drawn from --seed (the "

@@ -43,6 +43,10 @@ def add_parser(sub) -> None:
     out.add_argument("--plot", action="store_true",
                      help="write the paper-style figures: net and target at t = 15, 17, 20, 28 s, CQI over time, MU tracks")
     out.add_argument("--animate", action="store_true", help="write mission.gif, an animation of the mission")
+    out.add_argument("--vtk", type=Path, metavar="DIR",
+                     help="write the recorded mission as a ParaView time series into DIR (new or empty): "
+                          "mission.pvd and one .vtu per recorded instant — net nodes and threads (with their "
+                          "strain and tension), MUs, chaser, tether and the target's cylinder in its pose")
     out.add_argument("--record-interval", type=common.number, metavar="S",
                      help="sampling interval of the recorded trajectory in s (default: the scenario's, 0.1 s)")
     out.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
@@ -66,6 +70,10 @@ def run(args: argparse.Namespace) -> int:
         common.check_control_rate(args, scenario, [args.controller])
     if args.record_interval is not None:
         check_range("--record-interval", args.record_interval, scenario.time_step_s, 100.0, unit="s")
+    if args.vtk is not None:
+        from ocnet.runs import check_output_folder
+
+        check_output_folder(args.vtk, "--vtk")
     wants_files = args.plot or args.animate
     out_dir = args.out if args.out is not None else (common.default_out("simulate-", args) if wants_files else None)
     run_dir = None
@@ -107,7 +115,8 @@ def run(args: argparse.Namespace) -> int:
                                        cache=cache)
 
         sensor = PerfectSensor() if sensing is None else NoisySensor(sensing, seed=[args.seed, 0, 0])
-    outcome = simulate(scenario, actions, controller=controller, sensor=sensor, record=run_dir is not None,
+    outcome = simulate(scenario, actions, controller=controller, sensor=sensor,
+                       record=run_dir is not None or args.vtk is not None,
                        record_interval_s=args.record_interval, progress=progress, deployment_cache=cache)
     if bar is not None:
         bar.close()
@@ -121,8 +130,15 @@ def run(args: argparse.Namespace) -> int:
             from ocnet.viz.figures import mission_figures
 
             mission_figures(outcome.trajectory, scenario, run_dir.path, plot=args.plot, animate=args.animate)
+    if args.vtk is not None:
+        from ocnet.runs import make_output_folder
+        from ocnet.viz.paraview import write_paraview
+
+        result["vtk"] = str(write_paraview(outcome.trajectory, scenario, make_output_folder(args.vtk, "--vtk"),
+                                           m0_kg=actions.m0_kg))
     if args.json:
         print(json.dumps(result))
+
         return common.EXIT_OK
     from ocnet.actions import Actions
 
@@ -136,6 +152,9 @@ def run(args: argparse.Namespace) -> int:
     rows = outcome.summary_rows(scenario)
     if run_dir is not None:
         rows.append(("run directory", str(run_dir.path)))
+    if args.vtk is not None:
+        rows.append(("ParaView series", result["vtk"]))
+
     width = max(len(k) for k, _ in rows)
     for k, v in rows:
         print(f"  {k:<{width}}  {v}")

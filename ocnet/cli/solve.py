@@ -46,7 +46,7 @@ def add_parser(sub) -> None:
     so.add_argument("--seed-points", type=int, metavar="N",
                     help="pipeline: initial-design points around IPOPT's answer, the answer included (default 10)")
     so.add_argument("--bounds", choices=("paper", "paper-literal", "default"), default="default",
-                    help="bounds preset: paper (the paper's box under the mirrored reading of its angles, SPEC §3: "
+                    help="bounds preset: paper (the paper's box under the mirrored reading of its angles, model §3: "
                          "psi1 35..55, psi2 70..90, psi3 -90..-70, psi4 -55..-35, theta 35..55 deg), paper-literal "
                          "(the same numbers read literally in ocnet's frame; nothing in it captures) or default "
                          "(ocnet's wider box, containing the others' captures); see ocnet/problems/cases.py")

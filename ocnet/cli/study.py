@@ -15,7 +15,7 @@ AROUND = ("known-good", "case1-optimum")
 
 
 def add_parser(sub) -> None:
-    st = sub.add_parser("study", help="closed-loop studies: tumbling targets, sensing noise",
+    st = sub.add_parser("study", help="studies: tumbling targets and sensing noise (closed loop), Sobol' sensitivity",
                         description="Studies of the closed-loop controllers on held-out targets; each is resumable "
                                     "(--resume) and writes summary.json and its figure in --out.")
     kinds = st.add_subparsers(dest="study", metavar="STUDY", parser_class=common.Parser, required=True)

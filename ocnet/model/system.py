@@ -1,6 +1,6 @@
 """Scenario (+ the MUs' initial mass and thrust) -> the flat arrays the kernels integrate.
 
-This is where every modelling choice that turns SPEC §1 into numbers lives:
+This is where every modelling choice of model §1 (the documentation's model page) becomes a number:
 
 * **Node masses**: half of each adjacent thread's mass plus the knot mass; a corner node also gets half
   of its corner thread; an MU gets the other half on top of its own (wet) mass.

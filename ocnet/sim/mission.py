@@ -1,7 +1,7 @@
 """A whole mission: deploy -> burn (through the control hook) -> close -> settle, with events,
 recording and the outcome.
 
-Phases (SPEC §1):
+Phases (model §1):
 
 1. **deploy** ``0 <= t < ignition_time_s``: MUs ejected, net opens, tether spools freely.
 2. **burn** from ignition until the net's centre of mass comes within ``closing_distance_m`` of the
@@ -178,7 +178,7 @@ class _Recorder:
         for k, row in enumerate(rows):
             pts = np.concatenate([row[1], row[2]]).astype(float)
             if np.all(np.isfinite(pts)):
-                q = capture_quality(pts, row[6], row[4], scenario.capture_quality)
+                q = capture_quality(pts, row[6], row[4], scenario.cqi_references)
                 cqi[k], dist[k] = q.value, q.com_distance_m
             else:
                 cqi[k] = dist[k] = np.nan
@@ -419,7 +419,7 @@ class _Mission:
         else:
             if recorder is not None and runner.step % self.chunk != 0:
                 recorder.sample(runner)
-            q = capture_quality(runner.net_points(), runner.net_com(), s.target_pos, scenario.capture_quality)
+            q = capture_quality(runner.net_points(), runner.net_com(), s.target_pos, scenario.cqi_references)
             cqi_val, vol, area, dist = q.value, q.hull_volume_m3, q.hull_area_m2, q.com_distance_m
             self.min_dist = min(self.min_dist, dist)
         success = is_success(cqi_val, n_locked, m_final, scenario, diverged)

@@ -38,7 +38,10 @@ def _draw_target(ax, scenario: Scenario, centre: np.ndarray, quat: np.ndarray) -
     ax.plot_surface(world[..., 0], world[..., 1], world[..., 2], color="0.55", alpha=0.45, linewidth=0)
 
 
-def _draw_net(ax, tr: Trajectory, k: int) -> None:
+MU_COLOURS = ("tab:red", "tab:green", "tab:purple", "tab:brown")
+
+
+def _draw_net(ax, tr: Trajectory, k: int, legend: bool = False) -> None:
     n = tr.nodes_per_side
     g = tr.net_pos[k].reshape(n, n, 3)
     for j in range(n):
@@ -46,15 +49,47 @@ def _draw_net(ax, tr: Trajectory, k: int) -> None:
     for i in range(n):
         ax.plot(g[:, i, 0], g[:, i, 1], g[:, i, 2], color="tab:blue", lw=0.4)
     mu = tr.mu_pos[k]
-    ax.scatter(mu[:, 0], mu[:, 1], mu[:, 2], color="tab:red", s=12)
+    for q in range(4):
+        ax.scatter(*mu[q], color=MU_COLOURS[q], s=14, label=f"MU {q + 1}" if legend else None)
 
 
-def _set_equal(ax, pts: np.ndarray) -> None:
+def _clip_to_box(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The end of segment a → b where it leaves the box [lo, hi] (``a`` inside it)."""
+    d = b - a
+    t = 1.0
+    for ax_ in range(3):
+        if d[ax_] > 0:
+            t = min(t, (hi[ax_] - a[ax_]) / d[ax_])
+        elif d[ax_] < 0:
+            t = min(t, (lo[ax_] - a[ax_]) / d[ax_])
+    return a + max(t, 0.0) * d
+
+
+def _draw_tether(ax, tr: Trajectory, k: int, lo: np.ndarray, hi: np.ndarray, legend: bool = False) -> None:
+    """The main tether from the net's centre node towards the chaser (drawn, with the chaser, as far as
+    the panel reaches)."""
+    n = tr.nodes_per_side
+    centre = tr.net_pos[k][(n // 2) * n + n // 2].astype(float)
+    chaser = tr.chaser_pos[k].astype(float)
+    end = _clip_to_box(centre, chaser, lo, hi)
+    ax.plot(*np.stack([centre, end]).T, color="k", lw=0.8, label="tether (to the chaser)" if legend else None)
+    if np.all(chaser >= lo) and np.all(chaser <= hi):
+        ax.scatter(*chaser, color="k", marker="s", s=30, label="chaser" if legend else None)
+
+
+def _box(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A cube around ``pts`` (one scale on every axis)."""
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     mid, half = (lo + hi) / 2, max((hi - lo).max() / 2, 1.0)
-    ax.set_xlim(mid[0] - half, mid[0] + half)
-    ax.set_ylim(mid[1] - half, mid[1] + half)
-    ax.set_zlim(mid[2] - half, mid[2] + half)
+    return mid - half, mid + half
+
+
+def _set_equal(ax, pts: np.ndarray | None = None, box: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+    lo, hi = box if box is not None else _box(pts)
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_zlim(lo[2], hi[2])
+    ax.set_box_aspect((1, 1, 1))
     ax.set_xlabel("X (m)")
     ax.set_ylabel("Y (m)")
     ax.set_zlabel("Z (m)")
@@ -62,38 +97,43 @@ def _set_equal(ax, pts: np.ndarray) -> None:
 
 def snapshots(tr: Trajectory, scenario: Scenario, path: str | Path,
               times_s: Sequence[float] = SNAPSHOT_TIMES_S) -> Path:
-    """3-D views of net, MUs and target at the given times (the paper's t = 15, 17, 20, 28 s)."""
+    """3-D views of net, MUs, tether and target at the given times (the paper's t = 15, 17, 20, 28 s),
+    every panel on the same axes — one scale, one box around the net and the target at all of them —
+    so the panels compare; the tether runs towards the chaser, out of the box."""
     plt = _plt()
-    fig = plt.figure(figsize=(4.2 * len(times_s), 4.4))
-    for c, t in enumerate(times_s):
-        k = tr.sample_at(t)
-        ax = fig.add_subplot(1, len(times_s), c + 1, projection="3d")
-        _draw_net(ax, tr, k)
+    ks = [tr.sample_at(t) for t in times_s]
+    box = _box(np.concatenate([np.concatenate([tr.net_pos[k], tr.mu_pos[k], tr.target_pos[k][None]]) for k in ks]))
+    fig = plt.figure(figsize=(4.2 * len(ks), 4.8))
+    for c, k in enumerate(ks):
+        ax = fig.add_subplot(1, len(ks), c + 1, projection="3d")
+        _draw_net(ax, tr, k, legend=c == 0)
+        _draw_tether(ax, tr, k, *box, legend=c == 0)
         _draw_target(ax, scenario, tr.target_pos[k], tr.target_quat[k])
-        pts = np.concatenate([tr.net_pos[k], tr.mu_pos[k], tr.target_pos[k][None]])
-        _set_equal(ax, pts)
+        _set_equal(ax, box=box)
         ax.view_init(elev=15, azim=-60)
         ax.set_title(f"t = {tr.time_s[k]:.1f} s")
-    fig.tight_layout()
+    fig.legend(loc="lower center", ncol=6, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     return _save(fig, path)
 
 
 def cqi_history(tr: Trajectory, path: str | Path, limit: float) -> Path:
-    """CQI and net–target COM distance over time, with phase events marked."""
+    """CQI (log scale, with the success limit) above the net–target COM distance, over time, with the
+    phase events marked on both (two panels: the limit line never crosses the other quantity's curve)."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
     ax.plot(tr.time_s, tr.cqi, label="CQI")
     ax.axhline(limit, color="k", ls="--", lw=0.8, label=f"success limit {limit:g}")
+    ax.set_yscale("log")
+    ax.set_ylabel("CQI")
+    ax2.plot(tr.time_s, tr.com_distance_m, color="tab:orange", lw=0.9)
+    ax2.set_ylabel("net–target\nCOM distance (m)")
+    ax2.set_xlabel("time (s)")
     for e in tr.events:
         if e.kind in ("ignition", "closing_distance", "closing_cap", "closest_approach"):
-            ax.axvline(e.time_s, color="tab:gray", ls=":", lw=0.8)
-            ax.text(e.time_s, ax.get_ylim()[1] * 0.95, e.kind.replace("_", " "), rotation=90, va="top", fontsize=7)
-    ax.set_yscale("log")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("CQI")
-    ax2 = ax.twinx()
-    ax2.plot(tr.time_s, tr.com_distance_m, color="tab:orange", lw=0.8, label="COM distance")
-    ax2.set_ylabel("net–target COM distance (m)", color="tab:orange")
+            for a in (ax, ax2):
+                a.axvline(e.time_s, color="tab:gray", ls=":", lw=0.8)
+            ax.text(e.time_s, ax.get_ylim()[1], " " + e.kind.replace("_", " "), rotation=90, va="top", fontsize=7)
     ax.legend(loc="upper right")
     fig.tight_layout()
     return _save(fig, path)
@@ -105,7 +145,7 @@ def mu_tracks(tr: Trajectory, scenario: Scenario, path: str | Path) -> Path:
     fig = plt.figure(figsize=(6, 5.5))
     ax = fig.add_subplot(projection="3d")
     for i in range(4):
-        ax.plot(tr.mu_pos[:, i, 0], tr.mu_pos[:, i, 1], tr.mu_pos[:, i, 2], label=f"MU {i + 1}")
+        ax.plot(tr.mu_pos[:, i, 0], tr.mu_pos[:, i, 1], tr.mu_pos[:, i, 2], color=MU_COLOURS[i], label=f"MU {i + 1}")
     _draw_target(ax, scenario, tr.target_pos[-1], tr.target_quat[-1])
     _set_equal(ax, np.concatenate([tr.mu_pos.reshape(-1, 3), tr.target_pos]))
     ax.legend()

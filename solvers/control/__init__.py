@@ -1,4 +1,4 @@
-"""Closed-loop guidance of the MUs through the mission's control hook (SPEC §7).
+"""Closed-loop guidance of the MUs through the mission's control hook (model §6).
 
 * :mod:`.nominal` — the nominal path (the plan flown in the reduced model against the nominal target)
   and the centre of mass's linearised dynamics (CasADi's Jacobian).

@@ -13,8 +13,12 @@ Examples
 >>> from ocnet.solvers.control.estimator import KalmanFilter
 >>> A = np.array([[1.0, 0.1], [0.0, 1.0]]); B = np.array([[0.005], [0.1]])
 >>> kf = KalmanFilter.design(A, B, np.eye(2), G=B, process_cov=np.eye(1) * 0.01, measurement_cov=np.eye(2) * 1e-4)
->>> kf.reset(np.zeros(2)); x = kf.update(np.array([1.0, 0.0])); bool(0.5 < x[0] <= 1.0)
+>>> kf.reset(np.zeros(2)); x = kf.update(np.array([1.0, 0.0])); bool(0.0 < x[0] < 1.0)  # between belief and measurement
 True
+>>> for _ in range(300): x = kf.update(np.array([1.0, 0.0]))  # the same measurement again and again
+>>> np.round(x, 6).tolist()
+[1.0, 0.0]
+
 """
 
 from __future__ import annotations

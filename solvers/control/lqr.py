@@ -46,9 +46,16 @@ from ocnet.solvers.control.estimator import KalmanFilter, double_integrator, rel
 from ocnet.solvers.control.guidance import GuidanceOptions, PathGuidance, relative_measurement
 from ocnet.solvers.control.nominal import DesignFlight, linearise
 
+STATES = ("x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s")
+"""The linearised model's state ``[c (3), ċ (3)]``, in order: the net's centre of mass relative to the
+target (m) and its velocity (m/s), world axes."""
+INPUTS = ("fx_n", "fy_n", "fz_n")
+"""The linearised model's input, in order: the common thrust correction on each MU (N), world axes."""
 REGULATED = [0, 1, 3, 4, 5]
 """Rows/columns of ``[c (3), ċ (3)]`` the LQR regulates: X, Y, their rates and the approach speed (the
 Z position is the path's independent variable, the range)."""
+GAIN_STATES = tuple(STATES[i] for i in REGULATED)
+"""The columns of each gain in :attr:`LQRGuidance.gains`: ``('x_m', 'y_m', 'vx_m_s', 'vy_m_s', 'vz_m_s')``."""
 
 
 @dataclass(frozen=True)
@@ -82,9 +89,15 @@ class LQROptions(GuidanceOptions):
 class LQRGuidance(PathGuidance):
     """Gain-scheduled LQR + Kalman filter through the control hook (see the module docstring).
 
-    Build it with :func:`design` (or :func:`ocnet.solvers.control.design_controller`); ``gains``
-    (S, 3, 5) and ``schedule_s`` (S,) are the scheduled LQR gains: N per MU per (m, m, m/s, m/s, m/s).
+    Build it with :func:`design` (or :func:`ocnet.solvers.control.design_controller`). What it was
+    designed on is kept: ``continuous`` holds the linearised reduced model ``(A, B)`` at each of the
+    ``schedule_s`` (S,) instants since ignition (states :data:`STATES`, inputs :data:`INPUTS`),
+    ``gains`` (S, 3, 5) the LQR gains there (rows :data:`INPUTS`, columns :data:`GAIN_STATES`: N per MU
+    per m or m/s) and ``filter`` the Kalman filter. Design it on the scenario as planned — the nominal
+    target, or the target *believed* at launch (``design_controller(..., target=...)``) — never on a
+    scenario that holds the true offset: the design would see what no sensor told it.
     """
+
 
     def __init__(self, design: DesignFlight, options: LQROptions | None = None):
         o = options or LQROptions()

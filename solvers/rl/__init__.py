@@ -1,5 +1,5 @@
 """Learning the thrust plan: the paper's one-step MDP as a Gymnasium environment, the IPOPT expert,
-PPO distillation and the robustness evaluation (SPEC §4), installed as ``ocnet.solvers.rl``.
+PPO distillation and the robustness evaluation (model §4), installed as ``ocnet.solvers.rl``.
 
 * :mod:`~ocnet.solvers.rl.env` — :class:`TetherNetEnv`, registered as ``ocnet/TetherNetCapture-v0``.
 * :mod:`~ocnet.solvers.rl.expert` — the reduced-order IPOPT answer per scenario, flown on the full model.

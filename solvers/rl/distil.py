@@ -1,4 +1,4 @@
-"""PPO distilled from the IPOPT expert, then fine-tuned on the full model (SPEC §4); and the
+"""PPO distilled from the IPOPT expert, then fine-tuned on the full model (model §4); and the
 from-scratch baseline at the same simulator budget.
 
 1. **Expert** (:mod:`~ocnet.solvers.rl.expert`): ``expert_samples`` targets drawn from the training seed,

@@ -1,4 +1,4 @@
-"""The paper's MDP (SPEC §4) as a Gymnasium environment: one decision per episode, the full model
+"""The paper's MDP (model §4) as a Gymnasium environment: one decision per episode, the full model
 underneath.
 
 Observation (``Box(-1, 1, (5,))``): the five target parameters of the paper's table

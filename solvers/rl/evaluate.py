@@ -1,4 +1,4 @@
-"""The robustness study (SPEC §4): a policy beside the shipped fixed actions (ocnet's Case 1 optimum,
+"""The robustness study (model §4): a policy beside the shipped fixed actions (ocnet's Case 1 optimum,
 the known-good action, the robust Case 1 plan) and two per-target planners of the policy's case (the
 robust plan aimed by the reduced model, :mod:`ocnet.solvers.aim`, and IPOPT's answer), on the same
 held-out targets — drawn over the Z noise alone (the paper's) or over any part of the

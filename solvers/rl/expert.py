@@ -1,5 +1,5 @@
 """The expert for distillation: for each sampled target, a decision from the reduced model flown on
-the full model so its real reward is known (SPEC §4).
+the full model so its real reward is known (model §4).
 
 Two sources, tried in this order:
 

@@ -1,0 +1,91 @@
+"""The ParaView series of a recorded mission (ocnet.viz.paraview): it reads back to the trajectory."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+
+import numpy as np
+import pytest
+
+from conftest import flight
+from ocnet.cli import main
+from ocnet.model.frames import quat_matrix
+from ocnet.model.system import build_model
+from ocnet.problems import default_scenario
+from ocnet.viz.paraview import PARTS, read_paraview, write_paraview
+
+
+@pytest.fixture(scope="module")
+def series(tmp_path_factory):
+    tr = flight("miss", "fast").trajectory  # recorded every 0.5 s
+    return tr, read_paraview(write_paraview(tr, default_scenario(), tmp_path_factory.mktemp("vtk")))
+
+
+def test_every_instant_reads_back_to_the_trajectorys_positions_exactly(series):
+    tr, frames = series
+    assert [t for t, _ in frames] == [float(t) for t in tr.time_s]
+    n = tr.net_pos.shape[1]
+    for s, (_, mesh) in enumerate(frames):
+        p = mesh.points
+        for got, want in ((p[:n], tr.net_pos[s]), (p[n:n + 4], tr.mu_pos[s]), (p[n + 4], tr.chaser_pos[s])):
+            assert np.array_equal(got.astype(want.dtype), want)  # the recording's own precision, to the bit
+
+
+
+def test_the_target_is_its_cylinder_in_its_pose(series):
+    tr, frames = series
+    sc = default_scenario()
+    for s in (0, len(frames) // 2, len(frames) - 1):
+        mesh = frames[s][1]
+        surface = mesh.points[mesh.point_data["body"] == -1]
+        axis = quat_matrix(tr.target_quat[s])[:, 1]  # the body y axis
+        rel = surface - tr.target_pos[s]
+        along = rel @ axis
+        radial = np.linalg.norm(rel - np.outer(along, axis), axis=1)
+        rim = np.abs(radial) > 1e-6  # the two cap centres lie on the axis
+        np.testing.assert_allclose(radial[rim], 0.5 * sc.target.diameter_m, rtol=1e-9)
+        np.testing.assert_allclose(np.abs(along), 0.5 * sc.target.length_m, rtol=1e-9)
+
+
+def test_thread_cells_carry_the_tension_of_their_law(series):
+    """Each thread cell is a pair of the model's bodies, and its tension is k·max(0, L − L0) from the
+    positions — zero where slack — while the tether's is unknown (NaN)."""
+    tr, frames = series
+    model = build_model(default_scenario(), m0_kg=2.5, thrust_n=8.9)
+    s = len(frames) // 2
+    mesh = frames[s][1]
+    lines = mesh.cells_dict["line"]
+    part = mesh.cell_data["part"][0]
+    threads = lines[part != PARTS["tether"]]
+    assert np.array_equal(threads[:, 0], model.thread_i) and np.array_equal(threads[:, 1], model.thread_j)
+    assert np.array_equal(lines[part == PARTS["tether"]], [[model.chaser_index, model.topology.centre]])
+    pos = np.concatenate([tr.net_pos[s], tr.mu_pos[s], tr.chaser_pos[s][None]]).astype(float)
+    length = np.linalg.norm(pos[model.thread_i] - pos[model.thread_j], axis=1)
+    tension = mesh.cell_data["tension_n"][0]
+    expected = model.thread_k * np.maximum(0.0, length - model.thread_l0)
+    np.testing.assert_allclose(tension[part != PARTS["tether"]], expected, rtol=1e-12, atol=0)
+    assert (expected == 0).any() and (expected > 0).any()  # both slack and taut threads at this instant
+    assert np.isnan(tension[part == PARTS["tether"]]).all()
+    assert set(np.unique(part)) == {PARTS["thread"], PARTS["corner_thread"], PARTS["tether"]}
+
+
+def test_simulate_vtk_writes_the_series_and_refuses_a_folder_that_holds_files(tmp_path):
+    def cli(*argv):
+        out, err = io.StringIO(), io.StringIO()
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main(list(argv))
+            except SystemExit as exc:
+                code = exc.code
+        return code, out.getvalue(), err.getvalue()
+
+    code, out, err = cli("simulate", "--json", "--vtk", str(tmp_path / "vtk"), "--record-interval", "5")
+    assert code == 0, err
+    frames = read_paraview(json.loads(out)["vtk"])
+    assert len(frames) >= 8 and frames[0][0] == 0.0
+    before = sorted(p.name for p in (tmp_path / "vtk").iterdir())
+    code, _, err = cli("simulate", "--vtk", str(tmp_path / "vtk"))
+    assert code == 2 and "--vtk" in err and len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in (tmp_path / "vtk").iterdir()) == before
