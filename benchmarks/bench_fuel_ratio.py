@@ -3,7 +3,7 @@ Prints one JSON line per case and one JSON object at the end.
 
     python benchmarks/bench_fuel_ratio.py [--integrator fast]
 
-For each of the paper's three optima (mirrored reading, SPEC §3) at the nominal target:
+For each of the paper's three optima (mirrored reading, model §3) at the nominal target:
 
 * the burn flown with the paid-out tether's inertia (the default) and without it (``"massless"``);
 * the state at ignition, flown by hand to 15 s on both tether models: the flying mass M (net and MUs), the distance from

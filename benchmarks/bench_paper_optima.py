@@ -1,4 +1,4 @@
-"""The paper's three tabulated optima (mirrored reading, SPEC §3) flown in ocnet on both integrators,
+"""The paper's three tabulated optima (mirrored reading, model §3) flown in ocnet on both integrators,
 beside the paper's own fuel. Prints one JSON object.
 
     python benchmarks/bench_paper_optima.py [--integrators fast reference]

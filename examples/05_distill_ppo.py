@@ -14,7 +14,8 @@ target in a second, so it uses it as the teacher:
 Run it (from the repository root)::
 
     python examples/05_distill_ppo.py           # the shipped policy's recipe: 2000 episodes (~15 min on 2 cores)
-    python examples/05_distill_ppo.py --fast    # what CI runs: 18 episodes, 1 held-out target
+    python examples/05_distill_ppo.py --fast    # what CI runs: 18 episodes, 1 held-out target, the
+                                                # shipped fixed actions as the only contenders
 
 The same from the command line: `ocnet train --budget 2000`, then `ocnet evaluate --policy DIR/policy.zip`.
 """
@@ -27,7 +28,7 @@ import shutil
 from pathlib import Path
 
 from ocnet.solvers.rl.distil import TrainOptions, train
-from ocnet.solvers.rl.evaluate import compare
+from ocnet.solvers.rl.evaluate import CONTENDERS, compare
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -50,7 +51,11 @@ def main(argv: list[str] | None = None) -> None:
 
     # 4. The robustness study on held-out targets (their seed stream is not the training one).
     samples = 1 if args.fast else 50
-    res = compare(result["policy"], out / "evaluate", samples=samples, seed=0, workers=1 if args.fast else None)
+    # the full run also flies the two per-target planners (IPOPT solves per target); the fast one skips them
+    against = ("fixed_optimum", "known_good", "robust") if args.fast else CONTENDERS[1:]
+    res = compare(result["policy"], out / "evaluate", samples=samples, seed=0, against=against,
+                  workers=1 if args.fast else None)
+
     for who, label in res["contenders"].items():
         r = res[who]
         print(f"  {label:22} {r['captures']}/{r['samples']} captures, mean fuel {r['mean_fuel_per_mu_kg']:.4f} kg, "
