@@ -25,6 +25,16 @@ def read_input_text(path: str | Path, field: str, max_bytes: int = MAX_INPUT_BYT
     """The text of an input file: a regular file (a link is followed; a FIFO, a device or a folder is
     refused instead of blocking or reading forever), at most ``max_bytes``, UTF-8. Every refusal is an
     :class:`~ocnet.errors.OcnetInputError` naming ``field``."""
+    data = read_input_bytes(path, field, max_bytes)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise OcnetInputError(field, f"{path} is not a text (UTF-8) file") from None
+
+
+def read_input_bytes(path: str | Path, field: str, max_bytes: int = MAX_INPUT_BYTES) -> bytes:
+    """The bytes of an input file, with :func:`read_input_text`'s bounds (a regular file of at most
+    ``max_bytes``), for a reader that decodes line by line."""
     p = Path(path)
     try:
         st = os.stat(p)
@@ -38,10 +48,8 @@ def read_input_text(path: str | Path, field: str, max_bytes: int = MAX_INPUT_BYT
         raise OcnetInputError(field, f"cannot read {p}: {exc.strerror or exc}") from None
     if len(data) > max_bytes:  # it grew while being read
         raise OcnetInputError(field, f"{p} is over {max_bytes} bytes; at most {max_bytes} are read")
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError:
-        raise OcnetInputError(field, f"{p} is not a text (UTF-8) file") from None
+    return data
+
 
 
 def _parse(loads, errors, text: str, field: str, source: str, kind: str) -> Any:

@@ -45,7 +45,8 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from .errors import OcnetInputError
-from .files import append_jsonl, parse_json, parse_toml, read_input_text, write_json, write_text_atomic
+from .files import (append_jsonl, parse_json, parse_toml, read_input_bytes, read_input_text, write_json,
+                    write_text_atomic)
 from .records import MANIFEST_SCHEMA, Schema, check
 
 MANIFEST = "manifest.json"
@@ -273,7 +274,7 @@ class RunDir:
         f = self.path / log
         if not f.exists() and not f.is_symlink():
             return []
-        data = _read_log_bytes(f, MAX_LOG_BYTES)
+        data = read_input_bytes(f, "--resume", MAX_LOG_BYTES)
         lines = data.split(b"\n")
         tail = lines.pop()  # b"" when the log ends with a newline
         out: list[dict[str, Any]] = []
@@ -323,22 +324,6 @@ class RunDir:
         if schema is not None:
             check(data, schema, str(f), "--resume")
         return data
-
-
-def _read_log_bytes(path: Path, max_bytes: int) -> bytes:
-    """The bytes of a run's log: a regular file of at most ``max_bytes`` (refused naming ``--resume``)."""
-    import stat
-
-    try:
-        st = os.stat(path)
-        if not stat.S_ISREG(st.st_mode):
-            raise OcnetInputError("--resume", f"{path} is not a regular file; the run cannot be resumed")
-        if st.st_size > max_bytes:
-            raise OcnetInputError("--resume", f"{path} is {st.st_size} bytes; at most {max_bytes} are read")
-        with open(path, "rb") as f:
-            return f.read(max_bytes)
-    except OSError as exc:
-        raise OcnetInputError("--resume", f"cannot read {path}: {exc.strerror or exc}") from None
 
 
 def _read_only_mount(path: Path) -> bool:

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import io
 import os
 import signal
 import subprocess
@@ -40,6 +42,19 @@ def capture(request):
 @pytest.fixture(scope="session", params=["fast", "reference"])
 def miss(request):
     return flight("miss", request.param)
+
+
+def run_cli(argv: list[str]) -> tuple[int, str, str]:
+    """``ocnet ARGV`` in this process: (exit code, stdout, stderr); argparse's refusals included."""
+    from ocnet.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+        try:
+            code = main(argv)
+        except SystemExit as exc:
+            code = exc.code
+    return code, out.getvalue(), err.getvalue()
 
 
 def start(cmd: list[str]) -> subprocess.Popen:

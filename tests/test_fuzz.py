@@ -8,8 +8,6 @@ CI runs a small budget; ``OCNET_FUZZ_EXAMPLES=2000 python -m pytest tests/test_f
 
 from __future__ import annotations
 
-import contextlib
-import io
 import os
 import re
 import tomllib
@@ -19,7 +17,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from ocnet.cli import main
+from conftest import run_cli as conftest_run_cli
 from ocnet.problems import DEFAULT_SCENARIO_PATH
 from ocnet.runs import RunDir
 
@@ -63,13 +61,8 @@ NAMES = {"--psi": ["--psi", "psi_deg"], "--theta": ["--theta", "theta_deg"], "--
 
 
 def run_cli(argv: list[str]) -> tuple[int, str]:
-    err = io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-        try:
-            code = main(argv)
-        except SystemExit as exc:  # argparse's refusals
-            code = exc.code
-    return code, err.getvalue()
+    code, _, err = conftest_run_cli(argv)
+    return code, err
 
 
 def snapshot(folder: Path) -> dict[str, tuple[bytes, int]]:

@@ -10,9 +10,7 @@ CI runs a small budget; ``OCNET_FUZZ_EXAMPLES=500 python -m pytest tests/test_fu
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
-import io
 import json
 import os
 import shutil
@@ -24,8 +22,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from conftest import run_cli
 from ocnet import Scenario, simulate
-from ocnet.cli import main
 from ocnet.problems import DEFAULT_SCENARIO_PATH, known_good_actions
 from ocnet.sim.cache import DeploymentCache, deployment_keys
 
@@ -44,16 +42,6 @@ RUNS = {
 COMMON = ["--workers", "1", "--no-progress", "--no-plot", "--json"]
 VOLATILE = ("wall_time_s", "controller_time_s", "deployment_cached")
 LOG = "evaluations.jsonl"
-
-
-def run_cli(argv: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
-        try:
-            code = main(argv)
-        except SystemExit as exc:  # argparse's refusals
-            code = exc.code
-    return code, out.getvalue(), err.getvalue()
 
 
 def tree(folder: Path) -> dict[str, tuple]:

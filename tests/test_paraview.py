@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 
 import numpy as np
 import pytest
 
-from conftest import flight
-from ocnet.cli import main
+from conftest import flight, run_cli
 from ocnet.model.frames import quat_matrix
 from ocnet.model.system import build_model
 from ocnet.problems import default_scenario
@@ -72,20 +69,11 @@ def test_thread_cells_carry_the_tension_of_their_law(series):
 
 
 def test_simulate_vtk_writes_the_series_and_refuses_a_folder_that_holds_files(tmp_path):
-    def cli(*argv):
-        out, err = io.StringIO(), io.StringIO()
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            try:
-                code = main(list(argv))
-            except SystemExit as exc:
-                code = exc.code
-        return code, out.getvalue(), err.getvalue()
-
-    code, out, err = cli("simulate", "--json", "--vtk", str(tmp_path / "vtk"), "--record-interval", "5")
+    code, out, err = run_cli(["simulate", "--json", "--vtk", str(tmp_path / "vtk"), "--record-interval", "5"])
     assert code == 0, err
     frames = read_paraview(json.loads(out)["vtk"])
     assert len(frames) >= 8 and frames[0][0] == 0.0
     before = sorted(p.name for p in (tmp_path / "vtk").iterdir())
-    code, _, err = cli("simulate", "--vtk", str(tmp_path / "vtk"))
+    code, _, err = run_cli(["simulate", "--vtk", str(tmp_path / "vtk")])
     assert code == 2 and "--vtk" in err and len(err.strip().splitlines()) == 1
     assert sorted(p.name for p in (tmp_path / "vtk").iterdir()) == before
