@@ -56,16 +56,18 @@ PAPER_CQI_REFERENCES = (125.3, 159.9, 1.95)
 class NetParams:
     """The square net (paper Table 1)."""
 
-    side_length_m: float = _p(22.0, 0.0, 200.0, "m", lo_open=True)
-    mesh_length_m: float = _p(1.0, 0.0, 10.0, "m", lo_open=True)
-    thread_radius_m: float = _p(0.0011, 0.0, 0.05, "m", lo_open=True)
-    density_kg_m3: float = _p(1390.0, 0.0, 20000.0, "kg/m^3", lo_open=True)
-    youngs_modulus_pa: float = _p(70e9, 0.0, 1e12, "Pa", lo_open=True)
-    damping_ratio: float = _p(0.106, 0.0, 2.0, "")
+    side_length_m: float = _p(22.0, 0.0, 200.0, "m", lo_open=True, doc="edge of the square net when open")
+    mesh_length_m: float = _p(1.0, 0.0, 10.0, "m", lo_open=True,
+                              doc="thread length between neighbouring nodes (the mesh)")
+    thread_radius_m: float = _p(0.0011, 0.0, 0.05, "m", lo_open=True, doc="radius of a net thread")
+    density_kg_m3: float = _p(1390.0, 0.0, 20000.0, "kg/m^3", lo_open=True, doc="thread material density")
+    youngs_modulus_pa: float = _p(70e9, 0.0, 1e12, "Pa", lo_open=True,
+                                  doc="thread material Young's modulus E (k = EA/l0)")
+    damping_ratio: float = _p(0.106, 0.0, 2.0, "", doc="threads' axial damping ratio ζ (c = 2ζ√(k·m_reduced))")
     knot_mass_kg: float = _p(0.0, 0.0, 1.0, "kg", doc="ocnet default: knots massless")
     node_radius_m: float = _p(0.05, 0.0, 0.5, "m", lo_open=True,
                               doc="ocnet default: contact radius of a net node")
-    stowed_side_length_m: float = _p(1.1, 0.0, 50.0, "m", lo_open=True)
+    stowed_side_length_m: float = _p(1.1, 0.0, 50.0, "m", lo_open=True, doc="edge of the folded net before ejection")
     stowed_distance_m: float = _p(0.1, 0.0, 10.0, "m",
                                   doc="gap between the chaser's -Z face and the stowed net")
 
@@ -74,12 +76,15 @@ class NetParams:
 class MUParams:
     """The four maneuverable units (MUs) and their corner threads."""
 
-    radius_m: float = _p(0.0605, 0.0, 1.0, "m", lo_open=True)
-    dry_mass_kg: float = _p(2.0, 0.0, 1000.0, "kg", lo_open=True)
-    corner_thread_length_m: float = _p(1.4142, 0.0, 20.0, "m", lo_open=True)
-    corner_thread_radius_m: float = _p(0.0007, 0.0, 0.05, "m", lo_open=True)
-    ejection_speed_m_s: float = _p(2.5, 0.0, 50.0, "m/s")
-    shooting_angle_deg: float = _p(36.87, 0.0, 90.0, "deg")
+    radius_m: float = _p(0.0605, 0.0, 1.0, "m", lo_open=True, doc="contact radius of an MU (a sphere)")
+    dry_mass_kg: float = _p(2.0, 0.0, 1000.0, "kg", lo_open=True,
+                            doc="an MU's mass without propellant: no MU may end below it")
+    corner_thread_length_m: float = _p(1.4142, 0.0, 20.0, "m", lo_open=True,
+                                       doc="rest length of the thread from a corner node to its MU")
+    corner_thread_radius_m: float = _p(0.0007, 0.0, 0.05, "m", lo_open=True,
+                                       doc="radius of a corner thread (the net's material)")
+    ejection_speed_m_s: float = _p(2.5, 0.0, 50.0, "m/s", doc="speed at which the MUs leave the chaser")
+    shooting_angle_deg: float = _p(36.87, 0.0, 90.0, "deg", doc="MU ejection angle from the deployment axis −Z")
 
 
 @dataclass(frozen=True)
@@ -94,13 +99,13 @@ class TetherParams:
     Locked, its damping ratio is that of the net snapping on it.
     """
 
-    radius_m: float = _p(0.002, 0.0, 0.05, "m", lo_open=True)
-    density_kg_m3: float = _p(1390.0, 0.0, 20000.0, "kg/m^3", lo_open=True)
-    youngs_modulus_pa: float = _p(70e9, 0.0, 1e12, "Pa", lo_open=True)
-    damping_ratio: float = _p(0.106, 0.0, 2.0, "")
-    winch_radius_m: float = _p(0.05, 0.0, 1.0, "m", lo_open=True)
-    winch_height_m: float = _p(0.02, 0.0, 1.0, "m", lo_open=True)
-    winch_mass_kg: float = _p(0.1, 0.0, 100.0, "kg")
+    radius_m: float = _p(0.002, 0.0, 0.05, "m", lo_open=True, doc="radius of the main tether")
+    density_kg_m3: float = _p(1390.0, 0.0, 20000.0, "kg/m^3", lo_open=True, doc="tether material density")
+    youngs_modulus_pa: float = _p(70e9, 0.0, 1e12, "Pa", lo_open=True, doc="tether material Young's modulus")
+    damping_ratio: float = _p(0.106, 0.0, 2.0, "", doc="tether axial damping ratio")
+    winch_radius_m: float = _p(0.05, 0.0, 1.0, "m", lo_open=True, doc="radius of the winch drum on the chaser")
+    winch_height_m: float = _p(0.02, 0.0, 1.0, "m", lo_open=True, doc="height of the winch drum")
+    winch_mass_kg: float = _p(0.1, 0.0, 100.0, "kg", doc="mass of the winch drum")
     mass_model: str = _choice("massless", ("massless", "inertial"),
                               doc="ocnet default: the winch pays out with no tension; 'inertial': the "
                                   "payout drags the paid-out line's and the drum's inertia")
@@ -110,23 +115,25 @@ class TetherParams:
 class ChaserParams:
     """The free-floating, uncontrolled chaser (a cube; its centre is the frame origin at t = 0)."""
 
-    side_length_m: float = _p(1.5, 0.0, 20.0, "m", lo_open=True)
-    mass_kg: float = _p(1600.0, 0.0, 1e6, "kg", lo_open=True)
+    side_length_m: float = _p(1.5, 0.0, 20.0, "m", lo_open=True, doc="edge of the cube-shaped chaser")
+    mass_kg: float = _p(1600.0, 0.0, 1e6, "kg", lo_open=True, doc="chaser mass")
 
 
 @dataclass(frozen=True)
 class TargetParams:
     """The debris: a rigid cylinder (Zenit-2 second stage) with full rigid-body dynamics."""
 
-    diameter_m: float = _p(3.9, 0.0, 50.0, "m", lo_open=True)
-    length_m: float = _p(11.0, 0.0, 100.0, "m", lo_open=True)
-    mass_kg: float = _p(9000.0, 0.0, 1e7, "kg", lo_open=True)
+    diameter_m: float = _p(3.9, 0.0, 50.0, "m", lo_open=True,
+                           doc="target cylinder's diameter (the CQI references follow it)")
+    length_m: float = _p(11.0, 0.0, 100.0, "m", lo_open=True, doc="target cylinder's length along its axis")
+    mass_kg: float = _p(9000.0, 0.0, 1e7, "kg", lo_open=True, doc="target mass")
     position_m: tuple[float, float, float] = _p((9.0, 0.0, -50.0), -1e4, 1e4, "m",
                                                 doc="nominal centre")
     z_offset_m: float = _p(0.0, -1e3, 1e3, "m", doc="deviation from the nominal Z (the noise of §4)")
     axis: tuple[float, float, float] = _p((0.0, 1.0, 0.0), -1.0, 1.0, "",
                                           doc="ocnet default: axis along +Y")
-    angular_velocity_rad_s: tuple[float, float, float] = _p((0.0, 0.0, 0.0), -10.0, 10.0, "rad/s")
+    angular_velocity_rad_s: tuple[float, float, float] = _p((0.0, 0.0, 0.0), -10.0, 10.0, "rad/s",
+                                                            doc="initial spin, world axes (0: at rest)")
     inertia_model: str = _choice("shell", ("shell", "solid"),
                                  doc="ocnet default: a thin-walled shell (a rocket stage), I_axis = m r²; "
                                      "'solid' is the solid cylinder, I_axis = m r²/2")
@@ -148,20 +155,25 @@ class ContactParams:
     below ``friction_slip_speed_m_s`` so that sticking needs no event detection.
     """
 
-    frequency_rad_s: float = _p(2000.0, 0.0, 1e5, "rad/s", lo_open=True)
-    damping_ratio: float = _p(0.5, 0.0, 5.0, "")
-    friction_coefficient: float = _p(0.3, 0.0, 5.0, "")
-    friction_slip_speed_m_s: float = _p(0.01, 0.0, 10.0, "m/s", lo_open=True)
+    frequency_rad_s: float = _p(2000.0, 0.0, 1e5, "rad/s", lo_open=True,
+                                doc="contact stiffness as ω = √(k/m) of a node on the target")
+    damping_ratio: float = _p(0.5, 0.0, 5.0, "", doc="contact damping ratio")
+    friction_coefficient: float = _p(0.3, 0.0, 5.0, "", doc="Coulomb friction μ between net and target")
+    friction_slip_speed_m_s: float = _p(0.01, 0.0, 10.0, "m/s", lo_open=True,
+                                        doc="slip speed below which friction is regularised")
 
 
 @dataclass(frozen=True)
 class ThrusterParams:
     """Thruster schedule and propellant model."""
 
-    ignition_time_s: float = _p(15.0, 0.0, 1e3, "s")
-    closing_distance_m: float = _p(2.5, 0.0, 100.0, "m", lo_open=True)
-    reference_thrust_n: float = _p(8.9, 0.0, 1e3, "N", lo_open=True)
-    reference_propellant_rate_kg_s: float = _p(0.0121, 0.0, 10.0, "kg/s", lo_open=True)
+    ignition_time_s: float = _p(15.0, 0.0, 1e3, "s", doc="time of ignition after ejection")
+    closing_distance_m: float = _p(2.5, 0.0, 100.0, "m", lo_open=True,
+                                   doc="net–target centre-of-mass distance that ends the burn and starts closing")
+    reference_thrust_n: float = _p(8.9, 0.0, 1e3, "N", lo_open=True,
+                                   doc="thrust at which the propellant rate below is given")
+    reference_propellant_rate_kg_s: float = _p(0.0121, 0.0, 10.0, "kg/s", lo_open=True,
+                                               doc="an MU's propellant rate at the reference thrust (it scales with F)")
     closing_cap_s: float = _p(30.0, 0.0, 1e3, "s", lo_open=True,
                               doc="ocnet default: closing starts this long after ignition on a miss")
     closest_approach_margin_m: float = _p(
@@ -179,7 +191,8 @@ class ClosingParams:
     """The drawstring closing mechanism (12 attachment points around the perimeter)."""
 
     force_n: float = _p(5.0, 0.0, 1e3, "N", doc="ocnet default: constant pull between adjacent points")
-    lock_distance_m: float = _p(2.0, 0.0, 100.0, "m", lo_open=True)
+    lock_distance_m: float = _p(2.0, 0.0, 100.0, "m", lo_open=True,
+                                doc="a closing pair nearer than this locks for good")
 
 
 @dataclass(frozen=True)
@@ -204,21 +217,22 @@ class CaptureQualityParams:
                                       doc="S_t; left out: 159.9 m² scaled by the target cylinder's area")
     characteristic_length_m: float | None = _p(None, 0.0, 1e3, "m", lo_open=True, optional=True,
                                                doc="L_c; left out: 1.95 m scaled by the target's radius")
-    max_settled_cqi: float = _p(2.5, 0.0, 1e6, "", lo_open=True)
-    min_locked_pairs: int = _p(8, 0, 12, "")
+    max_settled_cqi: float = _p(2.5, 0.0, 1e6, "", lo_open=True, doc="success limit: the settled CQI may not exceed it")
+    min_locked_pairs: int = _p(8, 0, 12, "", doc="success limit: at least this many locked pairs N_L")
 
 
 @dataclass(frozen=True)
 class MissionParams:
     """Phase durations, the integration step and what is recorded."""
 
-    capture_duration_s: float = _p(20.0, 0.0, 1e3, "s")
+    capture_duration_s: float = _p(20.0, 0.0, 1e3, "s", doc="length of the capture phase after closing starts")
     integrator: str = _choice("fast", INTEGRATORS,
                               doc="fast: XPBD at fast_time_step_s; reference: explicit at reference_time_step_s")
     reference_time_step_s: float = _p(1e-4, 0.0, 1.5e-4, "s", lo_open=True,
                                       doc="explicit reference integrator; unstable above ~1.5e-4 s")
     fast_time_step_s: float = _p(1e-3, 0.0, 5e-3, "s", lo_open=True, doc="XPBD step of the fast integrator")
-    record_interval_s: float = _p(0.1, 0.0, 100.0, "s", lo_open=True)
+    record_interval_s: float = _p(0.1, 0.0, 100.0, "s", lo_open=True,
+                                  doc="default sampling interval of a recorded trajectory")
     max_speed_m_s: float = _p(2000.0, 0.0, 1e5, "m/s", lo_open=True,
                               doc="any body faster than this marks the run diverged (a real whip-crack "
                                   "of the net reaches ~200 m/s on a miss at full burn, a blow-up far more)")
