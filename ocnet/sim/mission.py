@@ -175,10 +175,12 @@ class _Recorder:
         t = np.array([row[0] for row in rows])
         cqi = np.empty(len(t))
         dist = np.empty(len(t))
+        references = scenario.cqi_references  # once, not per recorded sample
         for k, row in enumerate(rows):
             pts = np.concatenate([row[1], row[2]]).astype(float)
             if np.all(np.isfinite(pts)):
-                q = capture_quality(pts, row[6], row[4], scenario.cqi_references)
+                q = capture_quality(pts, row[6], row[4], references)
+
                 cqi[k], dist[k] = q.value, q.com_distance_m
             else:
                 cqi[k] = dist[k] = np.nan
