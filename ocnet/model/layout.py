@@ -3,7 +3,9 @@
 The kernels see only flat numpy arrays and scalars. Constant scalars travel in one float64 vector
 ``p`` whose layout is given by the ``P_*`` indices; the mutable scalars of the state (step count,
 tether payout and its rate, burn time, deepest penetration) travel in ``st`` (``S_*``). Point bodies are laid out
-as ``[net nodes | 4 MUs | chaser]``. Both :mod:`ocnet.model.system` (which fills them) and
+as ``[net nodes | 4 MUs | chaser | tether masses]`` (the last only for the discretised tether: the
+masses still on the drum wait there, their weight counted in the chaser's). Both
+ :mod:`ocnet.model.system` (which fills them) and
 :mod:`ocnet.sim` (which integrates them) import this module and nothing else of each other.
 """
 
@@ -39,7 +41,11 @@ P_MAX_RADIUS = 25  # largest contact radius of any body
 P_CLOSEST_MARGIN = 26  # a burn also ends once the com-target distance exceeds its minimum by this (m); 0: off
 P_LINE_DENSITY = 27  # kg/m of the paid-out tether moving at the payout rate; 0 with P_WINCH_INERTIA 0: massless
 P_WINCH_INERTIA = 28  # the winch drum's rotational inertia over its radius squared, I/r² (kg)
-P_SIZE = 29
+P_SEG_LEN = 29  # discretised tether: rest length of one segment (m); 0: no lumped tether
+P_SEG_K = 30  # its stiffness EA/l (N/m)
+P_SEG_C0 = 31  # damping of the segment on the net's centre node (N s/m)
+P_SEG_C = 32  # damping of a segment between two tether masses (N s/m)
+P_SIZE = 33
 
 # ---------------------------------------------------------------- mutable scalars, st[S_*]
 S_STEP = 0  # integer step count since t = 0 (stored as float)
@@ -49,7 +55,9 @@ S_MAX_PEN = 3  # deepest contact penetration so far (m)
 S_MU_BURN = 4  # S_MU_BURN + k: MU k's full-thrust-equivalent burn time, ∫|f_k|/F dt (s)
 S_MIN_DIST = 8  # the burn's closest com-target distance so far (m)
 S_PAYOUT_RATE = 9  # the unlocked winch's payout rate (m/s): the speed of the paid-out line and the drum's rim
-S_SIZE = 10
+S_TETHER_N = 10  # discretised tether: lumped masses paid out so far (bodies chaser + 1 …)
+S_SPOOL = 11  # discretised tether: rest length between the winch and the last paid-out body (m)
+S_SIZE = 12
 
 # ---------------------------------------------------------------- kernel return codes
 RUNNING = 0

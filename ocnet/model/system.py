@@ -105,7 +105,13 @@ class SystemModel:
         return self.radius.shape[0]
 
 
-def _thread_mass(radius_m: float, density: float, length_m: float) -> float:
+DRUM_CAPACITY = 1.5
+"""The discretised tether's drum holds this many times the nominal tether length as lumped masses
+(beyond it a mission has long missed; the spool then pays out massless line)."""
+
+
+def _thread_mass(
+radius_m: float, density: float, length_m: float) -> float:
     return density * math.pi * radius_m**2 * length_m
 
 
@@ -135,7 +141,12 @@ def build_model(scenario: Scenario, *, m0_kg: float, thrust_n: float) -> SystemM
     n_net = topo.n_nodes
     mu_index = np.arange(n_net, n_net + 4)
     chaser = n_net + 4
-    N = n_net + 5
+    winch_z = -0.5 * scenario.chaser.side_length_m
+    nominal_length = abs(tgt.position_m[2] - winch_z)
+    discretised = teth.mass_model == "discretised"
+    seg = teth.segment_length_m
+    n_stored = int(math.ceil(DRUM_CAPACITY * nominal_length / seg)) if discretised else 0
+    N = n_net + 5 + n_stored
 
     # ---- masses
     l0 = net.mesh_length_m
@@ -147,10 +158,12 @@ def build_model(scenario: Scenario, *, m0_kg: float, thrust_n: float) -> SystemM
     m_ct = _thread_mass(mu.corner_thread_radius_m, net.density_kg_m3, mu.corner_thread_length_m)
     mass[topo.corners] += 0.5 * m_ct
     mass[mu_index] = m0_kg + 0.5 * m_ct
-    winch_z = -0.5 * scenario.chaser.side_length_m
-    nominal_length = abs(tgt.position_m[2] - winch_z)
     m_tether = _thread_mass(teth.radius_m, teth.density_kg_m3, nominal_length)
     mass[chaser] = scenario.chaser.mass_kg + teth.winch_mass_kg + m_tether
+    m_seg = _thread_mass(teth.radius_m, teth.density_kg_m3, seg)
+    if discretised:  # the line on the drum: its lumped masses wait on the winch, weighed in the chaser
+        mass[chaser + 1:] = m_seg
+        mass[chaser] += n_stored * m_seg - m_tether
     net_mass = float(mass[:n_net].sum())
 
     # ---- threads: net threads then the four corner threads
@@ -172,6 +185,7 @@ def build_model(scenario: Scenario, *, m0_kg: float, thrust_n: float) -> SystemM
     outward = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], float) / math.sqrt(2.0)
     pos[mu_index, :2] = pos[topo.corners, :2] + outward * mu.corner_thread_length_m * scale
     pos[mu_index, 2] = z0
+    pos[chaser + 1:, 2] = winch_z
     vel = np.zeros((N, 3))
     th_e = math.radians(mu.shooting_angle_deg)
     v_xy = mu.ejection_speed_m_s * math.sin(th_e) / math.sqrt(2.0)
@@ -222,11 +236,20 @@ def build_model(scenario: Scenario, *, m0_kg: float, thrust_n: float) -> SystemM
     if teth.mass_model == "inertial":
         p[K.P_LINE_DENSITY] = teth.density_kg_m3 * math.pi * teth.radius_m**2
         p[K.P_WINCH_INERTIA] = 0.5 * teth.winch_mass_kg
+    elif discretised:
+        p[K.P_SEG_LEN] = seg
+        p[K.P_SEG_K] = p[K.P_TETHER_EA] / seg
+        m_c = mass[topo.centre]
+        p[K.P_SEG_C0] = 2.0 * teth.damping_ratio * math.sqrt(p[K.P_SEG_K] * m_c * m_seg / (m_c + m_seg))
+        p[K.P_SEG_C] = 2.0 * teth.damping_ratio * math.sqrt(p[K.P_SEG_K] * 0.5 * m_seg)
     elif teth.mass_model != "massless":
-        raise OcnetInputError("tether.mass_model", f"{teth.mass_model!r} is not allowed; allowed: inertial, massless")
+        raise OcnetInputError("tether.mass_model",
+                              f"{teth.mass_model!r} is not allowed; allowed: discretised, inertial, massless")
 
     scalars = np.zeros(K.S_SIZE)
     scalars[K.S_PAYOUT] = float(np.linalg.norm(pos[topo.centre] - np.array([0.0, 0.0, winch_z])))
+    if discretised:
+        scalars[K.S_SPOOL] = scalars[K.S_PAYOUT]
     scalars[K.S_MIN_DIST] = math.inf
     initial = SystemState(
         pos=pos,

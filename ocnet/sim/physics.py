@@ -31,6 +31,7 @@ from ..model.layout import (
     P_M0,
     P_M_DRY,
     P_PROP_RATE,
+    P_SEG_LEN,
     P_TETHER_EA,
     P_TETHER_ZETA,
     P_THRUST,
@@ -42,7 +43,9 @@ from ..model.layout import (
     S_MU_BURN,
     S_PAYOUT,
     S_PAYOUT_RATE,
+    S_SPOOL,
     S_STEP,
+    S_TETHER_N,
 )
 
 
@@ -303,8 +306,68 @@ def pay_out(pos, vel, mass, st, p, centre, chaser, h, with_velocity) -> None:
     st[S_PAYOUT_RATE] = u
 
 
+@njit(cache=True, inline="always")
+def tether_is_discretised(p) -> bool:
+    """``tether.mass_model = "discretised"``: the paid-out line is a chain of lumped masses."""
+    return p[P_SEG_LEN] > 0.0
+
+
+@njit(cache=True, inline="always")
+def last_paid_out(st, centre, chaser) -> int:
+    """The body the discretised tether's winch end is tied to: the last lumped mass paid out (the
+    masses are bodies ``chaser + 1 …`` in payout order), or the net's centre node before the first."""
+    n = int(st[S_TETHER_N])
+    return centre if n == 0 else chaser + n
+
+
 @njit(cache=True)
-def lock_pair(q, a, b, l, mass, locked, lock_len, lock_k, lock_c, lock_step, p, step_index) -> None:
+def release_segment(pos, vel, mass, st, p, centre, chaser) -> int:
+    """The free winch of the discretised tether over one step, on positions already advanced by it.
+
+    The winch spools freely: between it and the last paid-out body there is no tension, and the rest
+    length there follows the distance (``st[S_SPOOL]``, never reeled back). Once that distance reaches a
+    segment length, the next lumped mass leaves the drum: placed on the winch at the chaser's velocity
+    (the stored line is at rest on the drum) with its mass taken from the chaser's, so the momentum is
+    unchanged; the taut segment then pulls it out — the stored line taken up from rest, which on a
+    continuous line is the pull ρ·u². Returns the released body's index, or −1 (also once the drum is
+    empty: from then on the spool pays out massless line). ``st[S_PAYOUT]``: the paid-out length."""
+    wz = p[P_WINCH_OFFSET_Z]
+    seg = p[P_SEG_LEN]
+    n = int(st[S_TETHER_N])
+    j = last_paid_out(st, centre, chaser)
+    dx, dy, dz, l = tether_gap(pos, j, chaser, wz)
+    i = chaser + 1 + n
+    if l >= seg and i < pos.shape[0]:
+        pos[i, 0] = pos[chaser, 0]
+        pos[i, 1] = pos[chaser, 1]
+        pos[i, 2] = pos[chaser, 2] + wz
+        vel[i, 0] = vel[chaser, 0]
+        vel[i, 1] = vel[chaser, 1]
+        vel[i, 2] = vel[chaser, 2]
+        mass[chaser] -= mass[i]
+        st[S_TETHER_N] = n + 1
+        st[S_SPOOL] = 0.0
+        st[S_PAYOUT] = (n + 1) * seg
+        return i
+    if l > st[S_SPOOL]:
+        st[S_SPOOL] = l
+        st[S_PAYOUT] = n * seg + l
+    return -1
+
+
+@njit(cache=True, inline="always")
+def spool_law(rest, mass, j, chaser, p):
+    """``(k, c)`` of the locked winch's segment of rest length ``rest`` (the discretised tether):
+    ``k = EA/max(rest, segment length)`` (a segment paid out a few mm before the lock would outrun
+    the explicit step) and ``c = 2ζ√(k·m_red)`` on its two ends, like every other segment."""
+    k = p[P_TETHER_EA] / max(rest, p[P_SEG_LEN])
+    mred = mass[j] * mass[chaser] / (mass[j] + mass[chaser])
+    return k, 2.0 * p[P_TETHER_ZETA] * math.sqrt(k * mred)
+
+
+@njit(cache=True)
+def lock_pair(
+q, a, b, l, mass, locked, lock_len, lock_k, lock_c, lock_step, p, step_index) -> None:
     """Lock closing pair ``q`` (bodies ``a``, ``b`` at distance ``l``): from now on a tension-only link
     of rest length ``l``, with the stiffness of a closing thread as long as the lock distance whatever
     the gap (a link locked at a few mm would otherwise be too stiff for the step)."""

@@ -36,13 +36,16 @@ def trajectory_digest(tr) -> str:
 
 
 def fly(missions: dict[str, dict]) -> dict[str, dict]:
-    """Fly each mission — ``{"integrator", "target", "actions", "record_interval_s"}`` — from t = 0 (no
-    deployment cache) and return its outcome (less :data:`VOLATILE`) and trajectory digest."""
+    """Fly each mission — ``{"integrator", "target", "tether", "actions", "record_interval_s"}``, the
+    target's and tether's changes optional — from t = 0 (no deployment cache) and return its outcome
+    (less :data:`VOLATILE`) and trajectory digest."""
     from .cache import DeploymentCache
 
     out = {}
     for name, m in missions.items():
-        sc = Scenario().with_changes(target=m.get("target", {}), mission={"integrator": m["integrator"]})
+        sc = Scenario().with_changes(target=m.get("target", {}), tether=m.get("tether", {}),
+                                     mission={"integrator": m["integrator"]})
+
         o = simulate(sc, Actions.from_dict(m["actions"]), record=True, record_interval_s=m["record_interval_s"],
                      deployment_cache=DeploymentCache())
         out[name] = {"outcome": {k: v for k, v in o.to_dict().items() if k not in VOLATILE},

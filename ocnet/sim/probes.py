@@ -107,7 +107,44 @@ def tether_payout(integrator: str, dt: float, *, rigid: bool, duration: float = 
     return p_fly, m_line * float(st[L.S_PAYOUT_RATE]), p_fly / mass[:n_fly].sum(), s
 
 
+def tether_wave(dt: float, segment_m: float, *, length_m: float = 50.0, strain: float = 1e-4,
+                zeta: float = 0.106, integrator: str = "reference") -> tuple[float, float]:
+    """The axial wave along the discretised tether (the paper's 2 mm, 70 GPa, 1390 kg/m³ line) held
+    by the locked winch of a chaser that does not move: the line, ``length_m`` of lumped masses every
+    ``segment_m``, hangs straight and evenly stretched by ``strain`` from the winch to a free end of
+    one segment's mass, all at rest; let go, the free end unloads and the unloading front runs to the
+    winch. Returns (when the winch's tension has fallen to half its initial value, s; the
+    continuum's travel time ``length_m / √(E/ρ)``, s)."""
+    winch_z = -0.75
+    n = int(round(length_m / segment_m)) - 1  # lumped masses between the free end and the winch
+    rho_a = 1390.0 * math.pi * 0.002**2
+    m_seg = rho_a * segment_m
+    mass = np.concatenate([[m_seg], np.full(4, 1e-9), [1e12], np.full(n, m_seg)])
+    pos = np.zeros((mass.size, 3))
+    pos[1:5, 0] = 1e3 * np.arange(1, 5)  # the "MUs": weightless, far away, on no thread
+    stretched = segment_m * (1.0 + strain)
+    pos[0, 2] = winch_z - (n + 1) * stretched
+    pos[6:, 2] = winch_z - (n - np.arange(n)) * stretched
+    vel = np.zeros_like(pos)
+    p = _line_params(dt, winch_z, zeta)
+    k = p[L.P_TETHER_EA] / segment_m
+    p[L.P_SEG_LEN], p[L.P_SEG_K] = segment_m, k
+    p[L.P_SEG_C0] = p[L.P_SEG_C] = 2.0 * zeta * math.sqrt(k * 0.5 * m_seg)
+    st = np.zeros(L.S_SIZE)
+    st[L.S_TETHER_N], st[L.S_SPOOL], st[L.S_PAYOUT] = n, segment_m, length_m
+    empty_f, empty_i = np.zeros(0), np.zeros(0, np.int64)
+    travel = length_m / math.sqrt(70e9 / 1390.0)
+    t0 = k * (segment_m * strain)
+    for step in range(1, int(round(3.0 * travel / dt))):
+        _fly(integrator, pos, vel, mass, empty_i, empty_i, empty_f, empty_f, empty_f, st, p, 1, True)
+        gap = math.dist(pos[-1], (0.0, 0.0, winch_z))
+        if k * (gap - segment_m) < 0.5 * t0:
+            return step * dt, travel
+    raise RuntimeError("the unloading front never reached the winch")
+
+
 class Snap(NamedTuple):
+
     """The net's centre of mass on the locked tether: its speed away from the chaser when the winch
     locks, the fastest it then comes back (both relative to the chaser, m/s), and when (s after the lock)."""
 

@@ -27,6 +27,10 @@ from ..model.layout import (
     P_MAX_SPEED,
     P_MU_FRICTION,
     P_N_NET,
+    P_SEG_C,
+    P_SEG_C0,
+    P_SEG_K,
+    P_SEG_LEN,
     P_SLIP_SPEED,
     P_TARGET_BOUND,
     P_TARGET_HALF_LENGTH,
@@ -36,24 +40,30 @@ from ..model.layout import (
     RUNNING,
     S_MAX_PEN,
     S_PAYOUT,
+    S_SPOOL,
     S_STEP,
+    S_TETHER_N,
 )
 from .physics import (
     advance_attitude,
     burn_propellant,
     contact_candidate,
     euler_update,
+    last_paid_out,
     lock_if_close,
     locked_tether_law,
     pair_gap,
     pay_out,
     payout_is_massless,
     quat_to_matrix,
+    release_segment,
     shift_pair,
     spool_freely,
+    spool_law,
     step_status,
     taut_thread,
     tether_gap,
+    tether_is_discretised,
     world_rate,
 )
 
@@ -91,6 +101,21 @@ def pair_tension(pos, vel, force, a, b, rest, k, c) -> float:
         if t > 0.0:
             shift_pair(force, b, a, t, t, ex, ey, ez)
     return l
+
+
+@njit(cache=True)
+def chain_forces(pos, vel, force, st, p, centre, chaser) -> None:
+    """The discretised tether's paid-out segments: tension-only spring–dampers from the net's centre
+    node through the lumped masses towards the winch."""
+    seg = p[P_SEG_LEN]
+    k = p[P_SEG_K]
+    c = p[P_SEG_C0]
+    a = centre
+    for q in range(int(st[S_TETHER_N])):
+        b = chaser + 1 + q
+        pair_tension(pos, vel, force, a, b, seg, k, c)
+        a = b
+        c = p[P_SEG_C]
 
 
 @njit(cache=True)
@@ -188,6 +213,7 @@ def advance_reference(
     vmax2 = p[P_MAX_SPEED] * p[P_MAX_SPEED]
     wz_off = p[P_WINCH_OFFSET_Z]
     massless_payout = payout_is_massless(p)
+    chain = tether_is_discretised(p)
     for step in range(n_steps):
         for i in range(n_bodies):
             force[i, 0] = 0.0
@@ -198,20 +224,30 @@ def advance_reference(
 
         thread_forces(pos, vel, force, ti, tj, l0, kk, cc)
 
-        # main tether between the winch on the chaser's -Z face and the centre node
-        dx, dy, dz, l_t = tether_gap(pos, centre, chaser, wz_off)
+        # main tether between the winch on the chaser's -Z face and the centre node (the discretised
+        # tether: its chain, then the locked winch's segment to the last paid-out mass)
+        tie = centre
+        if chain:
+            chain_forces(pos, vel, force, st, p, centre, chaser)
+            tie = last_paid_out(st, centre, chaser)
+        dx, dy, dz, l_t = tether_gap(pos, tie, chaser, wz_off)
         if tether_locked:
-            s = st[S_PAYOUT]
+            s = st[S_SPOOL] if chain else st[S_PAYOUT]
             if l_t > s:
-                k, c = locked_tether_law(s, mass, n_mu_end, chaser, p)
+                if chain:
+                    k, c = spool_law(s, mass, tie, chaser, p)
+                else:
+                    k, c = locked_tether_law(s, mass, n_mu_end, chaser, p)
                 ex = dx / l_t
                 ey = dy / l_t
                 ez = dz / l_t
-                vr = (vel[centre, 0] - vel[chaser, 0]) * ex + (vel[centre, 1] - vel[chaser, 1]) * ey \
-                    + (vel[centre, 2] - vel[chaser, 2]) * ez
+                vr = (vel[tie, 0] - vel[chaser, 0]) * ex + (vel[tie, 1] - vel[chaser, 1]) * ey \
+                    + (vel[tie, 2] - vel[chaser, 2]) * ez
                 t = k * (l_t - s) + c * vr
                 if t > 0.0:
-                    shift_pair(force, centre, chaser, t, t, ex, ey, ez)
+                    shift_pair(force, tie, chaser, t, t, ex, ey, ez)
+        elif chain:
+            pass  # the free winch: no tension; it pays out after the step (release_segment)
         elif massless_payout:
             spool_freely(st, l_t)
 
@@ -255,8 +291,11 @@ def advance_reference(
             pos[i, 0] += vel[i, 0] * dt
             pos[i, 1] += vel[i, 1] * dt
             pos[i, 2] += vel[i, 2] * dt
-        if not tether_locked and not massless_payout:
+        if not tether_locked and chain:
+            release_segment(pos, vel, mass, st, p, centre, chaser)
+        elif not tether_locked and not massless_payout:
             pay_out(pos, vel, mass, st, p, centre, chaser, dt, True)
+
 
         # integrate the target (translation; rotation in the body frame)
         mt = p[P_TARGET_MASS]

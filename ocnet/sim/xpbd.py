@@ -48,6 +48,10 @@ from ..model.layout import (
     P_MAX_SPEED,
     P_MU_FRICTION,
     P_N_NET,
+    P_SEG_C,
+    P_SEG_C0,
+    P_SEG_K,
+    P_SEG_LEN,
     P_SLIP_SPEED,
     P_TARGET_BOUND,
     P_TARGET_HALF_LENGTH,
@@ -57,7 +61,9 @@ from ..model.layout import (
     RUNNING,
     S_MAX_PEN,
     S_PAYOUT,
+    S_SPOOL,
     S_STEP,
+    S_TETHER_N,
 )
 from .physics import (
     advance_attitude,
@@ -65,17 +71,21 @@ from .physics import (
     burn_propellant,
     contact_candidate,
     euler_update,
+    last_paid_out,
     lock_if_close,
     locked_tether_law,
     pair_gap,
     pay_out,
     payout_is_massless,
     quat_to_matrix,
+    release_segment,
     shift_pair,
     spool_freely,
+    spool_law,
     step_status,
     taut_thread,
     tether_gap,
+    tether_is_discretised,
     world_rate,
 )
 
@@ -107,6 +117,21 @@ def _pull(pos, prev, inv_mass, a, b, rest, k, c, h, ox, oy, oz):
         return 0.0  # a thread never pushes
     shift_pair(pos, a, b, wa * dl, wb * dl, ex, ey, ez)
     return dl
+
+
+@njit(cache=True)
+def solve_chain(pos, prev, inv_mass, st, p, centre, chaser, h) -> None:
+    """One Gauss–Seidel pass along the discretised tether's paid-out segments, from the net's centre
+    node towards the winch (so the net's pull reaches the whole line within the pass)."""
+    seg = p[P_SEG_LEN]
+    k = p[P_SEG_K]
+    c = p[P_SEG_C0]
+    a = centre
+    for q in range(int(st[S_TETHER_N])):
+        b = chaser + 1 + q
+        _pull(pos, prev, inv_mass, a, b, seg, k, c, h, 0.0, 0.0, 0.0)
+        a = b
+        c = p[P_SEG_C]
 
 
 @njit(cache=True)
@@ -234,6 +259,7 @@ def advance_fast(
     mt = p[P_TARGET_MASS]
     vmax2 = p[P_MAX_SPEED] * p[P_MAX_SPEED]
     wz_off = p[P_WINCH_OFFSET_Z]
+    chain = tether_is_discretised(p)
     bound = p[P_TARGET_BOUND] + p[P_MAX_RADIUS]
     bound2 = bound * bound
     pos_f = pos.reshape(-1)
@@ -298,7 +324,13 @@ def advance_fast(
                 if locked[q]:
                     _pull(pos, prev, inv_mass, ring[q], ring[(q + 1) % n_ring], lock_len[q], lock_k[q],
                           lock_c[q], h, 0.0, 0.0, 0.0)
-        if tether_locked:
+        if chain:
+            solve_chain(pos, prev, inv_mass, st, p, centre, chaser, h)
+            if tether_locked:
+                j = last_paid_out(st, centre, chaser)
+                k, c = spool_law(st[S_SPOOL], mass, j, chaser, p)
+                _pull(pos, prev, inv_mass, chaser, j, st[S_SPOOL], k, c, h, 0.0, 0.0, -wz_off)
+        elif tether_locked:
             s = st[S_PAYOUT]
             k, c = locked_tether_law(s, mass, n_mu_end, chaser, p)
             _pull(pos, prev, inv_mass, chaser, centre, s, k, c, h, 0.0, 0.0, -wz_off)
@@ -316,8 +348,17 @@ def advance_fast(
             if deepest > st[S_MAX_PEN]:
                 st[S_MAX_PEN] = deepest
 
+        # ---- the free winch pays out the next lumped mass (at the chaser's velocity)
+        if chain and not tether_locked:
+            i = release_segment(pos, vel, mass, st, p, centre, chaser)
+            if i >= 0:
+                for a in range(3):
+                    prev[i, a] = pos[i, a] - (pos[chaser, a] - prev[chaser, a])
+                inv_mass[chaser] = 1.0 / mass[chaser]
+
         # ---- velocities from positions; the target takes the contact impulses
         inv_h = 1.0 / h
+
         for k in range(n_flat):
             vel_f[k] = (pos_f[k] - prev_f[k]) * inv_h
         for a in range(3):

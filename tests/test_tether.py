@@ -1,0 +1,120 @@
+"""The discretised main tether (``tether.mass_model = "discretised"``): lumped masses on tension-only
+spring–dampers, paid out one by one from the free winch and locked with it — verified on momentum,
+the axial wave's speed, convergence as the segments shrink, and the payout's reaction on the chaser."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ocnet.model import layout as L
+from ocnet.model.system import build_model
+from ocnet.problems import known_good_actions
+from ocnet.scenario import Scenario
+from ocnet.sim.mission import Stepper
+from ocnet.sim.probes import tether_wave
+
+KG = known_good_actions().to_plan()
+
+
+def _deployment(integrator: str, segment_m: float) -> Stepper:
+    sc = Scenario().with_changes(tether={"mass_model": "discretised", "segment_length_m": segment_m},
+                                 mission={"integrator": integrator})
+    return Stepper(build_model(sc, m0_kg=KG.m0_kg, thrust_n=KG.thrust_n), sc)
+
+
+def _paid_out(r: Stepper) -> int:
+    """Bodies in flight: the net, the MUs, the chaser and the lumped masses paid out so far."""
+    return r.model.chaser_index + 1 + int(r.s.scalars[L.S_TETHER_N])
+
+
+def _momentum(r: Stepper) -> tuple[np.ndarray, float, float]:
+    """(linear momentum of everything in flight, its mass, Σ|m·v| — the scale the sum must cancel)."""
+    s, k = r.s, _paid_out(r)
+    mv = s.mass[:k, None] * s.vel[:k]
+    return mv.sum(0), float(s.mass[:k].sum()), float(np.abs(mv).sum())
+
+
+@pytest.mark.parametrize("integrator", ["fast", "reference"])
+def test_momentum_is_conserved_through_the_payout_and_the_lock(integrator):
+    r = _deployment(integrator, 2.0)
+    p0, m0, _ = _momentum(r)
+    ignition = int(round(r.scenario.thrusters.ignition_time_s / r.model.dt))
+    r.advance(ignition, burning=False, closing=False, tether_locked=False, stop=False)
+    n = int(r.s.scalars[L.S_TETHER_N])
+    assert n >= 5, "the deployment should have paid out several lumped masses"
+    p1, m1, scale = _momentum(r)
+    assert scale > 10.0  # the MUs and the net really move
+    # the free winch transmits nothing: the chaser has not moved (exactly), and the mass it lost is
+    # the paid-out masses' (the stored line is weighed in the chaser until it leaves the drum)
+    assert np.all(r.s.vel[r.model.chaser_index] == 0.0)
+    assert m1 == pytest.approx(m0, rel=1e-14)
+    # pairwise forces and projections only: the total is round-off (XPBD: positions, then velocities
+    # from them, ~1e-12 of the scale; the explicit step ~1e-14)
+    assert np.linalg.norm(p1 - p0) < 1e-10 * scale
+    # locked, the winch's segment pulls the chaser: momentum moves to it, the total stays
+    r.advance(int(round(3.0 / r.model.dt)), burning=False, closing=False, tether_locked=True, stop=False)
+    p2, _, scale2 = _momentum(r)
+    assert np.linalg.norm(r.s.vel[r.model.chaser_index]) > 1e-4
+    assert int(r.s.scalars[L.S_TETHER_N]) == n, "a locked winch pays out nothing"
+    assert np.linalg.norm(p2 - p0) < 1e-10 * scale2
+
+
+def test_the_axial_wave_travels_at_the_speed_of_sound_of_the_line():
+    """A held, stretched line let go at its free end: the unloading front reaches the winch after
+    L/√(E/ρ) (7.05 ms over 50 m), on the reference integrator. Without damping the lumped line keeps
+    the continuum's speed for its long waves: 0.2 % late at 1 m segments and a 10 µs step (the front's
+    spread over the segments), 0.8 % at the defaults (2 m, 0.1 ms: a step is 1.4 % of the travel).
+    The paper's damping (ζ = 0.106 on each segment) lets the front's fast part lead it: 2 % early."""
+    t, travel = tether_wave(1e-5, 1.0, zeta=0.0)
+    assert abs(t / travel - 1.0) < 0.005
+    t, travel = tether_wave(1e-4, 2.0, zeta=0.0)
+    assert abs(t / travel - 1.0) < 0.02
+    t_damped, _ = tether_wave(1e-4, 2.0)
+    assert t_damped < t
+
+
+def test_the_paid_out_length_converges_as_the_segments_shrink():
+    """The paid-out length at ignition on the fast integrator, segments of 4, 2, 1 and 0.5 m: each
+    halving moves it less than the one before (measured 14.06, 13.84, 13.69, 13.74 m); the reference
+    integrator at 1 m agrees with the fast at 0.5 m within 2 % (13.50 m)."""
+    def paid_out(integrator: str, segment_m: float) -> float:
+        r = _deployment(integrator, segment_m)
+        r.advance(int(round(r.scenario.thrusters.ignition_time_s / r.model.dt)),
+                  burning=False, closing=False, tether_locked=False, stop=False)
+        return float(r.s.scalars[L.S_PAYOUT])
+
+    lengths = [paid_out("fast", seg) for seg in (4.0, 2.0, 1.0, 0.5)]
+    steps = np.abs(np.diff(lengths))
+    assert np.all(steps[1:] < steps[:-1]), lengths
+    assert paid_out("reference", 1.0) == pytest.approx(lengths[-1], rel=0.02)
+
+
+def test_the_payout_takes_the_stored_line_up_from_rest():
+    """Each lumped mass leaves the drum at the chaser's velocity and is pulled up to the line's speed
+    by the segment ahead of it: the momentum the net loses is the paid-out line's, as on a continuous
+    line taken up against the pull ρ·u² — so the line's momentum is about ρ·s·u, s the paid-out length
+    and u the net centre's speed along it (measured within 2.5 % at segments of 0.5, 1 and 2 m; the
+    masses spread in speed along the line by a few per cent)."""
+    r = _deployment("fast", 1.0)
+    r.advance(int(round(r.scenario.thrusters.ignition_time_s / r.model.dt)),
+              burning=False, closing=False, tether_locked=False, stop=False)
+    s, m = r.s, r.model
+    n = int(s.scalars[L.S_TETHER_N])
+    line = slice(m.chaser_index + 1, m.chaser_index + 1 + n)
+    p_line = (s.mass[line, None] * s.vel[line]).sum(0)
+    k = m.n_net + 4
+    p_net = (s.mass[:k, None] * s.vel[:k]).sum(0)
+    p_net0 = (m.initial.mass[:k, None] * m.initial.vel[:k]).sum(0)
+    np.testing.assert_allclose(p_net0 - p_net, p_line, atol=1e-9)
+    winch = s.pos[m.chaser_index] + (0.0, 0.0, m.params[L.P_WINCH_OFFSET_Z])
+    e = s.pos[m.topology.centre] - winch
+    e /= np.linalg.norm(e)
+    u = float(s.vel[m.topology.centre] @ e)
+    rho = m.params[L.P_TETHER_EA] / 70e9 * 1390.0
+    assert float(p_line @ e) == pytest.approx(rho * n * m.params[L.P_SEG_LEN] * u, rel=0.05)
+
+    assert n * m.params[L.P_SEG_LEN] <= s.scalars[L.S_PAYOUT] < (n + 1) * m.params[L.P_SEG_LEN]
+    assert math.isclose(s.mass[line].sum(), rho * n * m.params[L.P_SEG_LEN], rel_tol=1e-12)
