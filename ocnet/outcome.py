@@ -46,6 +46,10 @@ class Trajectory:
     mu_mass_kg: np.ndarray  # (T, 4) each MU's dynamic mass
     nodes_per_side: int
     events: list[Event] = field(default_factory=list)
+    tether_pos: np.ndarray | None = None
+    """(T, M, 3) the discretised tether's lumped masses in payout order (None for the other tethers)."""
+    tether_paid_out: np.ndarray | None = None
+    """(T,) how many of them had left the drum (the rest wait at the winch)."""
 
     def save_npz(self, path: str) -> None:
         np.savez_compressed(
@@ -57,7 +61,10 @@ class Trajectory:
             event_time_s=np.array([e.time_s for e in self.events]),
             event_kind=np.array([e.kind for e in self.events]),
             event_detail=np.array([-1 if e.detail is None else e.detail for e in self.events]),
+            **({} if self.tether_pos is None else {"tether_pos": self.tether_pos,
+                                                    "tether_paid_out": self.tether_paid_out}),
         )
+
 
     def sample_at(self, t_s: float) -> int:
         """Index of the sample nearest to ``t_s``."""

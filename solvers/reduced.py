@@ -25,12 +25,21 @@ comes within the closing distance of the target's. What it keeps, and why:
   ``(n − 1)/(M − 1)`` full threads in series, so its stiffness is scaled by ``(M − 1)/2`` (the value at
   M = 3 times that): without the scaling a finer coarse net is a softer net, and its MUs drift further
   from the full model's as M grows (``python benchmarks/bench_coarse.py`` measures both).
-* **No tether force** (the winch spools freely during the burn in the full model too) and **no
-  contact** (the burn ends before the net wraps the target; stand-in constraints keep the geometry
+* **The tether's pull** on the centre cell, where the tether has mass in flight (``tether.mass_model``
+  ``inertial`` or ``discretised``; none for ``massless``, whose free winch pulls with nothing). The
+  paid-out line is taken as a taut line from the winch to the centre cell moving along itself with
+  the cell's speed ``u`` along it: its momentum is ``m_l·u`` with ``m_l = ρ·s`` (``s`` the cell's
+  distance from the winch; plus the drum's ``I/r²`` for ``inertial``), and the stored line is taken
+  up from rest, so the pull is ``T = ρu² + m_l·u̇``. With the cell's own equation along the line this
+  gives ``T = (m_c·ρu² + m_l·F_c·e)/(m_c + m_l)`` (``F_c`` the threads' force on the cell), kept
+  ≥ 0 by a smooth maximum (a line pushes nothing). The full model's line sags and its masses spread
+  in speed; ``python benchmarks/bench_tether.py`` and the tests measure the gap.
+* **No contact** (the burn ends before the net wraps the target; stand-in constraints keep the geometry
   sensible, see :mod:`ocnet.solvers.ipopt`).
 
-Because the only external forces are the four thrusts, the centre of mass is driven by the thrust sum
-exactly as in the full model; the coarse net only decides where the MUs — hence the mouth — are.
+Because the only other external forces are the four thrusts, the centre of mass is driven by the thrust
+sum (less the tether's pull) as in the full model; the coarse net only decides where the MUs — hence
+the mouth — are.
 
 The state at ignition depends on m₀ (the MUs' mass shapes the deployment) but not on the thrust. For
 a case that varies m₀ the reduced initial state is interpolated linearly between the full model's
@@ -49,11 +58,17 @@ import numpy as np
 from ocnet.actions import Actions, Plan, ThrustPlan
 from ocnet.errors import OcnetInputError
 from ocnet.metrics import mean_over_mus
+from ocnet.model import layout as K
 from ocnet.scenario import Scenario
+
+
+TENSION_SMOOTHING_N = 1e-3
+"""Width of the smooth maximum that keeps the tether's pull ≥ 0, N (1 mN against a pull of ~0.1–1 N)."""
 
 
 @dataclass
 class ReducedOptions:
+
     """Settings of the reduced-order model (acados style: documented properties with defaults)."""
 
     coarse_nodes_per_side: int = 3
@@ -138,6 +153,12 @@ class ReducedModel:
             model_hi, state_hi = full_ignition_state(scenario, hi, cache)
             self.ignition.append(self.reduce(model_hi, state_hi, hi))
         self.mu_extra_mass_kg = float(state.mass[model.mu_index[0]] - lo)  # half the corner thread
+        teth = scenario.tether
+        self.line_density_kg_m = (teth.density_kg_m3 * math.pi * teth.radius_m ** 2
+                                  if teth.mass_model in ("inertial", "discretised") else 0.0)
+        self.drum_inertia_kg = 0.5 * teth.winch_mass_kg if teth.mass_model == "inertial" else 0.0
+        self.winch_m = state.pos[model.chaser_index] + (0.0, 0.0, model.params[K.P_WINCH_OFFSET_Z])
+        self.centre_cell = (self.M // 2) * self.M + self.M // 2
         th = scenario.thrusters
         self.rate_per_n = th.reference_propellant_rate_kg_s / th.reference_thrust_n
         self.closing_distance_m = th.closing_distance_m
@@ -295,6 +316,17 @@ class ReducedModel:
             tension = k * elastic + c * onset * ca.dot(dv, e)
             force[i] = force[i] + tension * e
             force[j] = force[j] - tension * e
+        if self.line_density_kg_m > 0.0:  # the paid-out line's pull on the centre cell (module docstring)
+            c = self.centre_cell
+            d = pos[:, c] - ca.DM(self.winch_m)
+            s = ca.sqrt(ca.sumsqr(d) + 1e-6)
+            e = d / s
+            u = ca.dot(vel[:, c], e)
+            rho, m_c = self.line_density_kg_m, masses[c]
+            m_l = rho * s + self.drum_inertia_kg
+            pull = (m_c * rho * u * u + m_l * ca.dot(force[c], e)) / (m_c + m_l)
+            pull = 0.5 * (pull + ca.sqrt(pull * pull + TENSION_SMOOTHING_N ** 2))
+            force[c] = force[c] - pull * e
         acc = ca.horzcat(*[force[b] / masses[b] for b in range(B)])
         return ca.vertcat(ca.reshape(vel, 3 * B, 1), ca.reshape(acc, 3 * B, 1))
 

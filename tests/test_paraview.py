@@ -10,7 +10,8 @@ import pytest
 from conftest import flight, run_cli
 from ocnet.model.frames import quat_matrix
 from ocnet.model.system import build_model
-from ocnet.problems import default_scenario
+from ocnet.problems import default_scenario, known_good_actions
+from ocnet.sim.mission import simulate
 from ocnet.viz.paraview import PARTS, read_paraview, write_paraview
 
 
@@ -77,3 +78,21 @@ def test_simulate_vtk_writes_the_series_and_refuses_a_folder_that_holds_files(tm
     code, _, err = run_cli(["simulate", "--vtk", str(tmp_path / "vtk")])
     assert code == 2 and "--vtk" in err and len(err.strip().splitlines()) == 1
     assert sorted(p.name for p in (tmp_path / "vtk").iterdir()) == before
+
+
+def test_the_discretised_tether_is_drawn_through_its_paid_out_masses(tmp_path):
+    sc = default_scenario().with_changes(tether={"mass_model": "discretised"})
+
+    tr = simulate(sc, known_good_actions(), record=True, record_interval_s=2.0).trajectory
+    assert tr.tether_paid_out[-1] > 10
+    model = build_model(sc, m0_kg=2.5, thrust_n=8.9)
+    for s, (_, mesh) in enumerate(read_paraview(write_paraview(tr, sc, tmp_path))):
+        lines = mesh.cells[0].data
+        tether = lines[mesh.cell_data["part"][0] == PARTS["tether"]]
+        n = int(tr.tether_paid_out[s])
+        first = model.chaser_index + 1
+        # one chain: the chaser, the masses paid out (the last first), the net's centre node
+        chain = [model.chaser_index, *range(first + n - 1, first - 1, -1), model.topology.centre]
+
+        assert tether.tolist() == [list(e) for e in zip(chain[:-1], chain[1:])]
+        assert np.array_equal(mesh.points[first:first + tr.tether_pos.shape[1]].astype(np.float32), tr.tether_pos[s])

@@ -120,7 +120,25 @@ def test_reduced_flight_matches_the_full_model_on_the_approach(scenario, model):
     assert mu_err.max() < 4.0
 
 
+@pytest.mark.parametrize("mass_model", ["inertial", "discretised"])
+def test_the_tethers_pull_keeps_the_burn_within_a_thousandth_of_the_full_models(mass_model):
+    """With mass in the paid-out tether the full model's burn is 1.3–1.5 % longer (the line is pulled up
+    to speed); the reduced model's pull on its centre cell keeps its burn time and fuel within 0.1 % of
+    the full model's (measured 0.003 % inertial, 0.07 % discretised, the known-good action), where
+    without the pull it would be 1.2–1.4 % short."""
+    sc = default_scenario().with_changes(tether={"mass_model": mass_model})
+    a = known_good_actions()
+    full = simulate(sc, a)
+    red = ReducedModel(sc, (2.5, 2.5)).simulate(a)
+    massless = simulate(default_scenario(), a)
+    assert full.burn_time_s > 1.01 * massless.burn_time_s  # the line's mass does lengthen the burn
+    assert red.burn_time_s == pytest.approx(full.burn_time_s, rel=1e-3)
+    assert red.fuel_per_mu_kg == pytest.approx(full.fuel_per_mu_kg, rel=1e-3)
+    np.testing.assert_allclose(red.com_at_closing_m - sc.target.centre_m, full.com_offset_at_closing_m, atol=0.06)
+
+
 def test_a_thrust_plan_flies_alike_in_both_models(scenario, model):
+
     """A schedule that switches direction and throttle twice (per MU): the reduced model flies it interval
     by interval, and burn time, per-MU fuel and the centre of mass at closing agree with the full model's
     flight of the same plan; the constant plan's own path gives the Actions' answer."""

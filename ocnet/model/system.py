@@ -28,6 +28,13 @@ This is where every modelling choice of model §1 (the documentation's model pag
   plans and policies were all made on the massless tether, so it is an option, not yet the default.
   Lumping the paid-out mass on the centre node (tried first) turned that node into a 0.4 kg "tent
   pole" trailing metres behind the rest of the net, which no real, distributed tether does.
+  ``"discretised"`` (the paper's tether, a chain of bodies): a lumped mass ``m = ρ·A·l`` every
+  ``tether.segment_length_m`` = ``l``, bodies ``chaser + 1 …`` in payout order, on tension-only
+  spring–dampers ``k = EA/l``, ``c = 2ζ√(k·m_red)`` (the net's thread law). The drum holds
+  :data:`DRUM_CAPACITY` × the nominal length of them, parked at the winch and weighed in the chaser;
+  the free winch releases the next one when the last paid-out body is ``l`` from it (at the chaser's
+  velocity: the stored line is taken up from rest, so momentum is unchanged) and the segment ahead
+  pulls it out. Locked, the winch's segment keeps its length, ``k = EA/max(length, l)``.
 * **Chaser**: a translating point mass (its attitude is not modelled: it is uncontrolled, 1600 kg, and
   only pulled by the tether). The tether's torque about the chaser's centre is therefore dropped, so
   once the locked tether is taut the system's linear momentum is conserved but its angular momentum

@@ -168,6 +168,7 @@ class _Recorder:
             s.pos[self.model.chaser_index].copy(), s.target_pos.copy(), s.target_quat.copy(),
             r.net_com(), r.pair_distances(), s.locked.astype(bool),
             r.thrust_dir * r.thrust_mag[:, None], s.mass[self.model.mu_index].copy(),
+            s.pos[self.model.chaser_index + 1:].astype(np.float32), int(s.scalars[L.S_TETHER_N]),
         ))
 
     def finish(self, scenario: Scenario, events: list[Event]) -> Trajectory:
@@ -193,7 +194,10 @@ class _Recorder:
             target_pos=col(4), target_quat=col(5), cqi=cqi, com_distance_m=dist, pair_distance_m=col(7),
             pair_locked=col(8), mu_thrust_n=col(9), mu_mass_kg=col(10),
             nodes_per_side=scenario.nodes_per_side, events=events,
+            **({"tether_pos": col(11), "tether_paid_out": np.array([row[12] for row in rows])}
+               if self.model.n_bodies > self.model.chaser_index + 1 else {}),
         )
+
 
 
 def simulate(

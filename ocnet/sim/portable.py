@@ -28,10 +28,13 @@ VOLATILE = ("wall_time_s", "deployment_cached", "controller_time_s")
 
 
 def trajectory_digest(tr) -> str:
-    """SHA-256 of a recorded trajectory's positions and attitudes (net and MUs, target, chaser)."""
+    """SHA-256 of a recorded trajectory's positions and attitudes (net and MUs, target, chaser, tether masses)."""
     h = hashlib.sha256()
     for a in (tr.net_pos, tr.mu_pos, tr.target_pos, tr.target_quat, tr.chaser_pos):
         h.update(np.ascontiguousarray(a).tobytes())
+    if tr.tether_pos is not None:  # the discretised tether's masses
+        h.update(np.ascontiguousarray(tr.tether_pos).tobytes())
+
     return h.hexdigest()
 
 

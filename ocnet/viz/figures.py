@@ -66,13 +66,20 @@ def _clip_to_box(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -
 
 
 def _draw_tether(ax, tr: Trajectory, k: int, lo: np.ndarray, hi: np.ndarray, legend: bool = False) -> None:
-    """The main tether from the net's centre node towards the chaser (drawn, with the chaser, as far as
-    the panel reaches)."""
+    """The main tether from the net's centre node towards the chaser — through the discretised
+    tether's masses paid out so far, where the model has them — drawn, with the chaser, as far as the
+    panel reaches."""
     n = tr.nodes_per_side
     centre = tr.net_pos[k][(n // 2) * n + n // 2].astype(float)
     chaser = tr.chaser_pos[k].astype(float)
-    end = _clip_to_box(centre, chaser, lo, hi)
-    ax.plot(*np.stack([centre, end]).T, color="k", lw=0.8, label="tether (to the chaser)" if legend else None)
+    line = [centre]
+    if tr.tether_pos is not None:
+        line.extend(tr.tether_pos[k][: int(tr.tether_paid_out[k])].astype(float))
+    inside = [p for p in line if np.all(p >= lo) and np.all(p <= hi)]
+    last = inside[-1] if inside else centre
+    line = inside + [_clip_to_box(last, chaser, lo, hi)]
+    ax.plot(*np.stack(line).T, color="k", lw=0.8, label="tether (to the chaser)" if legend else None)
+
     if np.all(chaser >= lo) and np.all(chaser <= hi):
         ax.scatter(*chaser, color="k", marker="s", s=30, label="chaser" if legend else None)
 

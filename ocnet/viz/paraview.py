@@ -1,11 +1,13 @@
 """A recorded mission as a ParaView time series: ``mission.pvd`` and one ``.vtu`` per recorded instant.
 
 Each instant holds one unstructured grid (written by **meshio**) whose points are every body of the
-model — the net's nodes, then the four MUs, then the chaser (the model's own body order) — followed
-by the target's cylinder surface in its pose, and whose cells are
+model — the net's nodes, then the four MUs, then the chaser, then the discretised tether's lumped
+masses (the model's own body order; those still on the drum sit at the winch) — followed by the
+target's cylinder surface in its pose, and whose cells are
 
-* ``line`` cells: the net's threads, the MUs' corner threads and the main tether (chaser → the net's
-  centre node, as a straight segment);
+* ``line`` cells: the net's threads, the MUs' corner threads and the main tether (the net's centre
+  node → the chaser, straight, or through the discretised tether's masses paid out so far);
+
 * ``vertex`` cells: the MUs and the chaser;
 * ``quad`` cells: the target's side wall, ``triangle`` cells its two end caps.
 
@@ -88,17 +90,27 @@ def write_paraview(trajectory: Trajectory, scenario: Scenario, directory: str | 
     n_net = model.n_net
     if trajectory.net_pos.shape[1] != n_net:
         raise ValueError(f"the trajectory has {trajectory.net_pos.shape[1]} net nodes, the scenario's net {n_net}")
-    bodies = np.concatenate([trajectory.net_pos, trajectory.mu_pos, trajectory.chaser_pos[:, None, :]], axis=1)
+    parts = [trajectory.net_pos, trajectory.mu_pos, trajectory.chaser_pos[:, None, :]]
+    if trajectory.tether_pos is not None:  # the discretised tether's masses follow the chaser
+        parts.append(trajectory.tether_pos)
+    bodies = np.concatenate(parts, axis=1)
     n_bodies = bodies.shape[1]
     ti, tj = np.asarray(model.thread_i), np.asarray(model.thread_j)
     corner = (ti >= n_net) | (tj >= n_net)
-    tether = np.array([[model.chaser_index, model.topology.centre]])
+
+    def tether(s: int) -> np.ndarray:
+        """The tether's segments at sample ``s``: the chaser, the masses paid out (last first), the
+        net's centre node."""
+        n = 0 if trajectory.tether_paid_out is None else int(trajectory.tether_paid_out[s])
+        chain = [model.chaser_index, *range(model.chaser_index + n, model.chaser_index, -1), model.topology.centre]
+
+        return np.stack([chain[:-1], chain[1:]], axis=1)
+
     mus = np.asarray(model.mu_index)[:, None]
     chaser = np.array([[model.chaser_index]])
     cyl_points, quads, caps = _cylinder(scenario)
     quads, caps = quads + n_bodies, caps + n_bodies
-    lines = np.concatenate([np.stack([ti, tj], axis=1), tether])
-    line_part = np.concatenate([np.where(corner, PARTS["corner_thread"], PARTS["thread"]), [PARTS["tether"]]])
+    thread_part = np.where(corner, PARTS["corner_thread"], PARTS["thread"])
     vertices = np.concatenate([mus, chaser])
     vertex_part = np.array([PARTS["mu"]] * 4 + [PARTS["chaser"]])
     speeds = _speeds(bodies, trajectory.time_s)
@@ -112,7 +124,11 @@ def write_paraview(trajectory: Trajectory, scenario: Scenario, directory: str | 
         length = np.linalg.norm(p[ti] - p[tj], axis=1)
         strain = length / l0 - 1.0
         tension = k * np.maximum(0.0, length - l0)
-        nan = np.full(1, np.nan)
+        teth = tether(s)
+        lines = np.concatenate([np.stack([ti, tj], axis=1), teth])
+        line_part = np.concatenate([thread_part, np.full(len(teth), PARTS["tether"])])
+        nan = np.full(len(teth), np.nan)
+
         mesh = meshio.Mesh(
             np.concatenate([p, surface]),
             [("line", lines), ("vertex", vertices), ("quad", quads), ("triangle", caps)],
