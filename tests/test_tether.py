@@ -1,6 +1,7 @@
 """The discretised main tether (``tether.mass_model = "discretised"``): lumped masses on tension-only
 spring–dampers, paid out one by one from the free winch and locked with it — verified on momentum,
-the axial wave's speed, convergence as the segments shrink, and the payout's reaction on the chaser."""
+the axial wave's speed, convergence to the continuous line as the segments shrink, and the payout's
+reaction on the chaser and the net."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from ocnet.model.system import build_model
 from ocnet.problems import known_good_actions
 from ocnet.scenario import Scenario
 from ocnet.sim.mission import Stepper
-from ocnet.sim.probes import tether_wave
+from ocnet.sim.probes import discretised_payout, tether_wave
 
 KG = known_good_actions().to_plan()
 
@@ -76,20 +77,23 @@ def test_the_axial_wave_travels_at_the_speed_of_sound_of_the_line():
     assert t_damped < t
 
 
-def test_the_paid_out_length_converges_as_the_segments_shrink():
-    """The paid-out length at ignition on the fast integrator, segments of 4, 2, 1 and 0.5 m: each
-    halving moves it less than the one before (measured 14.06, 13.84, 13.69, 13.74 m); the reference
-    integrator at 1 m agrees with the fast at 0.5 m within 2 % (13.50 m)."""
-    def paid_out(integrator: str, segment_m: float) -> float:
-        r = _deployment(integrator, segment_m)
-        r.advance(int(round(r.scenario.thrusters.ignition_time_s / r.model.dt)),
-                  burning=False, closing=False, tether_locked=False, stop=False)
-        return float(r.s.scalars[L.S_PAYOUT])
-
-    lengths = [paid_out("fast", seg) for seg in (4.0, 2.0, 1.0, 0.5)]
-    steps = np.abs(np.diff(lengths))
-    assert np.all(steps[1:] < steps[:-1]), lengths
-    assert paid_out("reference", 1.0) == pytest.approx(lengths[-1], rel=0.02)
+def test_the_payout_converges_to_the_continuous_line_as_the_segments_shrink():
+    """A 14.8 kg body leaving a fixed chaser at 2 m/s on the free winch for 10 s: a continuous line taken
+    up from rest gives M·s + ρ·s²/2 = M·v₀·t (19.769 m). The lumped line's pending segment weighs
+    nothing yet, so the body runs ahead by O(ρ·l): on the fast integrator 59, 43, 23, 12 and 7 mm at
+    segments of 8, 4, 2, 1 and 0.5 m — first order, each halving at least a quarter closer; the
+    reference integrator (its pickups ring longer, undamped by XPBD's implicit step) within 0.1 % at
+    the 2 m default and at 1 m."""
+    err = []
+    for seg in (8.0, 4.0, 2.0, 1.0, 0.5):
+        got, continuum = discretised_payout("fast", 1e-3, seg)
+        err.append(got - continuum)
+    err = np.abs(err)
+    assert np.all(err[1:] < 0.75 * err[:-1]), err
+    assert err[-1] < 5e-4 * continuum
+    for seg in (2.0, 1.0):
+        got, continuum = discretised_payout("reference", 1e-4, seg)
+        assert got == pytest.approx(continuum, rel=1e-3)
 
 
 def test_the_payout_takes_the_stored_line_up_from_rest():

@@ -107,7 +107,43 @@ def tether_payout(integrator: str, dt: float, *, rigid: bool, duration: float = 
     return p_fly, m_line * float(st[L.S_PAYOUT_RATE]), p_fly / mass[:n_fly].sum(), s
 
 
-def tether_wave(dt: float, segment_m: float, *, length_m: float = 50.0, strain: float = 1e-4,
+def discretised_payout(integrator: str, dt: float, segment_m: float, *, duration: float = 10.0,
+                       speed: float = 2.0, mass_kg: float = 14.8) -> tuple[float, float]:
+    """A rigid body of ``mass_kg`` leaving a chaser that does not move at ``speed``, on the free winch
+    of the discretised tether (the paper's line, 17.5 g/m, a lumped mass every ``segment_m``), the line
+    not yet paid out; flown ``duration`` seconds by ``integrator`` at step ``dt``. Returns (the body's
+    distance from the winch at the end, m; the continuous line's answer, m). A continuous, inextensible
+    line taken up from rest moves with the body, so ``(M + ρ·s)·v = M·v₀`` and ``M·s + ρ·s²/2 =
+    M·v₀·t``; the lumped line carries the masses paid out so far (the one being paid out weighs nothing
+    yet) and snaps at each pickup, so its answer converges to the continuum's as the segments shrink."""
+    winch_z = -0.75
+    rho = 1390.0 * math.pi * 0.002**2
+    m_seg = rho * segment_m
+    n_stored = int(math.ceil(1.5 * speed * duration / segment_m))
+    mass = np.concatenate([[mass_kg], np.full(4, 1e-9), [1e12], np.full(n_stored, m_seg)])
+    pos = np.zeros((mass.size, 3))
+    pos[1:5, 0] = 1e3 * np.arange(1, 5)  # the "MUs": weightless, far away, on no thread
+    pos[0, 2] = winch_z - 1e-3
+    pos[6:, 2] = winch_z
+    vel = np.zeros_like(pos)
+    vel[0, 2] = -speed
+    p = _line_params(dt, winch_z, 0.106)
+    k = p[L.P_TETHER_EA] / segment_m
+    p[L.P_SEG_LEN], p[L.P_SEG_K] = segment_m, k
+    p[L.P_SEG_C0] = 2.0 * 0.106 * math.sqrt(k * mass_kg * m_seg / (mass_kg + m_seg))
+    p[L.P_SEG_C] = 2.0 * 0.106 * math.sqrt(k * 0.5 * m_seg)
+    st = np.zeros(L.S_SIZE)
+    st[L.S_SPOOL] = st[L.S_PAYOUT] = 1e-3
+    empty_f, empty_i = np.zeros(0), np.zeros(0, np.int64)
+    _fly(integrator, pos, vel, mass, empty_i, empty_i, empty_f, empty_f, empty_f, st, p,
+         int(round(duration / dt)), False)
+    # M s + ρ s²/2 = M v₀ t: the continuum's paid-out length
+    s = (-mass_kg + math.sqrt(mass_kg**2 + 2.0 * rho * mass_kg * speed * duration)) / rho
+    return float(winch_z - pos[0, 2]), s
+
+
+def tether_wave(
+dt: float, segment_m: float, *, length_m: float = 50.0, strain: float = 1e-4,
                 zeta: float = 0.106, integrator: str = "reference") -> tuple[float, float]:
     """The axial wave along the discretised tether (the paper's 2 mm, 70 GPa, 1390 kg/m³ line) held
     by the locked winch of a chaser that does not move: the line, ``length_m`` of lumped masses every

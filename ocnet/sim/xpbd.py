@@ -120,18 +120,28 @@ def _pull(pos, prev, inv_mass, a, b, rest, k, c, h, ox, oy, oz):
 
 
 @njit(cache=True)
-def solve_chain(pos, prev, inv_mass, st, p, centre, chaser, h) -> None:
+def solve_chain(pos, prev, inv_mass, st, p, centre, chaser, gamma0, inv_den0, gamma, inv_den) -> None:
     """One Gauss–Seidel pass along the discretised tether's paid-out segments, from the net's centre
-    node towards the winch (so the net's pull reaches the whole line within the pass)."""
+    node towards the winch (so the net's pull reaches the whole line within the pass). The segments'
+    XPBD constants (:func:`thread_coefficients`' γ and 1/denominator) are per call: the one on the
+    centre node, and the one shared by all others (their masses never change)."""
     seg = p[P_SEG_LEN]
-    k = p[P_SEG_K]
-    c = p[P_SEG_C0]
     a = centre
+    g = gamma0
+    d = inv_den0
     for q in range(int(st[S_TETHER_N])):
         b = chaser + 1 + q
-        _pull(pos, prev, inv_mass, a, b, seg, k, c, h, 0.0, 0.0, 0.0)
+        taut, l, ex, ey, ez = taut_thread(pos, a, b, seg)
+        if taut:
+            rel = ((pos[b, 0] - prev[b, 0]) - (pos[a, 0] - prev[a, 0])) * ex \
+                + ((pos[b, 1] - prev[b, 1]) - (pos[a, 1] - prev[a, 1])) * ey \
+                + ((pos[b, 2] - prev[b, 2]) - (pos[a, 2] - prev[a, 2])) * ez
+            dl = (seg - l - g * rel) * d
+            if dl < 0.0:  # a segment never pushes
+                shift_pair(pos, a, b, inv_mass[a] * dl, inv_mass[b] * dl, ex, ey, ez)
         a = b
-        c = p[P_SEG_C]
+        g = gamma
+        d = inv_den
 
 
 @njit(cache=True)
@@ -272,6 +282,14 @@ def advance_fast(
     for i in range(n_bodies):
         inv_mass[i] = 1.0 / mass[i]
     thread_coefficients(inv_mass, ti, tj, kk, cc, h, gamma_t, inv_den, 0, n_thr)
+    seg_gamma0 = seg_den0 = seg_gamma = seg_den = 0.0
+    if chain:  # the tether's segments: the masses of their ends never change
+        ikh = 1.0 / (p[P_SEG_K] * h)
+        seg_gamma0 = p[P_SEG_C0] * ikh
+        seg_gamma = p[P_SEG_C] * ikh
+        w_seg = inv_mass[chaser + 1]
+        seg_den0 = 1.0 / ((1.0 + seg_gamma0) * (inv_mass[centre] + w_seg) + ikh / h)
+        seg_den = 1.0 / ((1.0 + seg_gamma) * (2.0 * w_seg) + ikh / h)
     for step in range(n_steps):
         if burning:  # the MUs' masses fall: refresh them and their corner threads (the last four)
             for i in range(n_net, n_mu_end):
@@ -325,7 +343,8 @@ def advance_fast(
                     _pull(pos, prev, inv_mass, ring[q], ring[(q + 1) % n_ring], lock_len[q], lock_k[q],
                           lock_c[q], h, 0.0, 0.0, 0.0)
         if chain:
-            solve_chain(pos, prev, inv_mass, st, p, centre, chaser, h)
+            solve_chain(pos, prev, inv_mass, st, p, centre, chaser, seg_gamma0, seg_den0, seg_gamma, seg_den)
+
             if tether_locked:
                 j = last_paid_out(st, centre, chaser)
                 k, c = spool_law(st[S_SPOOL], mass, j, chaser, p)
