@@ -10,6 +10,7 @@ and the missions' bits on this CPU's target against the generic x86-64 target's.
 
     python benchmarks/bench_portable.py                      # against 93f99e7, the last fast-math kernels
     python benchmarks/bench_portable.py --against HEAD~1 --rounds 3
+    python benchmarks/bench_portable.py --tether discretised --skip-portability   # the paper's tether too
 """
 
 from __future__ import annotations
@@ -36,6 +37,8 @@ from ocnet.sim.mission import ensure_compiled, simulate
 repeats = int(sys.argv[1])
 ensure_compiled()
 sc = Scenario().with_changes(mission={"integrator": "fast"})
+if len(sys.argv) > 2:  # a tether model of this tree (an older commit is timed on its default)
+    sc = sc.with_changes(tether={"mass_model": sys.argv[2]})
 a = Actions(psi_deg=(60.0, 80.0, -80.0, -60.0), theta_deg=45.0, m0_kg=2.5, thrust_n=8.9)
 simulate(sc, a, deployment_cache=DeploymentCache())
 walls = [simulate(sc, a, deployment_cache=DeploymentCache()).wall_time_s for _ in range(repeats)]
@@ -44,17 +47,17 @@ print(json.dumps({"walls": walls, "cqi_settled": o.cqi_settled, "locked_pairs": 
 """
 
 
-def _timed(tree: Path, cache: Path, repeats: int) -> dict:
+def _timed(tree: Path, cache: Path, repeats: int, tether: str | None = None) -> dict:
     env = {**os.environ, "PYTHONPATH": str(tree), "NUMBA_CACHE_DIR": str(cache)}
     env.pop("NUMBA_CPU_NAME", None)
-    r = subprocess.run([sys.executable, "-c", CHILD, str(repeats)], env=env, capture_output=True, text=True,
-                       cwd=tempfile.gettempdir())
+    r = subprocess.run([sys.executable, "-c", CHILD, str(repeats), *([tether] if tether else [])], env=env,
+                       capture_output=True, text=True, cwd=tempfile.gettempdir())
     if r.returncode != 0:
         raise SystemExit(f"bench_portable: the timed mission failed in {tree}: {r.stderr.strip()[-500:]}")
     return json.loads(r.stdout)
 
 
-def timing(against: str, rounds: int, repeats: int) -> dict:
+def timing(against: str, rounds: int, repeats: int, tethers: list[str] = ()) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         old = Path(tmp) / "against"
         r = subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(old), against],
@@ -63,10 +66,12 @@ def timing(against: str, rounds: int, repeats: int) -> dict:
             print(f"bench_portable: --against {against!r} is not a commit of this repository", file=sys.stderr)
             raise SystemExit(2)
         try:
-            rows: dict[str, list] = {"this": [], "against": []}
+            rows: dict[str, list] = {"this": [], "against": [], **{f"this, {t} tether": [] for t in tethers}}
             for _ in range(rounds):  # alternate, so a change of the machine's load hits both alike
                 rows["against"].append(_timed(old, Path(tmp) / "numba-against", repeats))
                 rows["this"].append(_timed(ROOT, Path(tmp) / "numba-this", repeats))
+                for t in tethers:
+                    rows[f"this, {t} tether"].append(_timed(ROOT, Path(tmp) / "numba-this", repeats, t))
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(old)], capture_output=True)
     commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", against], capture_output=True,
@@ -77,6 +82,8 @@ def timing(against: str, rounds: int, repeats: int) -> dict:
         out[k] = {"median_s": statistics.median(walls), "min_s": min(walls), "max_s": max(walls),
                   "cqi_settled": runs[0]["cqi_settled"], "locked_pairs": runs[0]["locked_pairs"]}
     out["ratio_this_over_against"] = out["this"]["median_s"] / out["against"]["median_s"]
+    for t in tethers:
+        out[f"ratio_this_{t}_over_against"] = out[f"this, {t} tether"]["median_s"] / out["against"]["median_s"]
     return out
 
 
@@ -101,6 +108,9 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=5, help="fresh processes of each tree, alternating (default 5)")
     ap.add_argument("--repeats", type=int, default=5, help="timed missions per process (default 5)")
     ap.add_argument("--skip-portability", action="store_true", help="time only")
+    ap.add_argument("--tether", nargs="*", default=[], choices=("massless", "inertial", "discretised"),
+                    help="also time this tree's mission on these tether models (the --against commit flies "
+                         "its default)")
     args = ap.parse_args()
     for flag, v in (("--rounds", args.rounds), ("--repeats", args.repeats)):
         if not 1 <= v <= 100:
@@ -109,7 +119,8 @@ def main() -> None:
     t0 = time.perf_counter()
     out = {"machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
                        "cpus": os.cpu_count(), "python": platform.python_version()},
-           "timing": timing(args.against, args.rounds, args.repeats)}
+           "timing": timing(args.against, args.rounds, args.repeats, args.tether)}
+
     if not args.skip_portability:
         out["portability"] = portability()
     out["benchmark_wall_s"] = time.perf_counter() - t0
