@@ -5,8 +5,8 @@ The kernels see only flat numpy arrays and scalars. Constant scalars travel in o
 tether payout and its rate, burn time, deepest penetration) travel in ``st`` (``S_*``). Point bodies are laid out
 as ``[net nodes | 4 MUs | chaser | tether masses]`` (the last only for the discretised tether: the
 masses still on the drum wait there, their weight counted in the chaser's). Both
- :mod:`ocnet.model.system` (which fills them) and
-:mod:`ocnet.sim` (which integrates them) import this module and nothing else of each other.
+:mod:`ocnet.model.system` (which fills them) and :mod:`ocnet.sim` (which integrates them) import this
+module and nothing else of each other.
 """
 
 from __future__ import annotations
