@@ -117,8 +117,7 @@ DRUM_CAPACITY = 1.5
 (beyond it a mission has long missed; the spool then pays out massless line)."""
 
 
-def _thread_mass(
-radius_m: float, density: float, length_m: float) -> float:
+def _thread_mass(radius_m: float, density: float, length_m: float) -> float:
     return density * math.pi * radius_m**2 * length_m
 
 

@@ -199,7 +199,6 @@ class _Recorder:
         )
 
 
-
 def simulate(
     scenario: Scenario,
     plan: Plan,

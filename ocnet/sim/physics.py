@@ -366,8 +366,7 @@ def spool_law(rest, mass, j, chaser, p):
 
 
 @njit(cache=True)
-def lock_pair(
-q, a, b, l, mass, locked, lock_len, lock_k, lock_c, lock_step, p, step_index) -> None:
+def lock_pair(q, a, b, l, mass, locked, lock_len, lock_k, lock_c, lock_step, p, step_index) -> None:
     """Lock closing pair ``q`` (bodies ``a``, ``b`` at distance ``l``): from now on a tension-only link
     of rest length ``l``, with the stiffness of a closing thread as long as the lock distance whatever
     the gap (a link locked at a few mm would otherwise be too stiff for the step)."""

@@ -296,7 +296,6 @@ def advance_reference(
         elif not tether_locked and not massless_payout:
             pay_out(pos, vel, mass, st, p, centre, chaser, dt, True)
 
-
         # integrate the target (translation; rotation in the body frame)
         mt = p[P_TARGET_MASS]
         for a in range(3):
