@@ -59,6 +59,7 @@ from ocnet.actions import Actions, Plan, ThrustPlan
 from ocnet.errors import OcnetInputError
 from ocnet.metrics import mean_over_mus
 from ocnet.model import layout as K
+from ocnet.model.system import line_in_flight
 from ocnet.scenario import Scenario
 
 
@@ -153,10 +154,7 @@ class ReducedModel:
             model_hi, state_hi = full_ignition_state(scenario, hi, cache)
             self.ignition.append(self.reduce(model_hi, state_hi, hi))
         self.mu_extra_mass_kg = float(state.mass[model.mu_index[0]] - lo)  # half the corner thread
-        teth = scenario.tether
-        self.line_density_kg_m = (teth.density_kg_m3 * math.pi * teth.radius_m ** 2
-                                  if teth.mass_model in ("inertial", "discretised") else 0.0)
-        self.drum_inertia_kg = 0.5 * teth.winch_mass_kg if teth.mass_model == "inertial" else 0.0
+        self.line_density_kg_m, self.drum_inertia_kg = line_in_flight(scenario.tether)
         self.winch_m = state.pos[model.chaser_index] + (0.0, 0.0, model.params[K.P_WINCH_OFFSET_Z])
         self.centre_cell = (self.M // 2) * self.M + self.M // 2
         th = scenario.thrusters

@@ -117,6 +117,16 @@ DRUM_CAPACITY = 1.5
 (beyond it a mission has long missed; the spool then pays out massless line)."""
 
 
+def line_in_flight(tether) -> tuple[float, float]:
+    """What the paid-out main tether moves in flight under its ``mass_model``: (its mass per metre,
+    kg/m; the drum's inertia over its radius squared, I/r², kg) — (0, 0) massless, (ρ·A, m_w/2)
+    inertial, (ρ·A, 0) discretised (its drum spools freely; the line's masses are bodies)."""
+    if tether.mass_model == "massless":
+        return 0.0, 0.0
+    rho_a = tether.density_kg_m3 * math.pi * tether.radius_m**2
+    return rho_a, (0.5 * tether.winch_mass_kg if tether.mass_model == "inertial" else 0.0)
+
+
 def _thread_mass(radius_m: float, density: float, length_m: float) -> float:
     return density * math.pi * radius_m**2 * length_m
 
@@ -240,8 +250,7 @@ def build_model(scenario: Scenario, *, m0_kg: float, thrust_n: float) -> SystemM
     p[K.P_MAX_RADIUS] = float(radius.max())
     p[K.P_CLOSEST_MARGIN] = scenario.thrusters.closest_approach_margin_m
     if teth.mass_model == "inertial":
-        p[K.P_LINE_DENSITY] = teth.density_kg_m3 * math.pi * teth.radius_m**2
-        p[K.P_WINCH_INERTIA] = 0.5 * teth.winch_mass_kg
+        p[K.P_LINE_DENSITY], p[K.P_WINCH_INERTIA] = line_in_flight(teth)
     elif discretised:
         p[K.P_SEG_LEN] = seg
         p[K.P_SEG_K] = p[K.P_TETHER_EA] / seg

@@ -119,6 +119,19 @@ def _pull(pos, prev, inv_mass, a, b, rest, k, c, h, ox, oy, oz):
     return dl
 
 
+@njit(cache=True, inline="always")
+def project_taut(pos, prev, inv_mass, a, b, rest, l, ex, ey, ez, gamma, inv_den) -> None:
+    """One XPBD projection of a taut tension-only link from ``a`` to ``b`` (length ``l`` > ``rest``
+    along ``e``), with its per-link constants γ and 1/denominator (:func:`thread_coefficients`): the
+    net's threads and the discretised tether's segments alike. A link never pushes."""
+    rel = ((pos[b, 0] - prev[b, 0]) - (pos[a, 0] - prev[a, 0])) * ex \
+        + ((pos[b, 1] - prev[b, 1]) - (pos[a, 1] - prev[a, 1])) * ey \
+        + ((pos[b, 2] - prev[b, 2]) - (pos[a, 2] - prev[a, 2])) * ez
+    dl = (rest - l - gamma * rel) * inv_den
+    if dl < 0.0:
+        shift_pair(pos, a, b, inv_mass[a] * dl, inv_mass[b] * dl, ex, ey, ez)
+
+
 @njit(cache=True)
 def solve_chain(pos, prev, inv_mass, st, p, centre, chaser, gamma0, inv_den0, gamma, inv_den) -> None:
     """One Gauss–Seidel pass along the discretised tether's paid-out segments, from the net's centre
@@ -133,12 +146,7 @@ def solve_chain(pos, prev, inv_mass, st, p, centre, chaser, gamma0, inv_den0, ga
         b = chaser + 1 + q
         taut, l, ex, ey, ez = taut_thread(pos, a, b, seg)
         if taut:
-            rel = ((pos[b, 0] - prev[b, 0]) - (pos[a, 0] - prev[a, 0])) * ex \
-                + ((pos[b, 1] - prev[b, 1]) - (pos[a, 1] - prev[a, 1])) * ey \
-                + ((pos[b, 2] - prev[b, 2]) - (pos[a, 2] - prev[a, 2])) * ez
-            dl = (seg - l - g * rel) * d
-            if dl < 0.0:  # a segment never pushes
-                shift_pair(pos, a, b, inv_mass[a] * dl, inv_mass[b] * dl, ex, ey, ez)
+            project_taut(pos, prev, inv_mass, a, b, seg, l, ex, ey, ez, g, d)
         a = b
         g = gamma
         d = inv_den
@@ -162,15 +170,8 @@ def solve_threads(pos, prev, inv_mass, ti, tj, l0, gamma, inv_den) -> None:
         b = tj[e]
         rest = l0[e]
         taut, l, ex, ey, ez = taut_thread(pos, a, b, rest)
-        if not taut:
-            continue
-        rel = ((pos[b, 0] - prev[b, 0]) - (pos[a, 0] - prev[a, 0])) * ex \
-            + ((pos[b, 1] - prev[b, 1]) - (pos[a, 1] - prev[a, 1])) * ey \
-            + ((pos[b, 2] - prev[b, 2]) - (pos[a, 2] - prev[a, 2])) * ez
-        dl = (rest - l - gamma[e] * rel) * inv_den[e]
-        if dl >= 0.0:
-            continue  # a thread never pushes
-        shift_pair(pos, a, b, inv_mass[a] * dl, inv_mass[b] * dl, ex, ey, ez)
+        if taut:
+            project_taut(pos, prev, inv_mass, a, b, rest, l, ex, ey, ez, gamma[e], inv_den[e])
 
 
 @njit(cache=True)
