@@ -92,12 +92,12 @@ class TetherParams:
     """The main tether and its winch on the chaser.
 
     The winch spools freely (no tension) during deployment and approach and locks when closing
-    starts. Mass model: ``mass_model = "massless"`` (ocnet default) pays out whatever is pulled with no
+    starts. Mass model: ``mass_model = "discretised"`` (the default, the paper's tether) is a chain of
+    lumped masses, one per ``segment_length_m``, on tension-only spring–dampers with the line's E, ρ
+    and ζ, paid out one by one from the free winch; ``"massless"`` pays out whatever is pulled with no
     tension; ``"inertial"`` pays out against the inertia of the paid-out line (its mass moves at the
-    payout rate) and of the drum, and the pull that takes the stored line up to that rate;
-    ``"discretised"`` (the paper's tether) is a chain of lumped masses, one per ``segment_length_m``,
-    on tension-only spring–dampers with the line's E, ρ and ζ, paid out one by one from the free
-    winch (see :mod:`ocnet.model.system` for all three, and RESULTS.md for what the choice does).
+    payout rate) and of the drum, and the pull that takes the stored line up to that rate (see
+    :mod:`ocnet.model.system` for all three, and RESULTS.md for what the choice does).
     Locked, its damping ratio is that of the net snapping on it.
     """
 
@@ -108,10 +108,12 @@ class TetherParams:
     winch_radius_m: float = _p(0.05, 0.0, 1.0, "m", lo_open=True, doc="radius of the winch drum on the chaser")
     winch_height_m: float = _p(0.02, 0.0, 1.0, "m", lo_open=True, doc="height of the winch drum")
     winch_mass_kg: float = _p(0.1, 0.0, 100.0, "kg", doc="mass of the winch drum")
-    mass_model: str = _choice("massless", ("massless", "inertial", "discretised"),
-                              doc="ocnet default: the winch pays out with no tension; 'inertial': the "
-                                  "payout drags the paid-out line's and the drum's inertia; 'discretised': "
-                                  "the line as lumped masses on spring-dampers, paid out one by one")
+    mass_model: str = _choice("discretised", ("massless", "inertial", "discretised"),
+                              doc="the paper's tether (default): the line as lumped masses on "
+                                  "spring-dampers, paid out one by one; 'massless': the winch pays out with "
+                                  "no tension; 'inertial': the payout drags the paid-out line's and the "
+                                  "drum's inertia")
+
     segment_length_m: float = _p(2.0, 0.1, 50.0, "m",
                                  doc="discretised tether: the line's length per lumped mass (the reference "
                                      "integrator at its default step needs ≥ 1 m)")

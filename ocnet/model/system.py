@@ -12,8 +12,8 @@ This is where every modelling choice of model §1 (the documentation's model pag
   very short locked tether inside the explicit step's stability limit) and ``c = 2ζ·sqrt(k·m_red)`` with
   ``m_red`` pairing the chaser with the whole flying net (nodes and MUs), the mass the tether moves when
   the winch locks — not with the 10 g centre node it is tied to.
-* **The tether's mass in flight.** ``tether.mass_model = "massless"`` (the default): the paid-out
-  tether is massless and the free winch pays out whatever is pulled, with no tension; the tether's
+* **The tether's mass in flight.** ``tether.mass_model = "discretised"`` (the default, the paper's
+  tether) is described last; ``"massless"``: the paid-out tether is massless and the free winch pays out whatever is pulled, with no tension; the tether's
   mass at its nominal length (0.87 kg at 49 m) stays with the chaser, on the drum. ``"inertial"``: a
   taut, inextensible line paid out from a chaser that barely moves travels along itself at the payout
   rate ``u`` over its whole paid-out length ``s`` (the paper's tether is a chain of rigid bodies), and
@@ -24,8 +24,7 @@ This is where every modelling choice of model §1 (the documentation's model pag
   (``m_line·u' = T − ρ·u²``). A rigid body coasting on it keeps ``(M + m_line(s))·v = M·v₀`` (tested).
   The reaction goes to the chaser, so the bodies' linear momentum is conserved; the line's sideways
   swing is not modelled. It adds 1–2 % to the paper's optima's fuel and pulls the net's centre metres
-  further back into a deeper bag, which flips captures (RESULTS.md); the reduced model, the shipped
-  plans and policies were all made on the massless tether, so it is an option, not yet the default.
+  further back into a deeper bag, which flips captures (RESULTS.md).
   Lumping the paid-out mass on the centre node (tried first) turned that node into a 0.4 kg "tent
   pole" trailing metres behind the rest of the net, which no real, distributed tether does.
   ``"discretised"`` (the paper's tether, a chain of bodies): a lumped mass ``m = ρ·A·l`` every
@@ -34,7 +33,10 @@ This is where every modelling choice of model §1 (the documentation's model pag
   :data:`DRUM_CAPACITY` × the nominal length of them, parked at the winch and weighed in the chaser;
   the free winch releases the next one when the last paid-out body is ``l`` from it (at the chaser's
   velocity: the stored line is taken up from rest, so momentum is unchanged) and the segment ahead
-  pulls it out. Locked, the winch's segment keeps its length, ``k = EA/max(length, l)``.
+  pulls it out. Locked, the winch's segment keeps its length, ``k = EA/max(length, l)``. It is the
+  default: the paper's tether, and the one every shipped plan, model and policy is made on
+  (``python benchmarks/rebuild.py``); the other two are options.
+
 * **Chaser**: a translating point mass (its attitude is not modelled: it is uncontrolled, 1600 kg, and
   only pulled by the tether). The tether's torque about the chaser's centre is therefore dropped, so
   once the locked tether is taut the system's linear momentum is conserved but its angular momentum
