@@ -10,7 +10,10 @@ result, with their run folders under ``--runs`` (default ``runs/rebuild``) — a
 under ``problems/``. Every finished step is appended to ``--runs/rebuild.jsonl`` (its command, the
 commit, the time); run the same command after a kill and finished steps are skipped, the step that
 was running continues (``--resume`` where its command has one). A step of another commit is not
-taken: a rebuild is from one committed tree, and the tree must be clean (``git status``).
+taken: a rebuild is from one committed tree, and the tree must be clean (``git status``). A step run
+after an earlier artefact was written (the policies anchor on the robust plan) records its commit as
+``SHA+rebuilt``: the commit plus shipped files this rebuild wrote, nothing else changed.
+
 
 ``--check NAME`` rebuilds the artefact with the shipped files set aside, compares what it wrote
 with them (the decision, the weights or the fitted model — not the timings in a record), puts the
@@ -26,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -150,7 +154,17 @@ def argv_of(step: tuple[str, ...], runs: Path) -> list[str]:
     return (OCNET if head == "ocnet" else PY) + rest
 
 
+def step_env() -> dict[str, str]:
+    """The environment of a step: every shipped file named as one a rebuild writes, so a step run after
+    another artefact was written records its commit as ``+rebuilt``, not ``+dirty`` (ocnet.runs)."""
+    from ocnet.runs import REBUILT_ENV
+
+    files = [f"problems/{f}" for a in ARTEFACTS for f in a.files]
+    return {**os.environ, REBUILT_ENV: os.pathsep.join(files)}
+
+
 def run_steps(art: Artefact, runs: Path, commit: str, log: Path) -> None:
+
     """The artefact's steps in order, each skipped when the log holds it finished on this commit."""
     from ocnet.files import append_jsonl, read_jsonl
 
@@ -164,7 +178,8 @@ def run_steps(art: Artefact, runs: Path, commit: str, log: Path) -> None:
             argv.append("--resume")
         print(f"rebuild: {art.name} step {i + 1}/{len(art.steps)}: {' '.join(step)}", file=sys.stderr, flush=True)
         t0 = time.time()
-        r = subprocess.run(argv, cwd=ROOT, stdout=subprocess.DEVNULL)
+        r = subprocess.run(argv, cwd=ROOT, stdout=subprocess.DEVNULL, env=step_env())
+
         if r.returncode != 0:
             print(f"rebuild: {art.name} step {i + 1} exited {r.returncode}: {' '.join(argv)}", file=sys.stderr)
             raise SystemExit(1)

@@ -1,17 +1,18 @@
 """Tutorial 4 — the main job: Case 3 by IPOPT, warm-started BO and verification
 ============================================================================
 
-IPOPT's answer on the reduced model, with the learned capture constraints, is usually a capture
-already — but the reduced model has no contact and no closing phase, so the pipeline flies it on the
-full model first. When it captures, Bayesian optimisation on the full model refines it locally (a
-seed cloud around it, m0 kept above the dry-mass constraint, then 20 evaluations); when it does not,
-BO searches the whole box from the seed cloud and a Latin hypercube. The final answer is the best
-verified capture.
+IPOPT's answer on the reduced model puts the net's centre of mass on the target with the least fuel,
+but the reduced model has no contact and no closing phase, so the pipeline flies it on the full model
+first. When it or a seed point around it captures, Bayesian optimisation on the full model refines
+locally (the seed cloud, m0 kept above the dry-mass constraint, then 20 evaluations); when none does
+— on the paper's tether the net arriving there closes, then rebounds on the locked line beside the
+target — the rest of the initial design (a Latin hypercube over the box) is flown, and a capture
+there is refined the same way. The final answer is the best verified capture.
 
 Run it (from the repository root)::
 
-    python examples/04_case3_pipeline.py          # the CLI's defaults (10 seeds + 20 after a capture)
-    python examples/04_case3_pipeline.py --fast   # what CI runs: 4 seeds + 4
+    python examples/04_case3_pipeline.py          # the CLI's defaults (10 seeds + 10 of the hypercube, 20 after a capture)
+    python examples/04_case3_pipeline.py --fast   # what CI runs: the same design, 2 evaluations after it
 
 The same from the command line: `ocnet solve --case 3`.
 """
@@ -36,8 +37,10 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
 
     # 1. Options: the BO budget and the seed cloud around IPOPT's answer.
-    bo = BOOptions(init_points=8, budget=4, seed=0) if args.fast else BOOptions(init_points=20, budget=100, seed=0)
-    options = PipelineOptions(bo=bo, seed_points=4 if args.fast else 10, seed_spread=0.05)
+    # (--fast keeps the default design, whose hypercube holds a capture at seed 0, and refines briefly)
+    bo = BOOptions(init_points=20, budget=2 if args.fast else 100, seed=0)
+    options = PipelineOptions(bo=bo, seed_points=10, seed_spread=0.05)
+
     pipeline = Pipeline(case_study(3), options)
 
     # 2. Run. IPOPT's answer is saved first (ipopt.json), then every full-model evaluation as it lands.

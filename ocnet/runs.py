@@ -69,8 +69,16 @@ def package_versions(names: Iterable[str] = TRACKED_PACKAGES) -> dict[str, str |
     return out
 
 
+REBUILT_ENV = "OCNET_REBUILT_FILES"
+"""Set by ``benchmarks/rebuild.py`` for its steps: the shipped files (paths from the repository root,
+``os.pathsep``-separated) that a rebuild writes, so a later step's tree that differs from the commit in
+those files alone is ``+rebuilt`` (the commit and the artefacts the same rebuild made before), not
+``+dirty``."""
+
+
 def git_commit(start: Path | None = None) -> str | None:
-    """The git commit of the ocnet source tree (with ``+dirty`` if it has uncommitted changes)."""
+    """The git commit of the ocnet source tree: ``+dirty`` if it has uncommitted changes, ``+rebuilt``
+    if the only ones are shipped files a running rebuild wrote (:data:`REBUILT_ENV`)."""
     here = Path(start or Path(__file__).resolve().parent)
     try:
         sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5)
@@ -78,9 +86,14 @@ def git_commit(start: Path | None = None) -> str | None:
             return None
         dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
                                capture_output=True, text=True, timeout=5)
-        return sha.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+        changed = [line[3:] for line in dirty.stdout.splitlines() if line.strip()]
+        if not changed:
+            return sha.stdout.strip()
+        rebuilt = {p for p in os.environ.get(REBUILT_ENV, "").split(os.pathsep) if p}
+        return sha.stdout.strip() + ("+rebuilt" if rebuilt and set(changed) <= rebuilt else "+dirty")
     except (OSError, subprocess.SubprocessError):
         return None
+
 
 
 def _now() -> str:

@@ -35,7 +35,9 @@ def test_small_run_finds_and_verifies_a_capture(small_run):
     assert best_logged["fuel_per_mu_kg"] == res.best_fuel_per_mu_kg
     # warm start is the first point, and it is the known capture
     first = min(recs, key=lambda r: r["index"])
-    assert np.allclose([first["x"][n] for n in ("psi1_deg", "psi2_deg", "theta_deg")], [60, 80, 45])
+    kg = known_good_actions()
+    assert np.allclose([first["x"][n] for n in ("psi1_deg", "psi2_deg", "theta_deg")],
+                       [kg.psi_deg[0], kg.psi_deg[1], kg.theta_deg])
     assert first["feasible"]
     assert res.answer == "verified"
     # the history is the running best feasible fuel of the log, in design order (recomputed here)
@@ -93,14 +95,38 @@ def test_ei_plus_widening_raises_the_posterior_spread_between_points():
     assert np.allclose(gp.predict(mid)[0], ref.predict(mid)[0])
 
 
+def test_a_capture_of_the_latin_hypercube_also_cuts_the_budget_to_the_refinement(tmp_path):
+    """Warm-started with a miss: where the Latin hypercube holds a capture (seed 0: its sixth point), the
+    BO refines for ``budget_after_feasible_warm_start`` evaluations after the design; where none does
+    (seed 1), the whole budget follows — the cut is the capture's, not the option's alone."""
+    from ocnet.problems.agreement import MISS_ACTIONS
+
+    runs = {}
+    for seed in (0, 1):
+        bo = BayesianOptimisation(case_study(1), BOOptions(budget=4, init_points=8, workers=2, seed=seed,
+                                                           budget_after_feasible_warm_start=1),
+                                  warm_start=[MISS_ACTIONS])
+        runs[seed] = bo.run(tmp_path / f"seed{seed}")
+        recs = read_jsonl(tmp_path / f"seed{seed}" / "evaluations.jsonl")
+        assert not next(r for r in recs if r["index"] == 0)["feasible"]  # the warm point misses
+        design = [r for r in recs if r["index"] < 8]
+        assert any(r["feasible"] for r in design) == (seed == 0)
+    assert runs[0].evaluations == 8 + 1 and runs[0].answer == "verified"
+    assert runs[1].evaluations == 8 + 4
+
+
 def test_over_exploitation_is_detected(tmp_path):
+
     """The fuel's fitted noise is tiny (it is deterministic): a large ratio makes the rule fire; the same
     run with the rule off (ratio 0: any posterior spread is enough) counts none — the count is the
-    rule's, not a constant."""
+    rule's, not a constant. (The known-good capture starts the design: the rule acts only once a
+    feasible point exists.)"""
     events = {}
     for ratio in (1000.0, 0.0):
         bo = BayesianOptimisation(case_study(1), BOOptions(budget=4, init_points=10, workers=2, seed=1,
-                                                           exploration_ratio=ratio))
+                                                           exploration_ratio=ratio),
+                                  warm_start=[known_good_actions()])
+
         events[ratio] = bo.run(tmp_path / f"ratio-{ratio:g}").overexploit_events
     assert events[1000.0] > 0 and events[0.0] == 0
 

@@ -104,9 +104,11 @@ def test_closing_features_are_the_closing_state_of_the_flight_and_mirror_with_it
     j = FEATURES.index("mu2_dx_m")
     np.testing.assert_allclose(phi[j: j + 3], flight.mu_at_closing_m[1] - com, atol=1e-9)
     mirror = rm.simulate(Actions(tuple(-p for p in reversed(a.psi_deg)), 42.0))
-    # the deployment the reduced model starts from is mirror-symmetric to centimetres (the slack net's
-    # chaotic snapping amplifies round-off), the lumps' layout to metres: a wrong permutation fails by metres
-    np.testing.assert_allclose(flight_features(mirror)[:6], mirrored(phi[None, :])[0, :6], atol=1e-3)
+    # the deployment the reduced model starts from is mirror-symmetric to millimetres (the slack net's
+    # chaotic snapping amplifies round-off: 1.8 mm in the centre of mass on the discretised tether, as
+    # test_mission's deployment allows 5 mm), the lumps' layout to metres: a wrong permutation fails by metres
+    np.testing.assert_allclose(flight_features(mirror)[:6], mirrored(phi[None, :])[0, :6], atol=5e-3)
+
     np.testing.assert_allclose(flight_features(mirror), mirrored(phi[None, :])[0], atol=0.1)
     assert closing_features(rm) is closing_features(rm)  # built once per model
 

@@ -29,8 +29,9 @@ OCNET = [sys.executable, "-m", "ocnet.cli"]
 
 
 @functools.lru_cache(maxsize=None)
-def _design(density: float = 1390.0):
-    return design_flight(Scenario().with_changes(net={"density_kg_m3": density}), guidance_nominal_plan())
+def _design(density: float = 1390.0, tether: str = "discretised"):
+    sc = Scenario().with_changes(net={"density_kg_m3": density}, tether={"mass_model": tether})
+    return design_flight(sc, guidance_nominal_plan())
 
 
 @functools.lru_cache(maxsize=None)
@@ -114,10 +115,12 @@ def test_kalman_filter_converges_to_the_truth_on_a_noise_free_linear_case():
 
 
 def test_lqr_gains_come_from_python_control_on_the_linearised_model():
-    design, lqr = _design(), _lqr()
+    design = _design(tether="massless")
+    lqr = LQRGuidance(design)
     A, B = lqr.continuous[0]
     M = design.path.mass_kg[0]
-    # the reduced model's centre of mass is a double integrator with input gain 4/M per newton per MU
+    # on the massless tether the reduced model's centre of mass is a double integrator with input gain
+    # 4/M per newton per MU
     assert np.allclose(A, np.block([[np.zeros((3, 3)), np.eye(3)], [np.zeros((3, 6))]]), atol=1e-9)
     assert np.allclose(B[3:], 4.0 / M * np.eye(3), rtol=1e-6) and np.allclose(B[:3], 0.0, atol=1e-12)
     Ad, Bd = double_integrator(lqr.control_period_s, A, B)
@@ -128,9 +131,15 @@ def test_lqr_gains_come_from_python_control_on_the_linearised_model():
     assert np.allclose(lqr.gains[0], K)
     # a heavier net is another model: a smaller B and a larger velocity gain for the same weights (the
     # position gain of a double integrator's LQR hardly depends on B: sqrt(q/r) in continuous time)
-    heavy = LQRGuidance(_design(2 * 1390.0))
+    heavy = LQRGuidance(_design(2 * 1390.0, tether="massless"))
     assert heavy.continuous[0][1][3, 0] < B[3, 0] * 0.8
     assert heavy.gains[0][0, 2] > lqr.gains[0][0, 2] * 1.1
+    # the paper's tether (the default) pulls on the net's centre: the same plan linearises to another
+    # model (the pull's dependence on the state in A), so the LQR's gains differ too
+    paper = _lqr()
+    assert np.abs(paper.continuous[0][0] - A).max() > 1e-3
+    assert not np.allclose(paper.gains[0], lqr.gains[0], rtol=1e-3)
+
 
 
 def test_bad_controller_options_are_refused_by_name():

@@ -23,16 +23,18 @@ KG = known_good_actions()
 
 @pytest.mark.parametrize("integrator, name", [(i, n) for i in GOLDEN for n in GOLDEN[i]["missions"]])
 def test_open_loop_reproduces_the_recorded_golden_missions(integrator, name):
-    """Bit for bit: every outcome field and the recorded trajectory of four missions (a capture, a
-    miss, Case 3's m₀ and F, an MU ending below its dry mass) on each integrator, as recorded by
-    tests/data/record_golden_missions.py — the reference's before the control hook, and again on the
-    fidelity changes of issue 15, which changed the physics on purpose; the fast integrator's once its
+    """Bit for bit: every outcome field and the recorded trajectory of five missions (a capture, a
+    miss, Case 3's m₀ and F, an MU ending below its dry mass on the default, discretised tether; the
+    massless tether's capture) on each integrator, as recorded by tests/data/record_golden_missions.py
+    — the reference's before the control hook, and again whenever the physics changed on purpose (the
+    fidelity changes of issue 15, the paper's tether as the default); the fast integrator's once its
     kernels were portable (the same bits on every x86-64 CPU)."""
     g = GOLDEN[integrator]["missions"][name]
     if name in ("capture", "miss"):
         out = flight(name, integrator)  # the suite's own fixtures, flown once
     else:
-        sc = Scenario().with_changes(target=g["target"], mission={"integrator": integrator})
+        sc = Scenario().with_changes(target=g["target"], tether=g.get("tether", {}), mission={"integrator": integrator})
+
         out = simulate(sc, Actions.from_dict(g["actions"]), record=True, record_interval_s=g["record_interval_s"])
     now = out.to_dict()
     assert {k: now[k] for k in g["outcome"]} == g["outcome"]

@@ -44,11 +44,23 @@ def test_deployment_converges_as_the_step_shrinks():
         assert np.linalg.norm(coms[a] - coms[b]) < 5e-3
 
 
+# The known-good angles' grid neighbour (θ 50° for 40°) whose burn reaches the closing distance on the
+# paper's tether; the known-good's own burn ends at its closest approach, the line's drag keeping the
+# centre of mass 4 m out (it closes there and captures).
+REACHES_CLOSING = Actions(psi_deg=(60, 90, -90, -60), theta_deg=50)
+
+
+@pytest.fixture(scope="module", params=["fast", "reference"])
+def reaching(request):
+    sc = Scenario().with_changes(mission={"integrator": request.param})
+    return simulate(sc, REACHES_CLOSING, record=True, record_interval_s=0.1)
+
+
 def test_default_capture_succeeds(capture):
     assert capture.success and not capture.diverged and capture.failure is None
     assert capture.cqi_settled <= 2.5
     assert capture.locked_pairs >= 8
-    assert capture.closing_triggered
+    assert capture.burn_end == "closest_approach" and not capture.closing_triggered
     assert capture.final_mu_mass_kg >= 2.0
     # the net wrapped the target: the hull now surrounds it and the centres nearly coincide
     assert capture.com_distance_m < 2.5
@@ -57,7 +69,9 @@ def test_default_capture_succeeds(capture):
     assert tr.cqi[-1] == pytest.approx(capture.cqi_settled, rel=1e-5)  # samples are float32
 
 
-def test_thrust_stops_at_the_closing_distance(capture):
+def test_thrust_stops_at_the_closing_distance(reaching):
+    capture = reaching
+    assert capture.success and capture.closing_triggered and capture.burn_end == "closing_distance"
     tr = capture.trajectory
     assert capture.burn_time_s == pytest.approx(capture.closing_time_s - 15.0, abs=1e-6)
     before = tr.time_s < capture.closing_time_s - 1e-9
@@ -210,7 +224,7 @@ def test_a_capture_that_burns_below_the_dry_mass_fails_for_that_alone_and_is_sco
     the rule, not refused; below it, refused."""
     from ocnet.metrics import mission_reward
 
-    a = Actions(psi_deg=(60, 80, -80, -60), theta_deg=45, m0_kg=m0)
+    a = Actions(psi_deg=(60, 90, -90, -60), theta_deg=40, m0_kg=m0)
     sc = Scenario()
     out = simulate(sc, a)
     assert out.cqi_settled <= 2.5 and out.locked_pairs >= 8  # the capture itself holds
@@ -220,7 +234,8 @@ def test_a_capture_that_burns_below_the_dry_mass_fails_for_that_alone_and_is_sco
     expected = m0 - 1.2 * 0.0121 * out.burn_time_s - np.log((out.final_mu_mass_kg - 2.0) ** 2 + 1.0)
     assert mission_reward(out, a, sc) == pytest.approx(expected, rel=1e-12)  # no +10, no other penalty
     with pytest.raises(OcnetInputError, match=r"actions.m0_kg.*below the MU dry mass; allowed \[2, 1000\] kg"):
-        simulate(sc, Actions(psi_deg=(60, 80, -80, -60), theta_deg=45, m0_kg=1.999))
+        simulate(sc, Actions(psi_deg=(60, 90, -90, -60), theta_deg=40, m0_kg=1.999))
+
 
 
 @pytest.mark.parametrize("model", ["shell", "solid"])

@@ -49,7 +49,8 @@ def test_the_target_is_its_cylinder_in_its_pose(series):
 
 def test_thread_cells_carry_the_tension_of_their_law(series):
     """Each thread cell is a pair of the model's bodies, and its tension is k·max(0, L − L0) from the
-    positions — zero where slack — while the tether's is unknown (NaN)."""
+    positions — zero where slack — while the tether's is unknown (NaN); the tether is one chain from the
+    chaser through its paid-out masses to the net's centre."""
     tr, frames = series
     model = build_model(default_scenario(), m0_kg=2.5, thrust_n=8.9)
     s = len(frames) // 2
@@ -58,7 +59,10 @@ def test_thread_cells_carry_the_tension_of_their_law(series):
     part = mesh.cell_data["part"][0]
     threads = lines[part != PARTS["tether"]]
     assert np.array_equal(threads[:, 0], model.thread_i) and np.array_equal(threads[:, 1], model.thread_j)
-    assert np.array_equal(lines[part == PARTS["tether"]], [[model.chaser_index, model.topology.centre]])
+    tether = lines[part == PARTS["tether"]]
+    assert tether[0, 0] == model.chaser_index and tether[-1, 1] == model.topology.centre
+    assert len(tether) == int(tr.tether_paid_out[s]) + 1 and np.array_equal(tether[1:, 0], tether[:-1, 1])
+
     pos = np.concatenate([tr.net_pos[s], tr.mu_pos[s], tr.chaser_pos[s][None]]).astype(float)
     length = np.linalg.norm(pos[model.thread_i] - pos[model.thread_j], axis=1)
     tension = mesh.cell_data["tension_n"][0]

@@ -1,4 +1,9 @@
-"""The default pipeline: IPOPT on the reduced model -> warm-started BO on the full model -> verification."""
+"""The default pipeline: IPOPT on the reduced model -> warm-started BO on the full model -> verification.
+
+Its two-stage mechanics are checked on the massless tether, where IPOPT's Case 1 answer captures on the
+full model (on the paper's tether, the default, the stand-ins place it where the net closes beside the
+target and the BO finds the captures: RESULTS.md).
+"""
 
 from __future__ import annotations
 
@@ -10,10 +15,13 @@ import numpy as np
 import pytest
 
 from conftest import kill_when
-from ocnet import simulate
+from ocnet import Scenario, simulate
 from ocnet.files import read_jsonl
 from ocnet.problems.cases import case_study
 from ocnet.solvers.pipeline import seed_cloud
+
+MASSLESS = Scenario().with_changes(tether={"mass_model": "massless"})
+
 
 SMALL = ["--init-points", "8", "--seed-points", "4", "--budget", "4", "--workers", "2", "--seed", "1", "--json"]
 
@@ -24,9 +32,17 @@ def _solve(*args, timeout=600):
 
 
 @pytest.fixture(scope="module")
-def pipeline_run(tmp_path_factory):
+def massless(tmp_path_factory) -> list[str]:
+    """``--scenario FILE`` of the default scenario on the massless tether."""
+    path = tmp_path_factory.mktemp("scenario") / "massless.toml"
+    MASSLESS.save(path)
+    return ["--scenario", str(path)]
+
+
+@pytest.fixture(scope="module")
+def pipeline_run(tmp_path_factory, massless):
     out = tmp_path_factory.mktemp("pipeline") / "run"
-    res = _solve("--case", "1", "--out", str(out), *SMALL)
+    res = _solve("--case", "1", "--out", str(out), *SMALL, *massless)
     assert res.returncode == 0, res.stderr
     return json.loads(res.stdout), out
 
@@ -48,7 +64,7 @@ def test_pipeline_reports_both_stages_and_ends_on_a_verified_capture(pipeline_ru
     # IPOPT's answer is the first full-model evaluation: fly it here, independently, and compare
     first = next(r for r in recs if r["index"] == 0)
     assert first["x"] == ip["x"]
-    case = case_study(1)
+    case = case_study(1, scenario=MASSLESS)
     mine = simulate(case.scenario, case.to_actions([ip["x"][n] for n in case.names])).mission_dict()
     assert {k: first["outcome"][k] for k in mine} == mine
     gap = ip["gap"]
@@ -64,19 +80,19 @@ def test_pipeline_reports_both_stages_and_ends_on_a_verified_capture(pipeline_ru
     assert np.abs(u[1:4] - u[0]).max() < 0.3 and (json.loads((run / "ipopt.json").read_text())["x"] == ip["x"])
 
 
-def test_a_killed_pipeline_resumes_to_the_uninterrupted_answer(pipeline_run, tmp_path):
+def test_a_killed_pipeline_resumes_to_the_uninterrupted_answer(pipeline_run, tmp_path, massless):
     """SIGKILL once IPOPT's answer and three full-model evaluations are on disk, resume: IPOPT is not
     solved again, every evaluation is there once with the uninterrupted run's point, and the answer is
     the uninterrupted run's."""
     out, run = pipeline_run
     part = tmp_path / "part"
     log = part / "bo" / "evaluations.jsonl"
-    kill_when([sys.executable, "-m", "ocnet.cli", "solve", "--case", "1", "--out", str(part), *SMALL],
+    kill_when([sys.executable, "-m", "ocnet.cli", "solve", "--case", "1", "--out", str(part), *SMALL, *massless],
               lambda: len(read_jsonl(log)) >= 3)
     kept = read_jsonl(log)
     assert 3 <= len(kept) < 8, "the kill should land in the BO stage"
     ipopt_before = (part / "ipopt.json").read_text()
-    res = _solve("--case", "1", "--out", str(part), "--resume", *SMALL)
+    res = _solve("--case", "1", "--out", str(part), "--resume", *SMALL, *massless)
     assert res.returncode == 0, res.stderr
     again = json.loads(res.stdout)
     assert (part / "ipopt.json").read_text() == ipopt_before  # reused, not solved again
@@ -86,7 +102,8 @@ def test_a_killed_pipeline_resumes_to_the_uninterrupted_answer(pipeline_run, tmp
     assert points(after) == points(read_jsonl(run / "bo" / "evaluations.jsonl"))
     assert again["actions"] == out["actions"] and again["fuel_per_mu_kg"] == out["fuel_per_mu_kg"]
     assert again["answer"] == out["answer"] == "verified"
-    res = _solve("--case", "1", "--out", str(part), *SMALL)  # no --resume: refused, nothing touched
+    res = _solve("--case", "1", "--out", str(part), *SMALL, *massless)  # no --resume: refused, nothing touched
+
     assert res.returncode == 2 and "--resume" in res.stderr and read_jsonl(log) == after
 
 

@@ -22,8 +22,9 @@ MISSIONS = {
     "fast spinning": {"integrator": "fast", "target": {"z_offset_m": 2.0, "angular_velocity_rad_s": (0.05, 0.0, 0.05)},
                       "actions": KG, "record_interval_s": 0.5},
     "reference capture": {"integrator": "reference", "actions": KG, "record_interval_s": 0.5},
-    "fast discretised tether": {"integrator": "fast", "tether": {"mass_model": "discretised"}, "actions": KG,
-                                "record_interval_s": 0.5},
+    "fast massless tether": {"integrator": "fast", "tether": {"mass_model": "massless"}, "actions": KG,
+                             "record_interval_s": 0.5},
+
 }
 
 

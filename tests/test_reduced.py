@@ -1,4 +1,9 @@
-"""The reduced-order CasADi model: what its coarse-graining keeps, its physics, and its gap to the full model."""
+"""The reduced-order CasADi model: what its coarse-graining keeps, its physics, and its gap to the full model.
+
+Its net is checked on the massless tether, where nothing outside the net and the thrust acts on it; the
+pull of the paper's (default, discretised) tether and of the inertial one is checked on its own,
+against the full model's burn (the last test of the tether group).
+"""
 
 from __future__ import annotations
 
@@ -7,13 +12,13 @@ import pytest
 
 from ocnet import Actions, simulate
 from ocnet.errors import OcnetInputError
-from ocnet.problems import default_scenario, known_good_actions
+from ocnet.problems import default_scenario
 from ocnet.solvers.reduced import ReducedModel, ReducedOptions, full_ignition_state
 
 
 @pytest.fixture(scope="module")
 def scenario():
-    return default_scenario()
+    return default_scenario().with_changes(tether={"mass_model": "massless"})
 
 
 @pytest.fixture(scope="module")
@@ -21,7 +26,13 @@ def model(scenario):
     return ReducedModel(scenario, (2.5, 2.5))
 
 
+OLD_KNOWN_GOOD = Actions(psi_deg=(60, 80, -80, -60), theta_deg=45)
+"""The known-good action of the massless tether, whose burn reaches the closing distance on it (the
+figures below were measured with it)."""
+
+
 def _momentum(rm: ReducedModel, x: np.ndarray, m_mu: float) -> np.ndarray:
+
     B = rm.n_bodies
     vel = x[3 * B:].reshape(B, 3)
     w = np.concatenate([rm.coarse_mass_kg, np.full(4, m_mu)])
@@ -109,7 +120,7 @@ def test_coarse_thread_stiffness_scales_with_the_coarse_net_size():
 def test_reduced_flight_matches_the_full_model_on_the_approach(scenario, model):
     """The centre of mass is driven by the thrust sum alone in both models: burn time and the centre of mass
     at closing agree closely; the MUs (the coarse net's job) within a couple of metres."""
-    a = known_good_actions()
+    a = OLD_KNOWN_GOOD
     full = simulate(scenario, a)
     red = model.simulate(a)
     assert red.closing_reached
@@ -127,10 +138,10 @@ def test_the_tethers_pull_keeps_the_burn_within_a_thousandth_of_the_full_models(
     the full model's (measured 0.003 % inertial, 0.07 % discretised, the known-good action), where
     without the pull it would be 1.2–1.4 % short."""
     sc = default_scenario().with_changes(tether={"mass_model": mass_model})
-    a = known_good_actions()
+    a = OLD_KNOWN_GOOD
     full = simulate(sc, a)
     red = ReducedModel(sc, (2.5, 2.5)).simulate(a)
-    massless = simulate(default_scenario(), a)
+    massless = simulate(default_scenario().with_changes(tether={"mass_model": "massless"}), a)
     assert full.burn_time_s > 1.01 * massless.burn_time_s  # the line's mass does lengthen the burn
     assert red.burn_time_s == pytest.approx(full.burn_time_s, rel=1e-3)
     assert red.fuel_per_mu_kg == pytest.approx(full.fuel_per_mu_kg, rel=1e-3)
@@ -155,7 +166,7 @@ def test_a_thrust_plan_flies_alike_in_both_models(scenario, model):
     np.testing.assert_allclose(red.fuel_by_mu_kg, full.fuel_by_mu_kg, rtol=1e-3)
     assert red.fuel_by_mu_kg[0] < red.fuel_by_mu_kg[1]  # MU 1 throttled in interval 2, MU 2 in interval 3
     np.testing.assert_allclose(red.com_at_closing_m - scenario.target.centre_m, full.com_offset_at_closing_m, atol=0.02)
-    a = known_good_actions()
+    a = OLD_KNOWN_GOOD
     as_plan, as_actions = model.simulate(a.to_plan()), model.simulate(a)
     assert as_plan.burn_time_s == pytest.approx(as_actions.burn_time_s, abs=1e-9)
     np.testing.assert_allclose(as_plan.closing_state, as_actions.closing_state, atol=1e-9)

@@ -402,7 +402,8 @@ def test_shipped_policies_load_and_their_records_say_how_they_were_made(path):
     assert path.stat().st_size < 1_000_000
     record = json.loads(path.with_suffix(".json").read_text())
     assert record["command"].startswith("ocnet train") and record["result"]["full_model_episodes"] > 0
-    assert len(record["git_commit"]) == 40 and not record["git_commit"].endswith("+dirty")
+    assert len(record["git_commit"].removesuffix("+rebuilt")) == 40 and not record["git_commit"].endswith("+dirty")
+
     assert record["policy_sha256"] == file_sha256(path)
     ev = record["held_out_evaluation"]
     argv = record["command"].split()

@@ -133,7 +133,10 @@ def test_every_command_refuses_another_commands_directory(name, other_run, capsy
 
 def test_solve_refuses_to_resume_another_cases_run_and_changes_nothing(tmp_path, capsys):
     out = tmp_path / "ip"
-    assert main(["solve", "--case", "1", "--method", "ipopt", "--out", str(out), "--json"]) == 0
+    # a finished run (exit 1: IPOPT's answer does not capture on the full model, as on the paper's tether)
+    assert main(["solve", "--case", "1", "--method", "ipopt", "--out", str(out), "--json"]) in (0, 1)
+    assert json.loads((out / "result.json").read_text())["method"] == "ipopt"
+
     capsys.readouterr()
     before = snapshot(out)
     assert main(["solve", "--case", "2", "--method", "ipopt", "--out", str(out), "--resume"]) == 2
@@ -233,7 +236,36 @@ def test_the_rebuild_refuses_an_unknown_artefact_and_a_dirty_tree(tmp_path):
     assert not (tmp_path / "runs").exists()
 
 
+def test_a_rebuilds_own_outputs_mark_the_commit_rebuilt_anything_else_dirty(tmp_path, monkeypatch):
+    """A step run after the rebuild wrote an earlier artefact records ``SHA+rebuilt``; a change to any
+    other file is ``+dirty`` as always, and a clean tree is the bare SHA."""
+    import os
+    import subprocess
+
+    from ocnet.runs import REBUILT_ENV, git_commit
+
+    repo = tmp_path / "repo"
+    (repo / "problems").mkdir(parents=True)
+    for name in ("problems/plan.toml", "README.md"):
+        (repo / name).write_text("v1\n")
+    git = ["git", "-C", str(repo), "-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run(["git", "init", "-q", str(repo)], check=True)
+    subprocess.run([*git, "add", "."], check=True)
+    subprocess.run([*git, "commit", "-q", "-m", "one"], check=True)
+    sha = subprocess.run([*git, "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    monkeypatch.setenv(REBUILT_ENV, os.pathsep.join(["problems/plan.toml", "problems/other.json"]))
+    assert git_commit(repo) == sha
+    (repo / "problems" / "plan.toml").write_text("v2\n")
+    assert git_commit(repo) == sha + "+rebuilt"
+    (repo / "README.md").write_text("v2\n")
+    assert git_commit(repo) == sha + "+dirty"
+    (repo / "README.md").write_text("v1\n")
+    monkeypatch.delenv(REBUILT_ENV)
+    assert git_commit(repo) == sha + "+dirty"  # outside a rebuild every change is dirty
+
+
 @pytest.mark.parametrize("tail, kept", [('{"i": 2, "par', [{"i": 0}, {"i": 1}]),  # torn: dropped
+
                                         ('{"i": 2}', [{"i": 0}, {"i": 1}, {"i": 2}])])  # whole, unterminated
 def test_a_resume_ends_a_killed_logs_last_line_before_it_appends(tmp_path, tail, kept):
     """A kill mid-write leaves a last line without its newline: the resume drops it when torn (the

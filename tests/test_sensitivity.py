@@ -66,7 +66,9 @@ def test_a_killed_study_resumes_to_the_uninterrupted_one(tmp_path):
     resumed, uninterrupted = json.loads(r.stdout), json.loads(a.stdout)
     assert resumed["indices"] == uninterrupted["indices"] and resumed["missions"] == 40
     cqi = resumed["indices"]["log10_cqi"]
-    assert cqi["ST"]["target_z"] > cqi["ST"]["knot_mass"] + cqi["ST_conf"]["knot_mass"]
+    assert cqi["ST"]["target_z"] > cqi["ST"]["knot_mass"] and cqi["ranking"][0] == "target_z"
+    assert cqi["ST"]["knot_mass"] - cqi["ST_conf"]["knot_mass"] <= 0.0  # zero within its interval
+
     manifest = json.loads((tmp_path / "b" / "manifest.json").read_text())
     assert manifest["seed"] == 2 and len(manifest["resumes"]) == 1
 

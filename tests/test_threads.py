@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from ocnet import Scenario
+from ocnet import Actions, Scenario
 from ocnet.model.system import build_model
 from ocnet.sim.reference import thread_forces
 
@@ -101,16 +101,18 @@ def test_tether_damps_the_net_snap_at_its_own_ratio():
 
 
 def test_the_whole_net_snaps_on_the_locked_tether_alike_on_both_integrators():
-    """The snap that happens in a mission: the known-good net locked on the tether at its closing
+    """The snap that happens in a mission: the (massless tether's) known-good net locked on the
+    massless tether at its closing
     (10 m/s away from the chaser, nothing to hit) comes back with less energy than it brought, and the
     fast integrator at its default 1 ms agrees with the reference from the same state (measured
     restitutions 0.775 and 0.767, 1 % apart; 2 ms gives 0.807, 0.04 off) and converges to it as its step
     shrinks (0.767 at 0.25 ms). Unlike the one-node probe above, the whole net does not gain energy at
     1 ms: its mass is spread over light nodes, not lumped behind one (BENCHMARKS.md)."""
-    from ocnet.problems import known_good_actions
     from ocnet.sim.probes import closing_snap, closing_state
 
-    plan, sc = known_good_actions(), Scenario()
+    plan = Actions(psi_deg=(60, 80, -80, -60), theta_deg=45)
+    sc = Scenario().with_changes(tether={"mass_model": "massless"})
+
     state = closing_state(sc, plan)
     ref = closing_snap(sc, plan, state, "reference", 1e-4)
     fast = closing_snap(sc, plan, state, "fast", 1e-3)

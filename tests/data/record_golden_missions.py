@@ -15,7 +15,11 @@ the commit that made them so (``golden_missions_fast.json``):
 
     python tests/data/record_golden_missions.py --integrator fast > tests/data/golden_missions_fast.json
 
-Both files are the same missions; only the integrator differs.
+Both files are the same missions; only the integrator differs. When the paper's (discretised) tether
+became the default (commit fa089ef, issue 27) the default missions changed on purpose and both files
+were re-recorded on it, with the known-good action re-chosen on that tether; the massless tether's
+known-good capture, recorded before (the bits the discretised tether was shown to keep), stays as
+``capture_massless``.
 """
 
 from __future__ import annotations
@@ -28,13 +32,17 @@ import sys
 import ocnet
 from ocnet.sim.portable import fly
 
-KNOWN_GOOD = {"psi_deg": [60.0, 80.0, -80.0, -60.0], "theta_deg": 45.0, "m0_kg": 2.5, "thrust_n": 8.9}
+KNOWN_GOOD = {"psi_deg": [60.0, 90.0, -90.0, -60.0], "theta_deg": 40.0, "m0_kg": 2.5, "thrust_n": 8.9}
+KNOWN_GOOD_MASSLESS = {"psi_deg": [60.0, 80.0, -80.0, -60.0], "theta_deg": 45.0, "m0_kg": 2.5, "thrust_n": 8.9}
 MISSIONS = {
-    # name: (target changes, actions, record interval) — capture and miss are the suite's own fixtures
-    "capture": ({}, KNOWN_GOOD, 0.1),
-    "miss": ({}, {"psi_deg": [180.0, 180.0, 180.0, 180.0], "theta_deg": 120.0, "m0_kg": 2.5, "thrust_n": 8.9}, 0.5),
-    "case3_like": ({}, {"psi_deg": [40.9, 78.8, -87.9, -38.2], "theta_deg": 40.8, "m0_kg": 2.07, "thrust_n": 5.12}, 1.0),
-    "dry_floor": ({}, {**KNOWN_GOOD, "m0_kg": 2.03}, 1.0),
+    # name: (target changes, tether changes, actions, record interval) — capture and miss are the
+    # suite's own fixtures
+    "capture": ({}, {}, KNOWN_GOOD, 0.1),
+    "miss": ({}, {}, {"psi_deg": [180.0, 180.0, 180.0, 180.0], "theta_deg": 120.0, "m0_kg": 2.5, "thrust_n": 8.9}, 0.5),
+    "case3_like": ({}, {}, {"psi_deg": [40.9, 78.8, -87.9, -38.2], "theta_deg": 40.8, "m0_kg": 2.07, "thrust_n": 5.12},
+                   1.0),
+    "dry_floor": ({}, {}, {**KNOWN_GOOD, "m0_kg": 2.03}, 1.0),
+    "capture_massless": ({}, {"mass_model": "massless"}, KNOWN_GOOD_MASSLESS, 0.1),
 }
 
 
@@ -44,12 +52,14 @@ def main() -> None:
     args = ap.parse_args()
     commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ocnet.__path__[0], capture_output=True,
                             text=True).stdout.strip()
-    flown = fly({name: {"integrator": args.integrator, "target": target, "actions": actions, "record_interval_s": dt}
-                 for name, (target, actions, dt) in MISSIONS.items()})
+    flown = fly({name: {"integrator": args.integrator, "target": target, "tether": tether, "actions": actions,
+                        "record_interval_s": dt} for name, (target, tether, actions, dt) in MISSIONS.items()})
     out = {"recorded_with": f"tests/data/record_golden_missions.py --integrator {args.integrator} on ocnet commit {commit}",
            "integrator": args.integrator, "missions": {}}
-    for name, (target, actions, dt) in MISSIONS.items():
-        out["missions"][name] = {"target": target, "actions": actions, "record_interval_s": dt, **flown[name]}
+    for name, (target, tether, actions, dt) in MISSIONS.items():
+        out["missions"][name] = {"target": target, "tether": tether, "actions": actions, "record_interval_s": dt,
+                                 **flown[name]}
+
         print(name, flown[name]["outcome"]["cqi_settled"], file=sys.stderr)
     json.dump(out, sys.stdout, indent=1)
 
