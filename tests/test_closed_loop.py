@@ -156,12 +156,19 @@ def test_bad_controller_options_are_refused_by_name():
 
 # ---------------------------------------------------------------- on the full model
 def test_lqr_reproduces_the_nominal_plan_without_offsets_and_noise():
+    """On the massless tether the reduced model's path is the full model's to centimetres, so the LQR
+    tracking it spends what the open-loop plan spends. On the paper's tether (the default) the reduced
+    model's coast runs 0.7 % long (its line's pull overestimated over the 4.8 s coast) and the LQR
+    spends 9 % more correcting towards it (RESULTS.md); the nominal target is still captured."""
     plan = guidance_nominal_plan()
-    open_loop = simulate(Scenario(), plan)
-    closed = simulate(Scenario(), plan, controller=_lqr(), sensor=PerfectSensor())
+    massless = Scenario().with_changes(tether={"mass_model": "massless"})
+    open_loop = simulate(massless, plan)
+    closed = simulate(massless, plan, controller=LQRGuidance(_design(tether="massless")), sensor=PerfectSensor())
     assert open_loop.success and closed.success
     assert closed.fuel_per_mu_kg == pytest.approx(open_loop.fuel_per_mu_kg, rel=0.02)
     assert closed.controller == "LQRGuidance" and closed.controller_calls > 30
+    paper = simulate(Scenario(), plan, controller=_lqr(), sensor=PerfectSensor())
+    assert paper.success and paper.controller_calls > 30
 
 
 def test_lqr_captures_an_offset_target_that_open_loop_misses():
@@ -207,11 +214,17 @@ def test_a_plan_chosen_per_target_is_designed_against_the_target_measured_at_lau
     k = min(len(nominal.time_s), len(shifted.time_s)) - 1
     assert np.allclose(shifted.com_m[:k], nominal.com_m[:k] - [1.0, 0.0, 0.0], atol=1e-9)
     # believed (−4, +4) m off: the plan passes beside it, so the path is re-centred on where its centre
-    # of mass does pass — the nominal path again, within the reduced model's few cm
+    # of mass does pass — the nominal path again, within the reduced model's few cm on the massless
+    # tether (on the paper's, the line's drag bends the path: its point nearest that target lies 0.33 m
+    # along X from the nominal closing point)
     p.update(x_offset_m=-4.0, y_offset_m=4.0)
-    beside = design_flight(base, plan, target=p)
-    assert np.abs(beside.path.com_m[: k] - nominal.com_m[: k]).max() < 0.1
+    massless = base.with_changes(tether={"mass_model": "massless"})
+    nominal_massless = design_flight(massless, plan).path
+    beside = design_flight(massless, plan, target=p)
+    k = min(len(nominal_massless.time_s), len(beside.path.time_s)) - 1
+    assert np.abs(beside.path.com_m[: k] - nominal_massless.com_m[: k]).max() < 0.1
     assert np.allclose(beside.scenario.target.position_m[:2], base.target.position_m[:2], atol=0.1)
+
     with pytest.raises(OcnetInputError, match="never reaches the closing distance"):  # no believed target: refused
         design_flight(scenario_for(base, p), plan)
     lqr = design_controller("lqr", base, plan, target=p)
