@@ -100,7 +100,7 @@ class TetherNetEnv(gym.Env):
             raise OcnetInputError("action", f"needs {self.case.dim} finite values in [-1, 1], got {action!r}")
         if np.any(np.abs(a) > 1.0 + 1e-6):
             raise OcnetInputError("action", f"{a.tolist()} is out of range; allowed [-1, 1] per component")
-        return self.case.to_actions(self.case.denormalise((np.clip(a, -1.0, 1.0) + 1.0) / 2.0))
+        return actions_from(self.case, a)
 
     def step(self, action):
         from ocnet.sim.mission import simulate
@@ -121,3 +121,17 @@ class TetherNetEnv(gym.Env):
 def action_of(case: CaseStudy, actions: Actions) -> np.ndarray:
     """Physical actions -> the environment's normalised action (the inverse of ``actions_for``)."""
     return (2.0 * case.normalise(case.from_actions(actions)) - 1.0).astype(np.float32)
+
+
+def actions_from(case: CaseStudy, action) -> Actions:
+    """The environment's normalised action -> physical :class:`~ocnet.Actions` (clipped to [-1, 1])."""
+    a = np.asarray(action, dtype=float).reshape(-1)
+    return case.to_actions(case.denormalise((np.clip(a, -1.0, 1.0) + 1.0) / 2.0))
+
+
+def as_flown(case: CaseStudy, actions: Actions) -> Actions:
+    """``actions`` as the environment flies them: through its float32 action and back. The capture is
+    chaotic, so a decision and its float32 rounding are two missions; the expert flies this one, and
+    its record is then exactly what the environment scores for the recorded action."""
+    return actions_from(case, action_of(case, actions))
+

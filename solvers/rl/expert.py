@@ -41,7 +41,7 @@ from ocnet.problems.cases import case_study
 from ocnet.problems.targets import observe, params_key, scenario_for
 from ocnet.records import dataclass_schema
 from ocnet.runs import RunDir
-from ocnet.solvers.rl.env import action_of
+from ocnet.solvers.rl.env import action_of, as_flown
 
 EXPERT_LOG = "expert.jsonl"
 
@@ -168,7 +168,9 @@ def solve_one(params: dict[str, float], options: ExpertOptions) -> ExpertRecord:
         """Fly one candidate and keep it if it scores best so far; True when the search may stop."""
         nonlocal best, tries
         tries += 1
+        actions = as_flown(case, actions)  # the recorded action's own mission, not a float32 rounding away
         outcome = simulate(scenario, actions, deployment_cache=cache)
+
         reward = mission_reward(outcome, actions, scenario)
         if best is None or reward > best[0]:
             best = (reward, variant, actions, predicted, outcome, extra)
