@@ -5,13 +5,13 @@ IPOPT's answer on the reduced model puts the net's centre of mass on the target 
 but the reduced model has no contact and no closing phase, so the pipeline flies it on the full model
 first. When it or a seed point around it captures, Bayesian optimisation on the full model refines
 locally (the seed cloud, m0 kept above the dry-mass constraint, then 20 evaluations); when none does
-— on the paper's tether the net arriving there closes, then rebounds on the locked line beside the
-target — the rest of the initial design (a Latin hypercube over the box) is flown, and a capture
-there is refined the same way. The final answer is the best verified capture.
+— on the paper's tether the net arriving there closes, then leaves the target — the rest of the
+initial design (a Latin hypercube over the box) is flown and BO searches the whole box (100 more).
+The final answer is the best verified capture.
 
 Run it (from the repository root)::
 
-    python examples/04_case3_pipeline.py          # the CLI's defaults (10 seeds + 10 of the hypercube, 20 after a capture)
+    python examples/04_case3_pipeline.py          # the CLI's defaults (10 seeds + 10 of the hypercube, then 100)
     python examples/04_case3_pipeline.py --fast   # what CI runs: the same design, 2 evaluations after it
 
 The same from the command line: `ocnet solve --case 3`.
@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
 
     # 1. Options: the BO budget and the seed cloud around IPOPT's answer.
-    # (--fast keeps the default design, whose hypercube holds a capture at seed 0, and refines briefly)
+    # (--fast keeps the default design, whose hypercube holds a capture at seed 0, and stops 2 after it)
     bo = BOOptions(init_points=20, budget=2 if args.fast else 100, seed=0)
     options = PipelineOptions(bo=bo, seed_points=10, seed_spread=0.05)
 

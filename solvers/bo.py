@@ -45,9 +45,7 @@ logged once all of its missions are back (a kill loses at most the missions of t
 flight, which a resume flies again whole). Verification flies every target again.
 
 **Local refinement** (``budget_after_feasible_warm_start``): the warm points are flown first, and when
-one of them is feasible they are the whole initial design and a short budget follows; when none is,
-the rest of the design is flown, and a capture anywhere in it also cuts the budget to the short one.
-
+one of them is feasible they are the whole initial design and a short budget follows.
 
 The caller draws the figures (:func:`ocnet.viz.optimisation.convergence_figure` of
 ``BOResult.history_best_fuel``).
@@ -114,11 +112,9 @@ class BOOptions:
     """Re-optimise the GP hyperparameters each time the data reach a multiple of this."""
     budget_after_feasible_warm_start: int | None = None
     """When a warm-start point turns out feasible, refine locally: the warm points are the whole
-    initial design (no Latin hypercube) and at most this many evaluations follow them; when none is
-    but a point of the rest of the initial design is, the whole design and at most this many after it.
-    ``None``: the full design and budget regardless. The warm points are flown first and the design
-    before any proposal, so each choice is made on them (and made again identically on resume)."""
-
+    initial design (no Latin hypercube) and at most this many evaluations follow them. ``None``: the
+    full design and budget regardless. The warm points are flown first, so the choice is made on
+    them (and made again identically on resume)."""
 
     @classmethod
     def paper(cls, **changes: Any) -> "BOOptions":
@@ -405,13 +401,6 @@ class BayesianOptimisation:
         missing = [i for i in range(opts.init_points) if i not in records]
         if missing:
             fly(missing, [design[i] for i in missing], "init")
-        if opts.budget_after_feasible_warm_start is not None and n_warm and opts.init_points > n_warm \
-                and any(records[i].get("feasible") for i in range(opts.init_points)):
-            # no warm point captured but the Latin hypercube found one: refine around it as briefly
-            opts = replace(opts, budget=min(opts.budget, opts.budget_after_feasible_warm_start))
-            total = opts.init_points + opts.budget
-            report()
-
         pending = sorted(i for i in proposed if i not in records)  # a round a kill interrupted
         if pending:
             fly(pending, [proposed[i] for i in pending], "bo")

@@ -10,9 +10,7 @@ then Bayesian optimisation on the full model warm-started from IPOPT's answer, t
    then starts with a dense picture of the region IPOPT found, and the acquisition's local candidates
    refine around its best feasible points. When a point of the seed cloud — IPOPT's answer or one of
    its neighbours — captures, the BO stage only refines around it: the seed cloud, flown first, is
-   the whole initial design and ``budget_after_capture`` (20) evaluations follow. When none does (on
-   the paper's tether the stand-ins place IPOPT's answer where the net closes beside the target) but a
-   point of the Latin hypercube does, the same 20 follow the whole design.
+   the whole initial design and ``budget_after_capture`` (20) evaluations follow.
 3. **Gap**: the reduced model's prediction against that full-model flight — burn time, fuel, the
    centre of mass at the closing instant and the MUs' positions there.
 4. **Verification**: the best feasible point is re-flown on the full model (as in plain BO).
@@ -109,11 +107,9 @@ class PipelineOptions:
     budget_after_capture: int | None = 20
     """When a point of the seed cloud captures on the full model (IPOPT's answer or one of its
     neighbours: the reduced model places the answer near the captures even where the answer itself
-    just misses), the BO stage refines locally: its initial design is the seed cloud alone and it runs
-    this many evaluations after it, at most ``bo.budget``; when only a point of the rest of the
-    initial design captures, this many follow the whole design (``None``: the full design and budget
-    regardless)."""
-
+    just misses, as in Case 3), the BO stage refines locally: its initial design is the seed cloud
+    alone and it runs this many evaluations after it, at most ``bo.budget`` (``None``: the full design
+    and budget regardless)."""
     ipopt: IpoptOptions = field(default_factory=IpoptOptions)
 
     def check(self) -> None:

@@ -95,26 +95,6 @@ def test_ei_plus_widening_raises_the_posterior_spread_between_points():
     assert np.allclose(gp.predict(mid)[0], ref.predict(mid)[0])
 
 
-def test_a_capture_of_the_latin_hypercube_also_cuts_the_budget_to_the_refinement(tmp_path):
-    """Warm-started with a miss: where the Latin hypercube holds a capture (seed 0: its sixth point), the
-    BO refines for ``budget_after_feasible_warm_start`` evaluations after the design; where none does
-    (seed 1), the whole budget follows — the cut is the capture's, not the option's alone."""
-    from ocnet.problems.agreement import MISS_ACTIONS
-
-    runs = {}
-    for seed in (0, 1):
-        bo = BayesianOptimisation(case_study(1), BOOptions(budget=4, init_points=8, workers=2, seed=seed,
-                                                           budget_after_feasible_warm_start=1),
-                                  warm_start=[MISS_ACTIONS])
-        runs[seed] = bo.run(tmp_path / f"seed{seed}")
-        recs = read_jsonl(tmp_path / f"seed{seed}" / "evaluations.jsonl")
-        assert not next(r for r in recs if r["index"] == 0)["feasible"]  # the warm point misses
-        design = [r for r in recs if r["index"] < 8]
-        assert any(r["feasible"] for r in design) == (seed == 0)
-    assert runs[0].evaluations == 8 + 1 and runs[0].answer == "verified"
-    assert runs[1].evaluations == 8 + 4
-
-
 def test_over_exploitation_is_detected(tmp_path):
 
     """The fuel's fitted noise is tiny (it is deterministic): a large ratio makes the rule fire; the same

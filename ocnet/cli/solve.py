@@ -42,9 +42,7 @@ def add_parser(sub) -> None:
     so.add_argument("--budget-after-capture", type=int, metavar="N",
                     help="pipeline: when one of the seed points (IPOPT's answer or a neighbour) captures on the "
                          "full model, the BO stage only refines around it: the seed points alone as its initial "
-                         "design and at most N evaluations after them; when none does but another point of the "
-                         "initial design captures, at most N after the whole design (default 20)")
-
+                         "design and at most N evaluations after them (default 20)")
     so.add_argument("--seed-points", type=int, metavar="N",
                     help="pipeline: initial-design points around IPOPT's answer, the answer included (default 10)")
     so.add_argument("--bounds", choices=("paper", "paper-literal", "default"), default="default",
