@@ -7,7 +7,7 @@ import pytest
 
 from ocnet import simulate
 from ocnet.errors import OcnetInputError
-from ocnet.problems import robust_case1_actions
+from ocnet.problems import known_good_actions, robust_case1_actions
 from ocnet.problems.cases import case_study
 from ocnet.solvers.aim import Aimer, AimOptions
 
@@ -30,11 +30,13 @@ def test_at_the_nominal_target_the_plan_is_left_as_it_is(aimer):
 
 def test_small_moves_aim_linearly_and_the_full_model_follows(aimer):
     """Least-norm aiming of a smooth map: the change for 0.5 m across is half the change for 1 m (the
-    map is near linear at this scale: measured 1 %, 10 % allows for its curvature; at 2 m the
+    map is near linear at this scale: measured 0.8 %, 10 % allows for its curvature; at 2 m the
     Gauss–Newton path already bends), and on the full model the aimed
     net's centre of mass arrives where the plan's arrives at the nominal target, relative to the
-    moved target, while the un-aimed plan's arrives metres off."""
-    plan = robust_case1_actions()
+    moved target, while the un-aimed plan's arrives metres off. The plan is the known-good anchor: on
+    the paper's tether the robust plan sits where the map bends within a metre (34 % at 1 m)."""
+    plan = known_good_actions()
+
     u0 = _unit(aimer, plan)
     shots = {dx: aimer.aim(plan, aimer.nominal_m + np.array([dx, 0.0, 0.0])) for dx in (0.5, 1.0, 2.0)}
     for shot in shots.values():

@@ -168,9 +168,11 @@ def test_training_decides_the_named_case_over_the_named_targets(trained):
     from ocnet.problems import robust_case1_actions
     from ocnet.problems.targets import scenario_for
     from ocnet.solvers.aim import Aimer
+    from ocnet.solvers.rl.env import as_flown
     from ocnet.solvers.rl.evaluate import Policy
 
     result, out, _, _ = trained
+
     assert result["case"] == 2 and result["vary"] == ["z_position_m", "x_offset_m"]
     eps = read_jsonl(out / "episodes.jsonl")
     ppo = [e for e in eps if e["phase"] == "ppo"]
@@ -190,7 +192,8 @@ def test_training_decides_the_named_case_over_the_named_targets(trained):
     r = next(r for r in experts if r["extra"].get("anchor") == "robust")
     case = case_study(2)
     shot = Aimer(case).aim(robust_case1_actions(), scenario_for(case.scenario, r["params"]).target.centre_m)
-    assert r["actions"] == shot.actions.to_dict() and r["extra"]["aim_residual_m"] == shot.residual_m
+    # flown as the environment flies it (through the float32 action and back)
+    assert r["actions"] == as_flown(case, shot.actions).to_dict() and r["extra"]["aim_residual_m"] == shot.residual_m
     assert Policy(out / "policy.zip").case.number == 2
 
 
