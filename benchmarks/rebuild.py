@@ -14,7 +14,6 @@ taken: a rebuild is from one committed tree, and the tree must be clean (``git s
 after an earlier artefact was written (the policies anchor on the robust plan) records its commit as
 ``SHA+rebuilt``: the commit plus shipped files this rebuild wrote, nothing else changed.
 
-
 ``--check NAME`` rebuilds the artefact with the shipped files set aside, compares what it wrote
 with them (the decision, the weights or the fitted model — not the timings in a record), puts the
 shipped files back and exits 0 when they agree, 1 when they do not.
@@ -164,7 +163,6 @@ def step_env() -> dict[str, str]:
 
 
 def run_steps(art: Artefact, runs: Path, commit: str, log: Path) -> None:
-
     """The artefact's steps in order, each skipped when the log holds it finished on this commit."""
     from ocnet.files import append_jsonl, read_jsonl
 
@@ -179,7 +177,6 @@ def run_steps(art: Artefact, runs: Path, commit: str, log: Path) -> None:
         print(f"rebuild: {art.name} step {i + 1}/{len(art.steps)}: {' '.join(step)}", file=sys.stderr, flush=True)
         t0 = time.time()
         r = subprocess.run(argv, cwd=ROOT, stdout=subprocess.DEVNULL, env=step_env())
-
         if r.returncode != 0:
             print(f"rebuild: {art.name} step {i + 1} exited {r.returncode}: {' '.join(argv)}", file=sys.stderr)
             raise SystemExit(1)

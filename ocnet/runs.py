@@ -95,7 +95,6 @@ def git_commit(start: Path | None = None) -> str | None:
         return None
 
 
-
 def _now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
 

@@ -96,7 +96,6 @@ def test_ei_plus_widening_raises_the_posterior_spread_between_points():
 
 
 def test_over_exploitation_is_detected(tmp_path):
-
     """The fuel's fitted noise is tiny (it is deterministic): a large ratio makes the rule fire; the same
     run with the rule off (ratio 0: any posterior spread is enough) counts none — the count is the
     rule's, not a constant. (The known-good capture starts the design: the rule acts only once a
@@ -106,7 +105,6 @@ def test_over_exploitation_is_detected(tmp_path):
         bo = BayesianOptimisation(case_study(1), BOOptions(budget=4, init_points=10, workers=2, seed=1,
                                                            exploration_ratio=ratio),
                                   warm_start=[known_good_actions()])
-
         events[ratio] = bo.run(tmp_path / f"ratio-{ratio:g}").overexploit_events
     assert events[1000.0] > 0 and events[0.0] == 0
 

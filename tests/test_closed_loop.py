@@ -141,7 +141,6 @@ def test_lqr_gains_come_from_python_control_on_the_linearised_model():
     assert not np.allclose(paper.gains[0], lqr.gains[0], rtol=1e-3)
 
 
-
 def test_bad_controller_options_are_refused_by_name():
     with pytest.raises(OcnetInputError, match="force_scale_n"):
         LQRGuidance(_design(), LQROptions(force_scale_n=-1.0))

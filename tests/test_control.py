@@ -34,7 +34,6 @@ def test_open_loop_reproduces_the_recorded_golden_missions(integrator, name):
         out = flight(name, integrator)  # the suite's own fixtures, flown once
     else:
         sc = Scenario().with_changes(target=g["target"], tether=g.get("tether", {}), mission={"integrator": integrator})
-
         out = simulate(sc, Actions.from_dict(g["actions"]), record=True, record_interval_s=g["record_interval_s"])
     now = out.to_dict()
     assert {k: now[k] for k in g["outcome"]} == g["outcome"]

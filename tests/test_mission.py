@@ -237,7 +237,6 @@ def test_a_capture_that_burns_below_the_dry_mass_fails_for_that_alone_and_is_sco
         simulate(sc, Actions(psi_deg=(60, 90, -90, -60), theta_deg=40, m0_kg=1.999))
 
 
-
 @pytest.mark.parametrize("model", ["shell", "solid"])
 def test_target_inertia_is_that_of_its_mass_distribution(model):
     """The principal moments against a Monte Carlo integral over the mass itself: points on the curved

@@ -32,7 +32,6 @@ figures below were measured with it)."""
 
 
 def _momentum(rm: ReducedModel, x: np.ndarray, m_mu: float) -> np.ndarray:
-
     B = rm.n_bodies
     vel = x[3 * B:].reshape(B, 3)
     w = np.concatenate([rm.coarse_mass_kg, np.full(4, m_mu)])

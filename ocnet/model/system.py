@@ -13,18 +13,18 @@ This is where every modelling choice of model §1 (the documentation's model pag
   ``m_red`` pairing the chaser with the whole flying net (nodes and MUs), the mass the tether moves when
   the winch locks — not with the 10 g centre node it is tied to.
 * **The tether's mass in flight.** ``tether.mass_model = "discretised"`` (the default, the paper's
-  tether) is described last; ``"massless"``: the paid-out tether is massless and the free winch pays out whatever is pulled, with no tension; the tether's
-  mass at its nominal length (0.87 kg at 49 m) stays with the chaser, on the drum. ``"inertial"``: a
-  taut, inextensible line paid out from a chaser that barely moves travels along itself at the payout
-  rate ``u`` over its whole paid-out length ``s`` (the paper's tether is a chain of rigid bodies), and
-  the drum's rim turns at ``u`` too; so the payout is a one-dimensional body of inertia
-  ``m_line = ρ·s + I_w/r_w²`` (ρ the line's mass per metre, 17.5 g/m; the winch a solid cylinder,
-  ``I_w/r_w² = m_w/2``) tied to the centre node by an inextensible, tension-only constraint, and the
-  stored line, at rest until it is paid out, is taken up to ``u`` by a pull of ``ρ·u²``
-  (``m_line·u' = T − ρ·u²``). A rigid body coasting on it keeps ``(M + m_line(s))·v = M·v₀`` (tested).
-  The reaction goes to the chaser, so the bodies' linear momentum is conserved; the line's sideways
-  swing is not modelled. It adds 1–2 % to the paper's optima's fuel and pulls the net's centre metres
-  further back into a deeper bag, which flips captures (RESULTS.md).
+  tether) is described last; ``"massless"``: the paid-out tether is massless and the free winch pays out
+  whatever is pulled, with no tension; the tether's mass at its nominal length (0.87 kg at 49 m) stays
+  with the chaser, on the drum. ``"inertial"``: a taut, inextensible line paid out from a chaser that
+  barely moves travels along itself at the payout rate ``u`` over its whole paid-out length ``s`` (the
+  paper's tether is a chain of rigid bodies), and the drum's rim turns at ``u`` too; so the payout is a
+  one-dimensional body of inertia ``m_line = ρ·s + I_w/r_w²`` (ρ the line's mass per metre, 17.5 g/m;
+  the winch a solid cylinder, ``I_w/r_w² = m_w/2``) tied to the centre node by an inextensible,
+  tension-only constraint, and the stored line, at rest until it is paid out, is taken up to ``u`` by a
+  pull of ``ρ·u²`` (``m_line·u' = T − ρ·u²``). A rigid body coasting on it keeps
+  ``(M + m_line(s))·v = M·v₀`` (tested). The reaction goes to the chaser, so the bodies' linear
+  momentum is conserved; the line's sideways swing is not modelled. It adds 1–2 % to the paper's optima's fuel and pulls the net's
+  centre metres further back into a deeper bag, which flips captures (RESULTS.md).
   Lumping the paid-out mass on the centre node (tried first) turned that node into a 0.4 kg "tent
   pole" trailing metres behind the rest of the net, which no real, distributed tether does.
   ``"discretised"`` (the paper's tether, a chain of bodies): a lumped mass ``m = ρ·A·l`` every
@@ -34,9 +34,9 @@ This is where every modelling choice of model §1 (the documentation's model pag
   the free winch releases the next one when the last paid-out body is ``l`` from it (at the chaser's
   velocity: the stored line is taken up from rest, so momentum is unchanged) and the segment ahead
   pulls it out. Locked, the winch's segment keeps its length, ``k = EA/max(length, l)``. It is the
-  default: the paper's tether, and the one every shipped plan, model and policy is made on
-  (``python benchmarks/rebuild.py``); the other two are options.
-
+  default, the paper's tether, the one the shipped artefacts are re-derived on (``python
+  benchmarks/rebuild.py``; RESULTS.md says which still are the massless line's); the other two are
+  options.
 * **Chaser**: a translating point mass (its attitude is not modelled: it is uncontrolled, 1600 kg, and
   only pulled by the tether). The tether's torque about the chaser's centre is therefore dropped, so
   once the locked tether is taut the system's linear momentum is conserved but its angular momentum

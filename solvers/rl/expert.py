@@ -170,7 +170,6 @@ def solve_one(params: dict[str, float], options: ExpertOptions) -> ExpertRecord:
         tries += 1
         actions = as_flown(case, actions)  # the recorded action's own mission, not a float32 rounding away
         outcome = simulate(scenario, actions, deployment_cache=cache)
-
         reward = mission_reward(outcome, actions, scenario)
         if best is None or reward > best[0]:
             best = (reward, variant, actions, predicted, outcome, extra)

@@ -59,7 +59,6 @@ def main() -> None:
     for name, (target, tether, actions, dt) in MISSIONS.items():
         out["missions"][name] = {"target": target, "tether": tether, "actions": actions, "record_interval_s": dt,
                                  **flown[name]}
-
         print(name, flown[name]["outcome"]["cqi_settled"], file=sys.stderr)
     json.dump(out, sys.stdout, indent=1)
 
