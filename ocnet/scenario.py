@@ -44,7 +44,7 @@ def _choice(default: str, choices: tuple[str, ...], doc: str = "") -> Any:
     return field(default=default, metadata={"choices": choices, "doc": doc})
 
 
-INTEGRATORS = ("fast", "reference")
+INTEGRATORS = ("fast", "reference", "mujoco")
 PAPER_TARGET_RADIUS_M = 1.95
 PAPER_TARGET_LENGTH_M = 11.0
 PAPER_CQI_REFERENCES = (125.3, 159.9, 1.95)
@@ -236,10 +236,12 @@ class MissionParams:
 
     capture_duration_s: float = _p(20.0, 0.0, 1e3, "s", doc="length of the capture phase after closing starts")
     integrator: str = _choice("fast", INTEGRATORS,
-                              doc="fast: XPBD at fast_time_step_s; reference: explicit at reference_time_step_s")
+                              doc="fast: XPBD at fast_time_step_s; reference: explicit at reference_time_step_s; "
+                                  "mujoco: the MuJoCo twin at mujoco_time_step_s (optional extra)")
     reference_time_step_s: float = _p(1e-4, 0.0, 1.5e-4, "s", lo_open=True,
                                       doc="explicit reference integrator; unstable above ~1.5e-4 s")
     fast_time_step_s: float = _p(1e-3, 0.0, 5e-3, "s", lo_open=True, doc="XPBD step of the fast integrator")
+    mujoco_time_step_s: float = _p(1e-3, 0.0, 5e-3, "s", lo_open=True, doc="step of the MuJoCo twin")
     record_interval_s: float = _p(0.1, 0.0, 100.0, "s", lo_open=True,
                                   doc="default sampling interval of a recorded trajectory")
     max_speed_m_s: float = _p(2000.0, 0.0, 1e5, "m/s", lo_open=True,
@@ -313,13 +315,12 @@ class Scenario:
     def time_step_s(self) -> float:
         """The step of the chosen integrator (``mission.integrator``)."""
         m = self.mission
-        return m.fast_time_step_s if m.integrator == "fast" else m.reference_time_step_s
+        return {"fast": m.fast_time_step_s, "mujoco": m.mujoco_time_step_s}.get(m.integrator, m.reference_time_step_s)
 
     def flown_by(self, integrator: str, time_step_s: float) -> "Scenario":
-        """A copy flown by ``integrator`` (``"fast"`` or ``"reference"``) at ``time_step_s``: the
+        """A copy flown by ``integrator`` (``"fast"``, ``"reference"`` or ``"mujoco"``) at ``time_step_s``: the
         counterpart of :attr:`time_step_s`, for studies of the step."""
-        key = "fast_time_step_s" if integrator == "fast" else "reference_time_step_s"
-        return self.with_changes(mission={"integrator": integrator, key: time_step_s})
+        return self.with_changes(mission={"integrator": integrator, f"{integrator}_time_step_s": time_step_s})
 
     @property
     def cqi_references(self) -> tuple[float, float, float]:

@@ -85,9 +85,11 @@ def add_scenario_flags(p: argparse.ArgumentParser, z_offset: bool = True) -> Non
         scn.add_argument("--z-offset", type=number, metavar="M",
                          help="target Z deviation from its nominal position in m (the noise of the learning task, "
                               "-5 ... +5 m there); overrides the scenario's target.z_offset_m")
-    scn.add_argument("--integrator", choices=("fast", "reference"),
+    scn.add_argument("--integrator", choices=("fast", "reference", "mujoco"),
                      help="fast: XPBD at mission.fast_time_step_s (1 ms); reference: explicit Kelvin-Voigt at "
-                          "mission.reference_time_step_s (1e-4 s), the ground truth; default: the scenario's (fast)")
+                          "mission.reference_time_step_s (1e-4 s), the ground truth; mujoco: the same scenario in "
+                          "MuJoCo at mission.mujoco_time_step_s (1 ms; the optional extra, pip install -e "
+                          "\".[mujoco]\"; about 40 s a mission), an independent check; default: the scenario's (fast)")
 
 
 CONTROLLER_NAMES = ("open-loop", "pid", "lqr")  # ocnet.solvers.control.CONTROLLERS, kept import-free here

@@ -97,6 +97,10 @@ def deployment_keys(scenario: Scenario, m0_kg: float) -> tuple[str, str]:
     d.pop("sensing")
     d.pop("closing")  # the closing mechanism acts only after the burn
     full = {"format": CACHE_FORMAT, "kernels": kernel_digest(), "scenario": d, "m0_kg": float(m0_kg)}
+    if scenario.mission.integrator == "mujoco":  # the twin: its own source and MuJoCo's version
+        from . import mujoco as twin
+
+        full["twin"] = twin.digest()
     free = json.loads(json.dumps(full))
     free["scenario"].pop("contact")  # contact forces act only on a net touching the target
     target = free["scenario"]["target"]

@@ -133,6 +133,15 @@ class Stepper:
         )
 
 
+def stepper(model: SystemModel, scenario: Scenario, state: SystemState | None = None) -> Stepper:
+    """The stepper of ``model``'s integrator: ocnet's kernels, or the MuJoCo twin (imported only here)."""
+    if model.integrator == "mujoco":
+        from .mujoco import MujocoStepper
+
+        return MujocoStepper(model, scenario, state)
+    return Stepper(model, scenario, state)
+
+
 def ignition_state(scenario: Scenario, m0_kg: float, cache: DeploymentCache | None = None):
     """(model, state) of the full model at ignition for MUs of mass ``m0_kg``: from ``cache`` (default:
     this process's cache in memory — the disk cache only where the caller asked for it) or flown and
@@ -146,7 +155,7 @@ def ignition_state(scenario: Scenario, m0_kg: float, cache: DeploymentCache | No
     model = build_model(scenario, m0_kg=m0_kg, thrust_n=scenario.thrusters.reference_thrust_n)
     state = cache.lookup(scenario, m0_kg, like=model.initial)
     if state is None:
-        runner = Stepper(model, scenario)
+        runner = stepper(model, scenario)
         runner.advance(int(round(scenario.thrusters.ignition_time_s / model.dt)),
                        burning=False, closing=False, tether_locked=False, stop=False)
         state = runner.s
@@ -247,7 +256,7 @@ def simulate(
     ensure_compiled()
     t_wall = time.perf_counter()
     ignition = None if deployment_cache is None else deployment_cache.lookup(scenario, plan.m0_kg, like=model.initial)
-    mission = _Mission(Stepper(model, scenario, ignition), scenario, plan, controller or OpenLoop(),
+    mission = _Mission(stepper(model, scenario, ignition), scenario, plan, controller or OpenLoop(),
                        sensor or PerfectSensor(), record, record_interval_s, progress)
     outcome = mission.fly(deployed=ignition is not None, cache=deployment_cache)
     outcome.wall_time_s = time.perf_counter() - t_wall
