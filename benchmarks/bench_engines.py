@@ -2,7 +2,7 @@
 
     python benchmarks/bench_engines.py [--samples 50] [--seed 0] [--engines mujoco fast reference]
                                        [--plans known_good robust_case1 guidance_lqr] [--out runs/engines]
-                                       [--workers N] [--skip-deployment]
+                                       [--workers N] [--skip-deployment] [--parts PART ...] [--timing N]
 
 1. **Deployment without contact**: the default scenario's net flown from t = 0 by MuJoCo and by ocnet's
    fast integrator, each compared with ocnet's reference integrator — the RMS distance of the net's
@@ -11,11 +11,14 @@
    action and the robust Case 1 plan open loop against targets varied along Z; the guidance nominal plan
    under the LQR (default sensing) over the paper's whole table. Per engine: successes with their 95 %
    Clopper–Pearson interval, the median settled CQI and locked pairs, the mean fuel, the mean wall time
-   per mission; and whether MuJoCo's rate lies inside the interval of each of ocnet's integrators.
+   per mission; whether MuJoCo's rate lies inside the interval of each of ocnet's integrators, and
+   Fisher's exact test of MuJoCo's rate against each (two-sided p).
 
-3. **Parts switched one at a time** (``--parts``): the same campaigns with one modelling part changed
-   on every engine flown — the contact at the twin's capped stiffness (``contact_500``), or no friction
-   (``frictionless``) — to find which part a difference comes from.
+3. **Wall time** (``--timing N``): the known-good mission from t = 0 on each engine, median of N.
+4. **Parts switched one at a time** (``--parts``): campaigns (``--part-plans``, default the known-good)
+   flown again on ocnet's engines (``--part-engines``) with one modelling part changed — the contact at
+   the twin's capped stiffness (``contact_500``: MuJoCo's own contact at 1 ms is that already), or no
+   friction (``frictionless``) — to find which part a difference comes from.
 
 Each campaign is an ``ocnet evaluate``-style run folder under ``--out/ENGINE/PLAN``: a killed run
 continues where it stopped when started again with the same arguments. MuJoCo's version and the twin's
@@ -32,7 +35,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from scipy.stats import binomtest
+from scipy.stats import binomtest, fisher_exact
 
 from ocnet import Scenario
 from ocnet.model.system import build_model
@@ -87,6 +90,24 @@ def deployment(engines: list[str]) -> dict:
     return out
 
 
+def mission_time(engines: list[str], repeats: int) -> dict:
+    """Median wall time of the default scenario's known-good mission on each engine from t = 0 (no
+    deployment cache), the engines alternating, ``repeats`` times each."""
+    from ocnet import simulate
+    from ocnet.sim.cache import DeploymentCache
+
+    ensure_compiled()
+    times: dict[str, list[float]] = {e: [] for e in engines}
+    for _ in range(repeats):
+        for e in engines:
+            t0 = time.perf_counter()
+            simulate(flown_by(e), known_good_actions(), deployment_cache=DeploymentCache())
+            times[e].append(time.perf_counter() - t0)
+    med = {e: statistics.median(v) for e, v in times.items()}
+    return {"repeats": repeats, "median_s": med,
+            "ratio_to_fast": {e: med[e] / med["fast"] for e in engines} if "fast" in med else None}
+
+
 def captures(engine: str, name: str, samples: int, seed: int, out: Path, workers: int | None,
              part: str | None = None) -> dict:
     make, controller, vary = PLANS[name]
@@ -112,12 +133,19 @@ def main() -> int:
     ap.add_argument("--samples", type=int, default=50, help="held-out targets per campaign (default 50)")
     ap.add_argument("--seed", type=int, default=0, help="the targets' draw (default 0)")
     ap.add_argument("--engines", nargs="+", choices=ENGINES, default=list(ENGINES), help="engines to fly")
-    ap.add_argument("--plans", nargs="+", choices=list(PLANS), default=list(PLANS), help="campaigns to fly")
+    ap.add_argument("--plans", nargs="*", choices=list(PLANS), default=list(PLANS),
+                    help="campaigns to fly (none: only the other sections)")
     ap.add_argument("--out", type=Path, default=Path("runs/engines"), help="run folders (resumable)")
     ap.add_argument("--workers", type=int, default=None, help="processes per campaign (default: all cores)")
     ap.add_argument("--skip-deployment", action="store_true", help="leave out the deployment comparison")
+    ap.add_argument("--timing", type=int, default=0, metavar="N",
+                    help="also time one mission per engine from t = 0, N times alternating (default 0: not)")
     ap.add_argument("--parts", nargs="+", choices=list(PARTS), default=[],
-                    help="also fly every campaign with one modelling part switched (3.): " + "; ".join(PARTS))
+                    help="also fly campaigns with one modelling part switched (4.): " + ", ".join(PARTS))
+    ap.add_argument("--part-engines", nargs="+", choices=ENGINES, default=["reference", "fast"],
+                    help="the engines the parts are switched on (default: reference fast)")
+    ap.add_argument("--part-plans", nargs="+", choices=list(PLANS), default=["known_good"],
+                    help="the campaigns flown with a part switched (default: known_good)")
     args = ap.parse_args()
     twin.require()
     result: dict = {"commit": git_commit(), "machine": platform.processor() or platform.machine(),
@@ -130,13 +158,20 @@ def main() -> int:
     for name in args.plans:
         row = {e: captures(e, name, args.samples, args.seed, args.out, args.workers) for e in args.engines}
         if "mujoco" in row:
-            rate = row["mujoco"]["success_rate"]
-            row["mujoco_inside_ci95_of"] = {e: row[e]["ci95"][0] <= rate <= row[e]["ci95"][1]
-                                            for e in row if e in ("fast", "reference")}
+            rate, mj = row["mujoco"]["success_rate"], row["mujoco"]
+            others = [e for e in row if e in ("fast", "reference")]
+            row["mujoco_inside_ci95_of"] = {e: row[e]["ci95"][0] <= rate <= row[e]["ci95"][1] for e in others}
+            # the two rates compared as such: Fisher's exact test, two-sided
+            row["fisher_p_mujoco_vs"] = {e: float(fisher_exact(
+                [[mj["successes"], mj["samples"] - mj["successes"]],
+                 [row[e]["successes"], row[e]["samples"] - row[e]["successes"]]])[1]) for e in others}
         result["captures"][name] = row
     if args.parts:
         result["parts"] = {part: {name: {e: captures(e, name, args.samples, args.seed, args.out, args.workers, part)
-                                         for e in args.engines} for name in args.plans} for part in args.parts}
+                                         for e in args.part_engines} for name in args.part_plans}
+                           for part in args.parts}
+    if args.timing:
+        result["mission_wall_time"] = mission_time(args.engines, args.timing)
     print(json.dumps(result, indent=1))
     return 0
 
