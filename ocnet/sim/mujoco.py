@@ -372,7 +372,7 @@ class MujocoStepper(Stepper):
     def advance(self, n_steps: int, *, burning: bool, closing: bool, tether_locked: bool, stop: bool) -> tuple[int, int]:
         """Advance up to ``n_steps`` MuJoCo steps in the phase the flags say; ``(status, steps_done)``
         with ocnet's status codes and stopping rules."""
-        from .physics import lock_pair
+        from .physics import burn_propellant, lock_pair, step_status
 
         mjm, mjd, model, s = self.mjm, self.mjd, self.model, self.s
         p, st, n, lay = model.params, s.scalars, self.n, self.lay
@@ -396,7 +396,6 @@ class MujocoStepper(Stepper):
         mjd.xfrc_applied[mu0: mu0 + 4, :3] = (self.thrust_dir * self.thrust_mag[:, None]) if burning else 0.0
         pair_act = np.where(s.locked == 0, p[L.P_CLOSE_FORCE], 0.0) if closing else np.zeros(12)
         mjd.ctrl[:] = pair_act
-        w = s.mass[:n_fly]
         qpos = mjd.qpos
         for step in range(n_steps):
             bad_before = mjd.warning[self._bad].number
@@ -406,6 +405,7 @@ class MujocoStepper(Stepper):
                 st[L.S_STEP] += step + 1
                 return L.DIVERGED, step + 1
             pos = qpos[: 3 * n].reshape(n, 3)
+            vel = mjd.qvel[: 3 * n].reshape(n, 3)
             if mjd.ncon:
                 pen = -float(mjd.contact.dist[: mjd.ncon].min())
                 if pen > st[L.S_MAX_PEN]:
@@ -420,26 +420,11 @@ class MujocoStepper(Stepper):
                     mjd.ctrl[q] = 0.0
             if not tether_locked:
                 self._pay_out(pos, centre, chaser, wz, seg)
-            if burning:
-                st[L.S_BURN] += dt
-                for k in range(4):
-                    st[L.S_MU_BURN + k] += dt * (self.thrust_mag[k] / p[L.P_THRUST])
-                    s.mass[model.n_net + k] = max(p[L.P_M0] - p[L.P_PROP_RATE] * st[L.S_MU_BURN + k], p[L.P_M_DRY])
+            if burning:  # ocnet's own propellant rule, then the MUs' masses into MuJoCo
+                burn_propellant(s.mass, st, self.thrust_mag, p, dt, model.n_net)
                 mjm.body_mass[mu0: mu0 + 4] = s.mass[model.n_net: n_fly]
-            status = L.RUNNING
-            if (int(st[L.S_STEP]) + step) % L.DIVERGENCE_CHECK_EVERY == L.DIVERGENCE_CHECK_EVERY - 1:
-                v = mjd.qvel
-                if not (np.all(np.isfinite(v)) and float((v[: 3 * n].reshape(n, 3) ** 2).sum(axis=1).max()) <= vmax2):
-                    status = L.DIVERGED
-            if status == L.RUNNING and burning and stop:
-                com = (w[:, None] * pos[:n_fly]).sum(axis=0) / w.sum()
-                dist = float(np.linalg.norm(com - qpos[3 * n: 3 * n + 3]))
-                if dist <= p[L.P_CLOSING_DIST]:
-                    status = L.CLOSING_DISTANCE_REACHED
-                elif dist < st[L.S_MIN_DIST]:
-                    st[L.S_MIN_DIST] = dist
-                elif p[L.P_CLOSEST_MARGIN] > 0.0 and dist > st[L.S_MIN_DIST] + p[L.P_CLOSEST_MARGIN]:
-                    status = L.CLOSEST_APPROACH_PASSED
+            # ocnet's own stopping rules: divergence, the closing distance, the closest approach
+            status = step_status(st, step, vel, vmax2, burning, stop, pos, s.mass, n_fly, qpos[3 * n: 3 * n + 3], p)
             if status != L.RUNNING:
                 self._store()
                 st[L.S_STEP] += step + 1
