@@ -375,7 +375,7 @@ class MujocoStepper(Stepper):
         from .physics import burn_propellant, lock_pair, step_status
 
         mjm, mjd, model, s = self.mjm, self.mjd, self.model, self.s
-        p, st, n, lay = model.params, s.scalars, self.n, self.lay
+        p, st, n = model.params, s.scalars, self.n
         dt = model.dt
         n_fly = model.n_net + 4
         mu0 = self.body0 + model.n_net
