@@ -1,4 +1,5 @@
-"""The three optimisation case studies (model §3), declared once for every solver.
+"""The optimisation case studies, declared once for every solver: the paper's three (model §3) and
+Case 4, the thrust plan a closed-loop controller flies (:class:`PlanCase`, at the end of this module).
 
 Minimise the fuel burnt per MU subject to the three capture constraints
 
@@ -61,7 +62,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ocnet.actions import Actions
-from ocnet.errors import OcnetInputError
+from ocnet.errors import OcnetInputError, check_range
 from ocnet.outcome import Outcome
 from ocnet.scenario import Scenario
 
@@ -305,10 +306,170 @@ class CaseStudy:
 def case_study(number: int, bounds: str = "default", scenario: Scenario | None = None) -> CaseStudy:
     """Case 1, 2 or 3 with the ``paper``, ``paper-literal`` or ``default`` bounds preset."""
     if number not in CASE_VARIABLES:
-        raise OcnetInputError("--case", f"{number!r} is not a case study; allowed 1, 2, 3")
+        raise OcnetInputError("--case", f"{number!r} is not a case study; allowed 1, 2, 3, or 4 (the thrust plan of plan_case)")
     if bounds not in BOUNDS:
         raise OcnetInputError("--bounds", f"{bounds!r} is not a bounds preset; allowed {', '.join(BOUNDS)}")
     variables = tuple(
         Variable(n, *BOUNDS[bounds][n], unit=UNITS.get(n, "deg"), step=STEPS[n]) for n in CASE_VARIABLES[number]
     )
     return CaseStudy(number=number, bounds_preset=bounds, variables=variables, scenario=scenario or Scenario())
+
+
+# ==================================================================== Case 4: the plan the closed loop flies
+PLAN_CASE_NUMBER = 4
+PLAN_PSI_BOUNDS_DEG = ((0.0, 100.0), (0.0, 100.0), (-100.0, 0.0), (-100.0, 0.0))
+"""ψ of each MU in every interval: the ``default`` box of Cases 1–3 (each MU pulls its own side out)."""
+PLAN_THETA_BOUNDS_DEG = (0.0, 75.0)
+"""θ of each MU in every interval (0: straight at the target along −Z)."""
+
+
+@dataclass(frozen=True)
+class PlanCase:
+    """Case 4: Case 3 with the thrust a function of time — the plan a closed-loop controller flies.
+
+    Each MU's thrust vector is piecewise constant over ``intervals`` equal intervals of the burn,
+    whose length ``T`` is free (the burn ends at the first arrival at the closing distance): per
+    interval and MU a throttle ``u ∈ [min_throttle, 1 − headroom]`` of F and the angles ψ, θ. m₀ and F
+    stay decisions, as in Case 3. Equal intervals with one free ``T`` keep the transcription's
+    continuity constraints on a fixed grid (free interval lengths would let the NLP trade one
+    interval's length against another's thrust, a nonconvex coupling); coasts come out of the
+    optimisation, because the fuel is linear in the throttles (L1) and a throttle at its lower
+    bound is a coast.
+
+    Objective: the fuel per MU, ``mean_q Σ_j u_jq·F·λ(F)/F·T/N``. Constraints, as the reduced model
+    computes them:
+
+    * the dry-mass rule per MU with the controller's reserve: ``m₀ − (1 + reserve)·fuel_q ≥ m_dry``;
+    * the closing distance reached at ``T``, and not before (checked at every integration step);
+    * an arrival-speed window ``[min, max]`` on the net's centre of mass relative to the target;
+    * the MUs spread around the target's silhouette at closing (the stand-ins of Cases 1–3 with
+      ``spread_margin_m`` beyond the target's side and end) and the net centred on it
+      (``lateral_offset_m``);
+    * control headroom: the nominal thrust at most ``(1 − headroom)·F``.
+
+    What the reduced model cannot see — the settled CQI and N_L (no contact, no closing phase), what
+    the controller will spend, the target's offset and spin — is judged on the full model, in closed
+    loop, by the settings search of :mod:`ocnet.solvers.plan_search`; the success constraints of the
+    full model are Case 3's (:attr:`constraints`).
+
+    Examples
+    --------
+    >>> from ocnet.problems.cases import plan_case
+    >>> case = plan_case(intervals=4, headroom=0.2)
+    >>> case.title, case.max_throttle
+    ('Case 4: a thrust plan for the closed loop', 0.8)
+    >>> [c.name for c in case.constraints]
+    ['cqi', 'locked_pairs', 'dry_mass']
+    """
+
+    scenario: Scenario = field(default_factory=Scenario)
+    intervals: int = 4
+    """N: equal intervals of the burn, 1 … 40."""
+    headroom: float = 0.2
+    """h: the nominal thrust at most (1 − h)·F, [0, 0.9]."""
+    min_throttle: float = 0.0
+    """Lowest throttle of an interval, [0, 1 − h] (0: coasts allowed; 1 with h = 0: full thrust only)."""
+    min_arrival_speed_m_s: float = 4.0
+    """Lowest speed of the net's centre of mass at closing, m/s, [0, 20] (the guidance nominal arrives at
+    4.6 m/s in the reduced model; slower arrivals closed on the target and slid off it, measured)."""
+    max_arrival_speed_m_s: float = 10.0
+    """Highest speed of the net's centre of mass at closing, m/s, (min, 20]."""
+    spread_margin_m: float = 2.0
+    """Clearance of each MU beyond the target's silhouette at closing (side and end), m, [−5, 15]."""
+    lateral_offset_m: float = 1.5
+    """Largest X–Y offset of the net's centre of mass from the target's at closing, m, (0, 10]."""
+    mu_depth_m: float = -5.0
+    """Each MU at least this far beyond the target's centre plane at closing, m, [−10, 10] (negative: at
+    most that far short of it; the guidance nominal's MUs are 3.9–4.0 m short of it when it closes)."""
+    fuel_reserve: float = 1.0
+    """The controller's reserve, a fraction of the plan's own fuel kept above the dry mass, [0, 10]."""
+    tie_theta: bool = False
+    """One θ for all four MUs in an interval (as Cases 1–3 have)."""
+
+    number: int = PLAN_CASE_NUMBER
+
+    def __post_init__(self) -> None:
+        n = self.intervals
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 40:
+            raise OcnetInputError("--intervals", f"{n!r} is out of range; allowed integers 1 … 40")
+        check_range("headroom", self.headroom, 0.0, 0.9)
+        check_range("min_throttle", self.min_throttle, 0.0, 1.0 - self.headroom)
+        check_range("min_arrival_speed_m_s", self.min_arrival_speed_m_s, 0.0, 20.0, unit="m/s")
+        check_range("max_arrival_speed_m_s", self.max_arrival_speed_m_s, 0.0, 20.0, lo_open=True, unit="m/s")
+        if not self.max_arrival_speed_m_s > self.min_arrival_speed_m_s:
+            raise OcnetInputError("max_arrival_speed_m_s", f"the arrival-speed window [{self.min_arrival_speed_m_s:g}, "
+                                                           f"{self.max_arrival_speed_m_s:g}] m/s is empty")
+        check_range("spread_margin_m", self.spread_margin_m, -5.0, 15.0, unit="m")
+        check_range("lateral_offset_m", self.lateral_offset_m, 0.0, 10.0, lo_open=True, unit="m")
+        check_range("mu_depth_m", self.mu_depth_m, -10.0, 10.0, unit="m")
+        check_range("fuel_reserve", self.fuel_reserve, 0.0, 10.0)
+
+    @property
+    def base(self) -> CaseStudy:
+        """Case 3 on the same scenario: its m₀ and F bounds and its success constraints."""
+        return case_study(3, "default", self.scenario)
+
+    @property
+    def title(self) -> str:
+        return "Case 4: a thrust plan for the closed loop"
+
+    @property
+    def max_throttle(self) -> float:
+        return round(1.0 - self.headroom, 12)
+
+    @property
+    def constraints(self) -> tuple[Constraint, ...]:
+        return self.base.constraints
+
+    @property
+    def dry_mass_kg(self) -> float:
+        return self.scenario.mu.dry_mass_kg
+
+    def range_of(self, name: str) -> tuple[float, float]:
+        return self.base.range_of(name)
+
+    quantities = staticmethod(CaseStudy.quantities)
+
+    def is_feasible(self, outcome: Outcome) -> bool:
+        return self.base.is_feasible(outcome)
+
+    def to_plan(self, throttle: Any, psi_deg: Any, theta_deg: Any, burn_time_s: float, m0_kg: float,
+                thrust_n: float) -> "ThrustPlan":
+        """The decision as a :class:`~ocnet.ThrustPlan`: the N intervals of ``burn_time_s / N``, then a
+        coast (the full model's burn may end a little later than the reduced model's)."""
+        from ocnet.actions import ThrustPlan
+
+        n = self.intervals
+        thr = np.clip(np.asarray(throttle, float).reshape(n, 4), 0.0, 1.0)
+        psi = np.asarray(psi_deg, float).reshape(n, 4)
+        theta = np.asarray(theta_deg, float).reshape(n, 4)
+        rows = lambda a: tuple(tuple(float(v) for v in r) for r in a)  # noqa: E731
+        return ThrustPlan(durations_s=(burn_time_s / n,) * n + (100.0,), psi_deg=rows(np.vstack([psi, psi[-1:]])),
+                          theta_deg=rows(np.vstack([theta, theta[-1:]])),
+                          throttle=rows(np.vstack([thr, np.zeros((1, 4))])), m0_kg=float(m0_kg),
+                          thrust_n=float(thrust_n))
+
+    def settings(self) -> dict[str, Any]:
+        """The case's own settings (what a run records)."""
+        return {k: getattr(self, k) for k in ("intervals", "headroom", "min_throttle", "min_arrival_speed_m_s",
+                                              "max_arrival_speed_m_s", "spread_margin_m", "lateral_offset_m",
+                                              "mu_depth_m", "fuel_reserve", "tie_theta")}
+
+    def describe(self) -> dict[str, Any]:
+        m0, f = self.range_of("m0_kg"), self.range_of("thrust_n")
+        return {"case": self.number, "title": self.title, "settings": self.settings(),
+                "variables": {"throttle": [self.min_throttle, self.max_throttle], "psi_deg": PLAN_PSI_BOUNDS_DEG,
+                              "theta_deg": PLAN_THETA_BOUNDS_DEG, "burn_time_s": "free", "m0_kg": m0, "thrust_n": f},
+                "objective": "fuel_per_mu_kg",
+                "constraints": [{"name": c.name, "quantity": c.quantity, "sense": c.sense, "limit": c.limit}
+                                for c in self.constraints],
+                "reduced_model_cannot_see": ["cqi_settled", "locked_pairs", "the controller's spend",
+                                             "the target's offset and spin"]}
+
+
+def plan_case(scenario: Scenario | None = None, **settings: Any) -> PlanCase:
+    """Case 4 on ``scenario`` (default: the default scenario) with ``settings`` (:class:`PlanCase`'s fields)."""
+    unknown = set(settings) - set(PlanCase.__dataclass_fields__) - {"scenario", "number"}
+    if unknown:
+        raise OcnetInputError(sorted(unknown)[0], "is not a setting of Case 4")
+    return PlanCase(scenario=scenario or Scenario(), **settings)

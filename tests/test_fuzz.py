@@ -48,6 +48,9 @@ COMMANDS = {
     "solve --method bo": (["solve", "--method", "bo", "--case", "1"], {"--budget": (INT, 1), "--init-points": (INT, 1), "--seed": (INT, 1),
                                             "--workers": (INT, 1), "--z-offset": (FLOAT, 1)}),
     "solve --case": (["solve"], {"--case": (INT, 1)}),
+    "solve --case 4": (["solve", "--case", "4"], {"--budget": (INT, 1), "--init-points": (INT, 1), "--targets": (INT, 1),
+                                                 "--samples": (INT, 1), "--seed": (INT, 1), "--workers": (INT, 1),
+                                                 "--z-offset": (FLOAT, 1)}),
 }
 # what a refusal of each flag may call it (argparse names the flag; the domain names the field)
 NAMES = {"--psi": ["--psi", "psi_deg"], "--theta": ["--theta", "theta_deg"], "--m0": ["--m0", "m0_kg"],
@@ -57,7 +60,7 @@ NAMES = {"--psi": ["--psi", "psi_deg"], "--theta": ["--theta", "theta_deg"], "--
          "--expert-samples": ["--expert-samples", "--budget"], "--learning-rate": ["--learning-rate"],
          "--n-steps": ["--n-steps"], "--init-points": ["--init-points", "--init_points"],
          "--seed-points": ["--seed-points"], "--case": ["--case"], "--budget-after-capture": ["--budget-after-capture"],
-         "--robust-targets": ["--robust-targets"], "--robust-flights": ["--robust-flights"]}
+         "--robust-targets": ["--robust-targets"], "--robust-flights": ["--robust-flights"], "--targets": ["--targets"]}
 
 
 def run_cli(argv: list[str]) -> tuple[int, str]:

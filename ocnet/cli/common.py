@@ -109,6 +109,7 @@ def add_control_flags(p: argparse.ArgumentParser, *, many: bool) -> None:
                               "per MU), lqr (gain-scheduled LQR with a Kalman filter, designed on the linearised "
                               "reduced model); pid and lqr follow the shipped guidance nominal plan unless action "
                               "flags give another")
+    add_plan_flag(ctl)
     ctl.add_argument("--control-rate", type=number, default=None, metavar="HZ",
                      help="calls per second of a closed-loop controller during the burn, at most the integrator's "
                           "rate (1000 Hz for the fast integrator; default 10)")
@@ -116,6 +117,15 @@ def add_control_flags(p: argparse.ArgumentParser, *, many: bool) -> None:
                      help="what a closed-loop controller measures: none (the truth), default (the scenario's [sensing] "
                           "section: seeded noise, 0.1 s latency, 10 Hz; see model §6) or a TOML file with a [sensing] "
                           "table (fields left out keep their defaults); default: default")
+
+
+def add_plan_flag(p) -> None:
+    """``--plan FILE``: the nominal plan of the closed loop, from a file."""
+    p.add_argument("--plan", type=Path, metavar="FILE",
+                   help="the nominal plan a closed-loop controller follows (and open loop flies): a TOML file with a "
+                        "[plan] table (a ThrustPlan: durations_s, psi_deg, theta_deg, throttle, m0_kg, thrust_n), "
+                        "e.g. the plan.toml that ocnet solve --case 4 writes; default: the shipped guidance nominal "
+                        "plan, or the action flags")
 
 
 def check_control_rate(args: argparse.Namespace, scenario, names) -> None:
@@ -165,13 +175,33 @@ def resolve_sensing(args: argparse.Namespace, scenario):
 def resolve_nominal(args: argparse.Namespace, scenario):
     """The plan a closed-loop controller follows: the action flags if any, else the shipped guidance
     nominal plan."""
-    if has_action_flags(args):
-        return resolve_actions(args, scenario)
-    from ocnet.problems import guidance_nominal_plan
+    plan_file = getattr(args, "plan", None)
+    if plan_file is not None:
+        if has_action_flags(args):
+            from ocnet.errors import OcnetInputError
 
-    plan = guidance_nominal_plan()
+            raise OcnetInputError("--plan", "give a plan file or the action flags, not both")
+        plan = load_plan(plan_file, "--plan")
+    elif has_action_flags(args):
+        return resolve_actions(args, scenario)
+    else:
+        from ocnet.problems import guidance_nominal_plan
+
+        plan = guidance_nominal_plan()
     plan.check_for(scenario.mu.dry_mass_kg)
     return plan
+
+
+def load_plan(path: Path, field: str):
+    """The :class:`~ocnet.ThrustPlan` of a TOML file's ``[plan]`` table, read like any input file."""
+    from ocnet.actions import ThrustPlan
+    from ocnet.errors import OcnetInputError
+    from ocnet.files import parse_toml, read_input_text
+
+    data = parse_toml(read_input_text(path, field), field, str(path))
+    if not isinstance(data.get("plan"), dict):
+        raise OcnetInputError(field, f"{path} holds no [plan] table")
+    return ThrustPlan.from_dict(data["plan"], source=str(path))
 
 
 def has_action_flags(args: argparse.Namespace) -> bool:

@@ -70,9 +70,11 @@ def run(args: argparse.Namespace) -> int:
     if args.against is not None and (fixed or args.controller):
         raise OcnetInputError("--against", "applies to a policy's comparison (--policy, or none of the action flags "
                                            "and no --controller)")
+    if args.plan is not None and args.policy is not None:
+        raise OcnetInputError("--plan", "a policy plans each mission itself; give --plan or --policy, not both")
     if args.controller:
         return _closed_loop(args)
-    for flag, value in (("--sensing", args.sensing), ("--control-rate", args.control_rate)):
+    for flag, value in (("--sensing", args.sensing), ("--control-rate", args.control_rate), ("--plan", args.plan)):
         if value is not None:
             raise OcnetInputError(flag, "applies with --controller")
     return _fixed(args) if fixed else _policy(args)

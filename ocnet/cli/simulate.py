@@ -64,7 +64,8 @@ def run(args: argparse.Namespace) -> int:
 
             raise OcnetInputError(flag, "applies to a closed-loop controller (--controller pid|lqr); open loop "
                                         "measures nothing and is called only at its switches")
-    actions = common.resolve_nominal(args, scenario) if closed else common.resolve_actions(args, scenario)
+    plan_given = getattr(args, "plan", None) is not None
+    actions = common.resolve_nominal(args, scenario) if closed or plan_given else common.resolve_actions(args, scenario)
     sensing = common.resolve_sensing(args, scenario) if closed else None
     if closed:
         common.check_control_rate(args, scenario, [args.controller])

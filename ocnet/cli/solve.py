@@ -29,7 +29,15 @@ def add_parser(sub) -> None:
             "capture, 1 when there is none (IPOPT failed, or no feasible point), 2 for bad input."
         ),
     )
-    so.add_argument("--case", type=int, required=True, metavar="N", help="case study: 1, 2 or 3")
+    so.add_argument("--case", type=int, required=True, metavar="N",
+                    help="case study: 1, 2 or 3 (the paper's constant decisions), or 4: a thrust plan for the closed "
+                         "loop — each MU's thrust over N equal intervals of a free burn, solved by multiple shooting "
+                         "on the reduced model, its settings (intervals, headroom, arrival speed, spread margin) "
+                         "chosen by Bayesian optimisation with the LQR flying each answer on the full model against "
+                         "--targets training targets, then verified on --samples held-out targets of the whole table")
+    so.add_argument("--targets", type=int, default=None, metavar="K",
+                    help="--case 4: training targets (all five target parameters varying) each evaluation of the "
+                         "settings search flies, 1 ... 200 (default 10)")
     so.add_argument("--method", choices=("pipeline", "ipopt", "bo"), default=None,
                     help="pipeline: IPOPT -> warm-started BO -> verification (the default); ipopt: the reduced-order "
                          "IPOPT answer and its full-model outcome; bo: Bayesian optimisation alone (the default "
@@ -87,6 +95,12 @@ def run(args: argparse.Namespace) -> int:
     from ocnet.solvers.pipeline import default_options, default_robust_options, solve
 
     scenario = common.resolve_scenario(args)
+    if args.case == 4:
+        return _run_case4(args, scenario)
+    if args.targets is not None:
+        from ocnet.errors import OcnetInputError
+
+        raise OcnetInputError("--targets", "applies to --case 4")
     case = case_study(args.case, args.bounds, scenario)
     args.method = args.method or ("bo" if args.robust else "pipeline")
     options = default_robust_options() if args.robust else default_options(args.method)
@@ -209,6 +223,86 @@ def _run_robust(args: argparse.Namespace, case, options) -> int:
             + common.actions_text(out["actions"]))
     say(f"  run directory {out['run_dir']}")
     return code
+
+
+def _run_case4(args: argparse.Namespace, scenario) -> int:
+    from ocnet.errors import OcnetInputError
+    from ocnet.solvers.plan_search import SearchOptions, solve_case4
+
+    for flag, given in (("--robust", args.robust), ("--capture-constraints", args.capture_constraints),
+                        ("--seed-points", args.seed_points), ("--budget-after-capture", args.budget_after_capture),
+                        ("--bounds", args.bounds != "default"), ("--method", args.method not in (None, "pipeline"))):
+        if given:
+            raise OcnetInputError(flag, "does not apply to --case 4 (its stages are the multiple-shooting NLP and "
+                                        "the closed-loop search of its settings)")
+    given = {k: v for k, v in (("budget", args.budget), ("targets", args.targets)) if v is not None}
+    if args.init_points is not None:
+        given["initial_points"] = args.init_points
+    elif isinstance(args.budget, int) and args.budget >= 1:  # the default initial design fits a smaller budget
+        given["initial_points"] = min(SearchOptions.initial_points, args.budget)
+    search = SearchOptions(**given, seed=args.seed).check()
+    out_dir = common.default_out("solve-case4-", args)
+    say = (lambda *a: None) if args.json else print
+    say(f"ocnet solve: Case 4, a thrust plan for the closed loop (multiple shooting on the reduced model; "
+        f"{search.budget} settings flown by the LQR against {search.targets} training targets each; "
+        f"{args.samples} held-out targets to verify)")
+    bars: dict[str, tuple] = {}
+
+    def progress(stage: str, done: int, total: int) -> None:
+        if stage not in bars:
+            for b, _ in bars.values():
+                if b is not None:
+                    b.close()
+            bars[stage] = common.progress_bar(args, total, "settings search" if stage == "search" else "verification",
+                                              "evaluation" if stage == "search" else "mission")
+        if bars[stage][1] is not None:
+            bars[stage][1](done, total)
+
+    def stage1(s1: dict) -> None:
+        ip = s1["ipopt"]
+        if not ip["success"]:
+            say(f"  stage 1, the NLP at its default settings: {ip['status']} after {ip['iterations']} iterations")
+            return
+        say(f"  stage 1, the NLP at its default settings ({_settings_text(s1['settings'])}): {ip['status']} in "
+            f"{ip['iterations']} iterations, {ip['solve_time_s']:.1f} s (built in {ip['build_time_s']:.1f} s); "
+            f"predicted fuel {ip['fuel_per_mu_kg']:.5f} kg per MU, burn {ip['burn_time_s']:.2f} s, arrival "
+            f"{ip['closing_speed_m_s']:.2f} m/s")
+        f = s1.get("nominal_target")
+        if f is not None:
+            say(f"    its plan with the LQR on the full model, nominal target: success {f['success']}, fuel "
+                f"{f['fuel_per_mu_kg']:.5f} kg per MU" + (f", CQI {f['cqi_settled']:.2f}, N_L {f['locked_pairs']}"
+                                                          if "cqi_settled" in f else ""))
+
+    out = solve_case4(scenario, out_dir, search=search, samples=args.samples, resume=args.resume,
+                      workers=args.workers, on_stage1=stage1, progress=progress)
+    for b, _ in bars.values():
+        if b is not None:
+            b.close()
+    code = common.EXIT_OK if out["answer"] == "verified" else common.EXIT_UNVERIFIED
+    if args.json:
+        print(json.dumps(out))
+        return code
+    best = out["search"]["best"]
+    say(f"  stage 2, the settings search: {out['search']['evaluations']} evaluations in "
+        f"{out['search']['wall_time_s']:.0f} s; best {_settings_text(best['settings'])}: {best['captures']} of "
+        f"{best['flown']} training targets, mean fuel "
+        + (f"{best['mean_fuel_per_mu_kg']:.5f} kg per MU" if best["mean_fuel_per_mu_kg"] is not None else "-"))
+    v = out["verified"]
+    if v is None:
+        say("  NOT an answer: no settings gave the NLP an answer")
+    else:
+        say(f"  held out ({v['samples']} targets, the whole table, LQR with the default sensing): {v['successes']} "
+            f"captures ({100 * v['success_rate']:.0f} %), mean fuel {v['mean_fuel_per_mu_kg']:.5f} kg per MU — "
+            + ("the answer" if code == common.EXIT_OK else f"NOT an answer (below {100 * v['threshold']:.0f} %)"))
+        say(f"  the plan: {out['run_dir']}/plan.toml (fly it with --plan FILE --controller lqr)")
+    say(f"  run directory {out['run_dir']}")
+    return code
+
+
+def _settings_text(s: dict) -> str:
+    return (f"N = {s['intervals']}, headroom {s['headroom']:.2f}, arrival >= {s['min_arrival_speed_m_s']:.2f} m/s, "
+            f"spread margin {s['spread_margin_m']:.2f} m, MUs at most {-s['mu_depth_m']:.2f} m short of the target's "
+            "centre plane")
 
 
 def _print_ipopt(ip: dict, say) -> None:

@@ -75,6 +75,7 @@ def _shared(p: argparse.ArgumentParser, samples: int) -> None:
     p.add_argument("--controller", nargs="+", choices=common.CONTROLLER_NAMES, default=list(common.CONTROLLER_NAMES),
                    metavar="NAME", help="controllers to compare: open-loop, pid, lqr (default all three)")
     common.add_action_flags(p)
+    common.add_plan_flag(p)
     common.add_scenario_flags(p, z_offset=False)
     p.add_argument("--samples", type=int, default=samples, metavar="N",
                    help=f"held-out targets per cell, 1 ... 100000 (default {samples})")

@@ -1,0 +1,152 @@
+"""Case 4: the thrust plan declared once, its multiple-shooting NLP on the reduced model, the closed-loop
+search of its settings (its log and resume), ``--plan FILE`` and ``ocnet solve --case 4``'s refusals."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from conftest import run_cli
+from ocnet.errors import OcnetInputError
+from ocnet.problems.cases import plan_case
+
+
+@pytest.mark.parametrize("settings, field", [
+    ({"intervals": 0}, "--intervals"), ({"intervals": 41}, "--intervals"), ({"intervals": 2.5}, "--intervals"),
+    ({"headroom": 0.95}, "headroom"), ({"headroom": float("nan")}, "headroom"),
+    ({"min_arrival_speed_m_s": 5.0, "max_arrival_speed_m_s": 4.0}, "max_arrival_speed_m_s"),
+    ({"min_throttle": 0.9, "headroom": 0.2}, "min_throttle"), ({"spread_margin_m": 99.0}, "spread_margin_m"),
+    ({"no_such_setting": 1}, "no_such_setting"),
+])
+def test_bad_settings_are_refused_naming_the_field(settings, field):
+    with pytest.raises(OcnetInputError) as err:
+        plan_case(**settings)
+    assert err.value.field == field
+
+
+def test_a_decision_becomes_a_plan_with_a_closing_coast():
+    case = plan_case(intervals=3, headroom=0.25)
+    thr = [[0.5, 0.6, 0.7, 0.75], [0.0] * 4, [0.1] * 4]
+    plan = case.to_plan(thr, [[40, 80, -80, -40]] * 3, [[45] * 4] * 3, 6.0, 2.2, 6.5)
+    assert plan.durations_s[:3] == (2.0, 2.0, 2.0) and plan.throttle[3] == (0.0,) * 4
+    assert plan.throttle[:3] == tuple(tuple(r) for r in thr)
+    assert (plan.m0_kg, plan.thrust_n) == (2.2, 6.5)
+    assert case.max_throttle == 0.75
+
+
+@pytest.fixture(scope="module")
+def solved():
+    """One multiple-shooting solve (three intervals, an arrival of at least 3 m/s)."""
+    from ocnet.solvers.shooting import PlanProblem
+
+    problem = PlanProblem(plan_case(intervals=3, min_arrival_speed_m_s=3.0, headroom=0.3))
+    return problem, problem.solve()
+
+
+def test_the_multiple_shooting_answer_is_the_reduced_models_own_flight(solved):
+    problem, result = solved
+    assert result.success, result.status
+    case, rm = problem.case, problem.reduced
+    # the plan, flown forward by the reduced model at the NLP's own step, lands where the NLP says it does
+    flight = rm.simulate(result.plan, dt_s=result.burn_time_s / case.intervals / problem.substeps)
+    assert flight.closing_reached
+    assert abs(flight.burn_time_s - result.burn_time_s) < 0.02
+    assert np.linalg.norm(flight.com_at_closing_m - result.com_at_closing_m) < 0.05
+    assert np.abs(flight.mu_at_closing_m - np.array(result.mu_at_closing_m)).max() < 0.05
+    assert flight.fuel_per_mu_kg == pytest.approx(result.fuel_per_mu_kg, rel=5e-3)
+    # and it honours what the case declares: headroom, the arrival window, the dry mass with the reserve
+    assert max(max(r) for r in result.plan.throttle) <= case.max_throttle + 1e-6
+    assert 3.0 - 1e-4 <= result.closing_speed_m_s <= 10.0 + 1e-4
+    assert result.plan.m0_kg - 2.0 * max(result.fuel_by_mu_kg) >= case.dry_mass_kg - 1e-6
+
+
+def test_the_nlp_takes_other_settings_without_a_rebuild(solved):
+    problem, result = solved
+    build = problem.build_time_s
+    n_w, rows = problem.n_w, len(problem._lbg)
+    throttle = slice(3, 7)  # the first interval's four throttles
+    assert problem._ubx[throttle].tolist() == [0.7] * 4
+    problem.with_case(plan_case(intervals=3, min_arrival_speed_m_s=4.5, headroom=0.5, spread_margin_m=1.0))
+    try:
+        assert problem.build_time_s == build and (problem.n_w, len(problem._lbg)) == (n_w, rows)
+        assert problem._ubx[throttle].tolist() == [0.5] * 4
+        speed = problem.constraint_names.index("arrival_speed")
+        assert problem._lbg[speed] == pytest.approx(4.5 ** 2 / 100)
+        axial = problem.constraint_names.index("mu1_axial")
+        assert problem._lbg[axial] == pytest.approx(0.5 * problem.case.scenario.target.length_m + 1.0)
+        with pytest.raises(OcnetInputError):
+            problem.with_case(plan_case(intervals=4))
+    finally:
+        problem.with_case(plan_case(intervals=3, min_arrival_speed_m_s=3.0, headroom=0.3))
+
+
+def test_a_killed_search_resumes_to_the_uninterrupted_one(tmp_path, monkeypatch):
+    """The search's log and replay: the evaluation is replaced by a cheap deterministic score of the settings
+    (a full one is an NLP solve and ten missions), so this checks the optimiser's replay, not the physics."""
+    from ocnet import Scenario
+    from ocnet.solvers import plan_search as ps
+
+    def score(self, index, settings):
+        s = (settings["headroom"] - 0.2) ** 2 + (settings["min_arrival_speed_m_s"] - 3.0) ** 2 / 10
+        return {"index": index, "settings": settings, "ipopt": {"plan": None}, "captures": 0, "flown": 0,
+                "mean_fuel_per_mu_kg": None, "score": s + 0.01 * settings["intervals"]}
+
+    monkeypatch.setattr(ps.PlanSearch, "evaluate", score)
+    whole = ps.PlanSearch(Scenario(), ps.SearchOptions(budget=7, initial_points=3, targets=2))
+    a = whole.run(whole.open(tmp_path / "whole"))
+    part = ps.PlanSearch(Scenario(), ps.SearchOptions(budget=4, initial_points=3, targets=2))
+    part.run(part.open(tmp_path / "part"))
+    rest = ps.PlanSearch(Scenario(), ps.SearchOptions(budget=7, initial_points=3, targets=2))
+    b = rest.run(rest.open(tmp_path / "part", resume=True))
+    assert [r["settings"] for r in a["history"]] == [r["settings"] for r in b["history"]]
+    assert len((tmp_path / "part" / "search.jsonl").read_text().splitlines()) == 7
+    # a log that is not this search's is refused
+    lines = (tmp_path / "part" / "search.jsonl").read_text().splitlines()
+    bad = json.loads(lines[1])
+    bad["settings"]["headroom"] = 0.123
+    (tmp_path / "part" / "search.jsonl").write_text("\n".join([lines[0], json.dumps(bad), *lines[2:]]) + "\n")
+    again = ps.PlanSearch(Scenario(), ps.SearchOptions(budget=7, initial_points=3, targets=2))
+    with pytest.raises(OcnetInputError, match="not the point the search asks"):
+        again.run(again.open(tmp_path / "part", resume=True))
+
+
+@pytest.mark.parametrize("argv, field", [
+    (["solve", "--case", "4", "--targets", "0"], "--targets"),
+    (["solve", "--case", "4", "--budget", "3", "--init-points", "5"], "--init-points"),
+    (["solve", "--case", "4", "--robust"], "--robust"),
+    (["solve", "--case", "4", "--bounds", "paper"], "--bounds"),
+    (["solve", "--case", "5"], "--case"),
+    (["solve", "--case", "1", "--targets", "5"], "--targets"),
+])
+def test_solve_case4_refuses_bad_input_in_one_line(argv, field, tmp_path):
+    code, out, err = run_cli([*argv, "--out", str(tmp_path / "run")])
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and field in err
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_plan_file_is_what_simulate_flies(tmp_path):
+    import tomli_w
+
+    from ocnet import Scenario, ThrustPlan, simulate
+
+    plan = ThrustPlan(durations_s=(2.5, 100.0), psi_deg=((50, 80, -80, -50),) * 2, theta_deg=((45,) * 4,) * 2,
+                      throttle=((0.9,) * 4, (0.0,) * 4))
+    path = tmp_path / "plan.toml"
+    path.write_text(tomli_w.dumps({"plan": plan.to_dict()}), encoding="utf-8")
+    code, out, err = run_cli(["simulate", "--plan", str(path), "--json"])
+    assert code == 0, err
+    flown = json.loads(out)
+    direct = simulate(Scenario(), plan)
+    assert flown["fuel_per_mu_kg"] == direct.fuel_per_mu_kg and flown["cqi_settled"] == direct.cqi_settled
+    assert flown["fuel_per_mu_kg"] != simulate(Scenario(), ThrustPlan(
+        durations_s=(2.5, 100.0), psi_deg=((50, 80, -80, -50),) * 2, theta_deg=((45,) * 4,) * 2)).fuel_per_mu_kg
+    # refusals: a broken file, a file with no [plan], the plan beside action flags
+    (tmp_path / "broken.toml").write_text("[plan\n", encoding="utf-8")
+    (tmp_path / "empty.toml").write_text("x = 1\n", encoding="utf-8")
+    for argv in (["--plan", str(tmp_path / "broken.toml")], ["--plan", str(tmp_path / "empty.toml")],
+                 ["--plan", str(path), "--theta", "40"]):
+        code, out, err = run_cli(["simulate", *argv])
+        assert code == 2 and len(err.strip().splitlines()) == 1 and "--plan" in err, err
