@@ -173,8 +173,8 @@ def resolve_sensing(args: argparse.Namespace, scenario):
 
 
 def resolve_nominal(args: argparse.Namespace, scenario):
-    """The plan a closed-loop controller follows: the action flags if any, else the shipped guidance
-    nominal plan."""
+    """The plan a closed-loop controller follows: ``--plan FILE`` if given (never beside the action
+    flags), else the action flags if any, else the shipped guidance nominal plan."""
     plan_file = getattr(args, "plan", None)
     if plan_file is not None:
         if has_action_flags(args):
