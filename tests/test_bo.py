@@ -174,7 +174,7 @@ def test_resume_refuses_other_settings(tmp_path):
 
 
 def test_solve_refuses_bad_input_naming_the_field(tmp_path):
-    for args, field in ((["--case", "4"], "--case"), (["--case", "1", "--z-offset", "nan"], "target.z_offset_m"),
+    for args, field in ((["--case", "5"], "--case"), (["--case", "1", "--z-offset", "nan"], "target.z_offset_m"),
                         (["--case", "1", "--budget", "-1"], "--budget"), (["--case", "1", "--bounds", "wide"], "--bounds")):
         res = subprocess.run([sys.executable, "-m", "ocnet.cli", "solve", *args, "--out", str(tmp_path / "x")],
                              capture_output=True, text=True, timeout=120)
