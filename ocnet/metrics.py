@@ -62,10 +62,18 @@ def capture_quality(points: np.ndarray, net_com: np.ndarray, target_com: np.ndar
     ``references`` is (V_t, S_t, L_c), :attr:`ocnet.Scenario.cqi_references`."""
     v_t, s_t, l_c = references
     v, s = hull_volume_area(points)
-    q = float(np.linalg.norm(np.asarray(net_com) - np.asarray(target_com)))
+    q = distance(net_com, target_com)
     j = 0.1 * abs(v - v_t) / v_t + 0.1 * abs(s - s_t) / s_t + 0.8 * q / l_c
     return CQI(j, v, s, q)
 
+
+
+def distance(a, b) -> float:
+    """|a − b| of two 3-vectors, summed in a fixed order in plain IEEE arithmetic: the same bits on every
+    CPU (``np.linalg.norm`` goes through the BLAS ``dot``, whose kernel — FMA or not — depends on the CPU,
+    and moved the settled CQI of a golden mission by one ulp between an AVX2 and an AVX-512 machine)."""
+    dx, dy, dz = (float(a[i]) - float(b[i]) for i in range(3))
+    return math.sqrt((dx * dx + dy * dy) + dz * dz)
 
 
 def mean_over_mus(values) -> float:

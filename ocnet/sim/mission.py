@@ -29,7 +29,7 @@ import numpy as np
 from ..actions import Plan, ThrustPlan
 from ..controller import Command, Controller, OpenLoop
 from ..errors import ControllerError, OcnetInputError, check_range
-from ..metrics import capture_quality, is_success, mean_over_mus, violations
+from ..metrics import capture_quality, distance, is_success, mean_over_mus, violations
 from ..model import layout as L
 from ..model.frames import quat_matrix
 from ..model.system import SystemModel, SystemState, build_model
@@ -293,7 +293,7 @@ class _Mission:
             n = min(chunk - (runner.step % chunk), end - runner.step)
             status, _ = runner.advance(n, **flags)
             if runner.step % chunk == 0 and status != L.DIVERGED:
-                self.min_dist = min(self.min_dist, float(np.linalg.norm(runner.net_com() - runner.s.target_pos)))
+                self.min_dist = min(self.min_dist, distance(runner.net_com(), runner.s.target_pos))
                 if self.recorder is not None:
                     self.recorder.sample(runner)
             if self.progress is not None:
