@@ -465,9 +465,14 @@ class ReducedProblem:
         """Whether IPOPT's return is an answer: ``Solve_Succeeded`` (or, if accepted, the acceptable
         level) with the constraints met to ``max_violation``. CasADi's own ``success`` flag is also true
         for a mere ``Feasible_Point_Found``, so it is not read."""
-        o = self.options
-        accepted = status == SOLVED or (o.accept_acceptable and status == ACCEPTABLE)
-        return accepted and violation <= o.max_violation
+        return is_answer(status, violation, self.options.accept_acceptable, self.options.max_violation)
+
+
+def is_answer(status: str, violation: float, accept_acceptable: bool, max_violation: float) -> bool:
+    """IPOPT's status discipline: ``Solve_Succeeded`` (or the acceptable level, when accepted) with every
+    row met to ``max_violation``."""
+    accepted = status == SOLVED or (accept_acceptable and status == ACCEPTABLE)
+    return accepted and violation <= max_violation
 
 
 def _per_target(v: np.ndarray, target: np.ndarray) -> dict[str, Any]:

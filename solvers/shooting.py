@@ -45,7 +45,7 @@ import numpy as np
 from ocnet.actions import ThrustPlan
 from ocnet.errors import OcnetInputError
 from ocnet.problems.cases import PLAN_PSI_BOUNDS_DEG, PLAN_THETA_BOUNDS_DEG, PlanCase
-from ocnet.solvers.ipopt import ACCEPTABLE, FUEL_SCALE_KG, SOLVED, _silhouette_axes
+from ocnet.solvers.ipopt import ACCEPTABLE, FUEL_SCALE_KG, SOLVED, _silhouette_axes, is_answer
 from ocnet.solvers.reduced import ReducedModel, ReducedOptions
 
 POSITION_SCALE_M = 10.0
@@ -337,29 +337,29 @@ class PlanProblem:
         T = rm.simulate(plan, target).burn_time_s
         m0 = float(np.clip(plan.m0_kg, *self.m0_range))
         F = float(np.clip(plan.thrust_n, *self.f_range))
-        for _ in range(2):
+        def on_grid(T: float):
             thrust, psi, th = self.resample(plan, T)
-            thr = np.clip(thrust / F, case.min_throttle, case.max_throttle)
-            flown = case.to_plan(thr, psi, th, T, m0, F)
+            return np.clip(thrust / F, case.min_throttle, case.max_throttle), psi, th
+
+        for _ in range(2):
+            flown = case.to_plan(*on_grid(T), T, m0, F)
             T = rm.simulate(flown, target, dt_s=T / case.intervals / self.substeps).burn_time_s
-        thrust, psi, th = self.resample(plan, T)
-        thr = np.clip(thrust / F, case.min_throttle, case.max_throttle)
+        thr, psi, th = on_grid(T)
         w = self._pack(T, m0, F, thr, psi, th)
         return w, {"burn_time_s": T, "m0_kg": m0, "thrust_n": F, "plan": case.to_plan(thr, psi, th, T, m0, F).to_dict()}
 
     def _pack(self, T: float, m0: float, F: float, thr: np.ndarray, psi_deg: np.ndarray, th_deg: np.ndarray):
         """The decision vector of a plan on the grid, the boundary states flown by the NLP's own integrator."""
-        case, rm, o = self.case, self.reduced, self.options
-        N, n_th, per = self._layout
+        case, rm = self.case, self.reduced
+        N, _, per = self._layout
         M = self.substeps
         w = np.zeros(self.n_w)
+        lo, hi = self.m0_range
         w[0] = T / T_SCALE_S
-        w[1] = 0.0 if self.m0_range[1] == self.m0_range[0] else (m0 - self.m0_range[0]) / (self.m0_range[1] - self.m0_range[0])
+        w[1] = 0.0 if hi == lo else (m0 - lo) / (hi - lo)
         w[2] = (F - self.f_range[0]) / (self.f_range[1] - self.f_range[0])
         deg = math.pi / 180.0
-        lo, hi = self.m0_range
-        s = 0.0 if hi == lo else (m0 - lo) / (hi - lo)
-        x = rm.state_vector(lo) + s * (rm.state_vector(hi) - rm.state_vector(lo))
+        x = rm.state_vector(m0)  # the ignition state, interpolated in m0 as the NLP's X0 is
         m_mu = np.full(4, m0 + rm.mu_extra_mass_kg)
         h = T / N / M
         for j in range(N):
@@ -401,7 +401,7 @@ class PlanProblem:
         viol = float(np.max(np.concatenate([self._lbg - gv, gv - self._ubg, [0.0]])))
         status = stats["return_status"]
         o = self.options
-        ok = (status == SOLVED or (o.accept_acceptable and status == ACCEPTABLE)) and viol <= o.max_violation
+        ok = is_answer(status, viol, o.accept_acceptable, o.max_violation)
         if status in (SOLVED, ACCEPTABLE) and viol > o.max_violation:
             status += f", constraint violation {viol:.1e} > {o.max_violation:g}"
         common = dict(iterations=int(stats["iter_count"]), build_time_s=self.build_time_s, solve_time_s=solve_time,
