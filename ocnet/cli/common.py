@@ -93,22 +93,49 @@ def add_scenario_flags(p: argparse.ArgumentParser, z_offset: bool = True) -> Non
 
 
 CONTROLLER_NAMES = ("open-loop", "pid", "lqr")  # ocnet.solvers.control.CONTROLLERS, kept import-free here
+POLICY_PREFIX = "policy:"  # ocnet.solvers.control.POLICY_PREFIX
+CLOSED_LOOP = ("pid", "lqr")
+
+
+def controller_name(text: str) -> str:
+    """A ``--controller`` value: one of :data:`CONTROLLER_NAMES` or ``policy:PATH`` (PATH an existing
+    file, checked with the rest of the input before anything is flown)."""
+    if text in CONTROLLER_NAMES or (text.startswith(POLICY_PREFIX) and len(text) > len(POLICY_PREFIX)):
+        return text
+    raise argparse.ArgumentTypeError(f"{text!r} is not a controller; allowed {', '.join(CONTROLLER_NAMES)} or "
+                                     "policy:PATH")
+
+
+def is_closed_loop(name: str | None) -> bool:
+    """Whether ``name`` measures and steers (pid, lqr, a feedback policy), unlike open loop."""
+    return name is not None and (name in CLOSED_LOOP or name.startswith(POLICY_PREFIX))
+
+
+def check_controller_names(names) -> None:
+    """Every ``policy:PATH`` names a file (one line, exit 2, before anything is flown or written)."""
+    from ocnet.solvers.control import check_name
+
+    for n in names:
+        check_name(n)
 
 
 def add_control_flags(p: argparse.ArgumentParser, *, many: bool) -> None:
     """``--controller`` (one, or several to compare) and ``--sensing``."""
     ctl = p.add_argument_group("closed loop")
     if many:
-        ctl.add_argument("--controller", nargs="+", choices=CONTROLLER_NAMES, metavar="NAME",
+        ctl.add_argument("--controller", nargs="+", type=controller_name, metavar="NAME",
                          help="fly the nominal plan under these controllers on the same targets: open-loop (the plan "
                               "as it is), pid (decentralised PID per MU), lqr (gain-scheduled LQR with a Kalman "
-                              "filter, designed on the linearised reduced model)")
+                              "filter, designed on the linearised reduced model), policy:PATH (a feedback policy of "
+                              "ocnet train --feedback on the LQR's filter, e.g. "
+                              "policy:problems/policies/ppo_feedback.zip)")
     else:
-        ctl.add_argument("--controller", choices=CONTROLLER_NAMES, metavar="NAME",
+        ctl.add_argument("--controller", type=controller_name, metavar="NAME",
                          help="who steers the burn: open-loop (default: the plan as it is), pid (decentralised PID "
                               "per MU), lqr (gain-scheduled LQR with a Kalman filter, designed on the linearised "
-                              "reduced model); pid and lqr follow the shipped guidance nominal plan unless action "
-                              "flags give another")
+                              "reduced model), policy:PATH (a feedback policy of ocnet train --feedback, e.g. "
+                              "policy:problems/policies/ppo_feedback.zip); the closed-loop ones follow the shipped "
+                              "guidance nominal plan unless action flags or --plan give another")
     add_plan_flag(ctl)
     ctl.add_argument("--control-rate", type=number, default=None, metavar="HZ",
                      help="calls per second of a closed-loop controller during the burn, at most the integrator's "
@@ -136,8 +163,8 @@ def check_control_rate(args: argparse.Namespace, scenario, names) -> None:
     rate = getattr(args, "control_rate", None)
     if rate is None:
         return
-    if not any(n in ("pid", "lqr") for n in names):
-        raise OcnetInputError("--control-rate", "applies to a closed-loop controller (pid, lqr); open loop "
+    if not any(is_closed_loop(n) for n in names):
+        raise OcnetInputError("--control-rate", "applies to a closed-loop controller (pid, lqr, policy:PATH); open loop "
                                                 "measures nothing and is called only at its switches")
     from ocnet.solvers.control import check_control_rate as check_rate  # the design's own rule
 
@@ -153,7 +180,9 @@ def controller_options(args: argparse.Namespace, names) -> dict:
     from ocnet.solvers.control.pid import PIDOptions
 
     made = {"lqr": LQROptions, "pid": PIDOptions}
-    return {n: made[n](control_rate_hz=rate) for n in names if n in made}
+    out = {n: made[n](control_rate_hz=rate) for n in names if n in made}
+    out.update({n: LQROptions(control_rate_hz=rate) for n in names if n.startswith(POLICY_PREFIX)})
+    return out
 
 
 def resolve_sensing(args: argparse.Namespace, scenario):

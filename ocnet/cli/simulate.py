@@ -62,12 +62,13 @@ def run(args: argparse.Namespace) -> int:
         if value is not None and not closed:
             from ocnet.errors import OcnetInputError
 
-            raise OcnetInputError(flag, "applies to a closed-loop controller (--controller pid|lqr); open loop "
+            raise OcnetInputError(flag, "applies to a closed-loop controller (--controller pid|lqr|policy:PATH); open loop "
                                         "measures nothing and is called only at its switches")
     plan_given = getattr(args, "plan", None) is not None
     actions = common.resolve_nominal(args, scenario) if closed or plan_given else common.resolve_actions(args, scenario)
     sensing = common.resolve_sensing(args, scenario) if closed else None
     if closed:
+        common.check_controller_names([args.controller])
         common.check_control_rate(args, scenario, [args.controller])
     if args.record_interval is not None:
         check_range("--record-interval", args.record_interval, scenario.time_step_s, 100.0, unit="s")

@@ -72,8 +72,9 @@ def add_parser(sub) -> None:
 
 
 def _shared(p: argparse.ArgumentParser, samples: int) -> None:
-    p.add_argument("--controller", nargs="+", choices=common.CONTROLLER_NAMES, default=list(common.CONTROLLER_NAMES),
-                   metavar="NAME", help="controllers to compare: open-loop, pid, lqr (default all three)")
+    p.add_argument("--controller", nargs="+", type=common.controller_name, default=list(common.CONTROLLER_NAMES),
+                   metavar="NAME", help="controllers to compare: open-loop, pid, lqr, policy:PATH (a feedback policy of "
+                                        "ocnet train --feedback); default open-loop pid lqr")
     common.add_action_flags(p)
     common.add_plan_flag(p)
     common.add_scenario_flags(p, z_offset=False)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from . import common
 
@@ -28,14 +29,29 @@ def add_parser(sub) -> None:
 
         ),
     )
-    tr.add_argument("--budget", type=int, default=3000, metavar="EPISODES",
-                    help="full-model episodes in all, expert flights included (default 3000; the paper: 11712)")
+    tr.add_argument("--budget", type=int, default=None, metavar="EPISODES",
+                    help="full-model episodes in all, expert flights included (default 3000; the paper: 11712); "
+                         "with --feedback the missions of DAgger and PPO together (default 384)")
     tr.add_argument("--case", type=int, default=1, metavar="N",
                     help="the case study the policy decides: 1 (angles), 2 (+ m0), 3 (+ thrust); default 1")
-    tr.add_argument("--vary", default="z", metavar="LIST",
+    tr.add_argument("--vary", default=None, metavar="LIST",
                     help="the target parameters drawn for training, comma-separated from z, x, y, spin_x, spin_z "
-                         "(the paper's table: Z -55 ... -45 m, X and Y offsets +-5 m, spins +-0.1 rad/s; default z)")
+                         "(the paper's table: Z -55 ... -45 m, X and Y offsets +-5 m, spins +-0.1 rad/s; default z, "
+                         "with --feedback the whole table)")
     tr.add_argument("--from-scratch", action="store_true", help="no expert: plain PPO, the baseline")
+    fb = tr.add_argument_group("feedback policy (--feedback)")
+    fb.add_argument("--feedback", action="store_true",
+                    help="train a feedback controller instead of the paper's one-decision policy: each step is one "
+                         "control period of a full-model mission (observation: the Kalman filter's estimate of the "
+                         "deviation from the guidance nominal path, and where in the burn; action: the common thrust "
+                         "correction). DAgger rounds distil --expert on the states the student visits, then PPO "
+                         "fine-tunes; fly the result with --controller policy:DIR/policy.zip")
+    fb.add_argument("--expert", choices=("lqr",), default=None,
+                    help="the closed-loop expert DAgger distils (default lqr: the LQR + Kalman filter)")
+    fb.add_argument("--rounds", type=int, default=None, metavar="N",
+                    help="DAgger rounds, [1, 100] (default 4; round 0 flies the expert, the others the student)")
+    fb.add_argument("--round-missions", type=int, default=None, metavar="N",
+                    help="full-model missions per DAgger round, [1, 100000] (default 48)")
     tr.add_argument("--expert-samples", type=int, default=128, metavar="N",
                     help="targets the IPOPT expert solves (default 128)")
     tr.add_argument("--expert-anchors", default="", metavar="LIST",
@@ -55,10 +71,60 @@ def add_parser(sub) -> None:
     tr.set_defaults(func=run)
 
 
+def _feedback(args: argparse.Namespace) -> int:
+    from ocnet.errors import OcnetInputError
+    from ocnet.problems.targets import NAMES, parse_vary
+    from ocnet.solvers.rl.feedback import FeedbackOptions, train_feedback
+
+    for flag, given in (("--case", args.case != 1), ("--expert-samples", args.expert_samples != 128),
+                        ("--expert-anchors", bool(args.expert_anchors)), ("--lr-schedule", args.lr_schedule != "constant"),
+                        ("--learning-rate", args.learning_rate != 1e-4), ("--n-steps", args.n_steps != 32)):
+        if given:
+            raise OcnetInputError(flag, "applies to the one-decision policy, not to --feedback")
+    d = FeedbackOptions()
+    opts = FeedbackOptions(budget=d.budget if args.budget is None else args.budget,
+                           expert=args.expert or d.expert,
+                           vary=parse_vary(args.vary) if args.vary is not None else NAMES,
+                           rounds=d.rounds if args.rounds is None else args.rounds,
+                           round_missions=d.round_missions if args.round_missions is None else args.round_missions,
+                           from_scratch=args.from_scratch, seed=args.seed, n_envs=args.workers).check()
+    out_dir = common.default_out("train-feedback-", args)
+    bar = None
+    if not (args.no_progress or args.json) and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=opts.budget, unit="mission", desc="training", file=sys.stderr)
+    res = train_feedback(out_dir, opts, resume=args.resume, progress=None if bar is None else lambda: bar.update(1))
+    if bar is not None:
+        bar.close()
+    res["run_dir"] = str(out_dir)
+    if args.json:
+        print(json.dumps(res))
+        return common.EXIT_OK
+    print(f"ocnet train --feedback: {res['mode']} from the {res['expert']} over {', '.join(res['vary'])}, "
+          f"{res['full_model_missions']} full-model missions in {res['wall_time_s'] / 60:.1f} min")
+    for r in res["rounds"]:
+        print(f"  DAgger round {r['round']} ({r['flown_by']}): {r['successes']}/{r['missions']} captured, mean fuel "
+              f"{r['mean_fuel_per_mu_kg']:.4f} kg; student fitted on {r['samples']} labels, MSE {r['actor_mse']:.2e}")
+    if res["ppo_episodes"]:
+        print(f"  PPO: {res['ppo_episodes']} episodes, {100 * res['ppo_success_rate']:.0f} % captured while exploring")
+    print(f"  policy {res['policy']}; evaluate it with: ocnet evaluate --controller lqr policy:{res['policy']} "
+          "--vary z,x,y,spin_x,spin_z")
+    return common.EXIT_OK
+
+
 def run(args: argparse.Namespace) -> int:
+    from ocnet.errors import OcnetInputError
     from ocnet.problems.targets import parse_vary
     from ocnet.solvers.rl.distil import TrainOptions, train
 
+    if args.feedback:
+        return _feedback(args)
+    for flag, value in (("--expert", args.expert), ("--rounds", args.rounds), ("--round-missions", args.round_missions)):
+        if value is not None:
+            raise OcnetInputError(flag, "applies with --feedback")
+    args.budget = 3000 if args.budget is None else args.budget
+    args.vary = "z" if args.vary is None else args.vary
     anchors = tuple(a.strip() for a in args.expert_anchors.split(",") if a.strip())
     opts = TrainOptions(budget=args.budget, case=args.case, vary=parse_vary(args.vary), expert_anchors=anchors,
                         from_scratch=args.from_scratch, expert_samples=args.expert_samples, seed=args.seed,

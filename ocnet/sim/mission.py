@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Callable
+from typing import Callable, Generator
 
 import numpy as np
 
@@ -249,22 +249,59 @@ def simulate(
     >>> out.success  # doctest: +SKIP
     True
     """
+    ensure_compiled()
+    t_wall = time.perf_counter()
+    controller = controller or OpenLoop()
+    flight = mission_flight(scenario, plan, controller=controller, sensor=sensor, record=record,
+                            record_interval_s=record_interval_s, progress=progress, deployment_cache=deployment_cache)
+    control_time_s = 0.0
+    try:
+        kind, observation = next(flight)
+        while True:
+            call = controller if kind == "burn" else controller.assist
+            t0 = time.perf_counter()
+            command = call(observation)
+            control_time_s += time.perf_counter() - t0
+            kind, observation = flight.send(command)
+    except StopIteration as stop:
+        outcome = stop.value
+    outcome.controller_time_s = control_time_s
+    outcome.wall_time_s = time.perf_counter() - t_wall
+    return outcome
+
+
+def mission_flight(
+    scenario: Scenario,
+    plan: Plan,
+    *,
+    controller: Controller,
+    sensor: Sensor | None = None,
+    record: bool = False,
+    record_interval_s: float | None = None,
+    progress: Callable[[float, float], None] | None = None,
+    deployment_cache: "DeploymentCache | None" = None,
+) -> Generator[tuple[str, Observation], Command, Outcome]:
+    """The mission :func:`simulate` flies, as a generator driven from outside: it yields ``(kind,
+    observation)`` at every call of the control hook (``kind`` ``"burn"``, or ``"assist"`` for
+    ``controller.assist`` during the closing), takes the :class:`~ocnet.controller.Command` back by
+    ``send`` and returns the :class:`~ocnet.Outcome` (``StopIteration.value``). ``controller`` is still
+    reset at ignition and asked for its ``control_period_s`` and ``closing_assist_s``; only its calls
+    are the driver's. A learning environment steps a mission this way; :func:`simulate` drives the same
+    generator with the controller itself, so both fly the same mission to the bit.
+    The outcome's ``wall_time_s`` and ``controller_time_s`` are the driver's to fill (0 here)."""
     if not isinstance(scenario, Scenario):
         raise OcnetInputError("scenario", f"must be a Scenario, got {type(scenario).__name__}")
     plan.check_for(scenario.mu.dry_mass_kg)
     model = build_model(scenario, m0_kg=plan.m0_kg, thrust_n=plan.thrust_n)
     ensure_compiled()
-    t_wall = time.perf_counter()
     ignition = None if deployment_cache is None else deployment_cache.lookup(scenario, plan.m0_kg, like=model.initial)
-    mission = _Mission(stepper(model, scenario, ignition), scenario, plan, controller or OpenLoop(),
-                       sensor or PerfectSensor(), record, record_interval_s, progress)
-    outcome = mission.fly(deployed=ignition is not None, cache=deployment_cache)
-    outcome.wall_time_s = time.perf_counter() - t_wall
-    return outcome
+    mission = _Mission(stepper(model, scenario, ignition), scenario, plan, controller, sensor or PerfectSensor(),
+                       record, record_interval_s, progress)
+    return mission.fly(deployed=ignition is not None, cache=deployment_cache)
 
 
 class _Mission:
-    """One flight through the phases; ``fly`` returns its :class:`~ocnet.Outcome`."""
+    """One flight through the phases; ``fly`` is its generator (:func:`mission_flight`)."""
 
     def __init__(self, runner: Stepper, scenario: Scenario, plan: Plan, controller: Controller, sensor: Sensor,
                  record: bool, record_interval_s: float | None, progress):
@@ -282,7 +319,6 @@ class _Mission:
         self.events: list[Event] = []
         self.min_dist = math.inf
         self.calls = 0
-        self.control_time_s = 0.0
 
     def run_phase(self, n_steps: int, **flags) -> int:
         """Run ``n_steps`` in recording-aligned chunks; return the kernel status that ended it."""
@@ -317,18 +353,16 @@ class _Mission:
                                   f"allowed control rates up to {1.0 / dt:g} Hz")
         return steps
 
-    def decide(self, ignition_step: int, call: Callable[[Observation], Command] | None = None) -> Command:
-        """One call of the control hook (``call``, default the controller itself): measure, decide, check."""
-        call = call or self.controller
-        t0 = time.perf_counter()
-        cmd = call(self.sensor(self.runner.observe(ignition_step)))
-        self.control_time_s += time.perf_counter() - t0
+    def decide(self, ignition_step: int, kind: str = "burn") -> Generator[tuple[str, Observation], Command, Command]:
+        """One call of the control hook: measure, yield ``(kind, observation)`` to the driver, check the
+        command it sends back."""
+        cmd = yield kind, self.sensor(self.runner.observe(ignition_step))
         self.calls += 1
         if not isinstance(cmd, Command):
             raise ControllerError(f"{type(self.controller).__name__} returned {type(cmd).__name__}, not a Command")
         return cmd.checked(self.plan.thrust_n)
 
-    def burn(self, ignition_step: int) -> tuple[int, str | None]:
+    def burn(self, ignition_step: int) -> Generator[tuple[str, Observation], Command, tuple[int, str | None]]:
         """The burn through the control hook from ``ignition_step`` (now); returns (kernel status, what
         ended the burn)."""
         runner = self.runner
@@ -340,7 +374,7 @@ class _Mission:
         runner.s.scalars[L.S_MIN_DIST] = math.inf
         status, burn_end = L.RUNNING, None
         while True:
-            cmd = self.decide(ignition_step)
+            cmd = yield from self.decide(ignition_step)
             runner.command(cmd)
             if cmd.end_burn:
                 burn_end = "controller"
@@ -368,7 +402,7 @@ class _Mission:
                              0.0, self.scenario.mission.capture_duration_s, unit="s")
         return int(round(assist / self.runner.model.dt))
 
-    def assist(self, n_steps: int, ignition_step: int) -> int:
+    def assist(self, n_steps: int, ignition_step: int) -> Generator[tuple[str, Observation], Command, int]:
         """The first ``n_steps`` of the capture phase with the MUs thrusting as ``controller.assist`` says
         (called every control period, fuel counted as in the burn); returns the kernel status."""
         runner = self.runner
@@ -376,7 +410,7 @@ class _Mission:
         period = self.control_steps()
         status = L.RUNNING
         while runner.step < end:
-            runner.command(self.decide(ignition_step, self.controller.assist))
+            runner.command((yield from self.decide(ignition_step, "assist")))
             status = self.run_phase(min(period, end - runner.step), burning=True, closing=True, tether_locked=True,
                                     stop=False)
             if status == L.DIVERGED:
@@ -384,7 +418,7 @@ class _Mission:
         runner.command(Command.coast())
         return status
 
-    def fly(self, deployed: bool, cache: DeploymentCache | None) -> Outcome:
+    def fly(self, deployed: bool, cache: DeploymentCache | None) -> Generator[tuple[str, Observation], Command, Outcome]:
         runner, scenario, plan, events, recorder = self.runner, self.scenario, self.plan, self.events, self.recorder
         dt = runner.model.dt
         if recorder is not None:
@@ -398,7 +432,7 @@ class _Mission:
         ignition_step = runner.step
         if status != L.DIVERGED:
             events.append(Event(runner.time_s, "ignition"))
-            status, burn_end = self.burn(ignition_step)
+            status, burn_end = yield from self.burn(ignition_step)
         if status != L.DIVERGED:
             closing_time = runner.time_s
             tp = runner.s.target_pos
@@ -410,7 +444,7 @@ class _Mission:
                 recorder.sample(runner)  # the closing instant itself
             assisted = min(self.assist_steps(), self.capture_steps) if burn_end == "closing_distance" else 0
             if assisted:
-                status = self.assist(assisted, ignition_step)
+                status = yield from self.assist(assisted, ignition_step)
                 events.append(Event(runner.time_s, "assist_end"))
             if status != L.DIVERGED:
                 status = self.run_phase(self.capture_steps - assisted, burning=False, closing=True,
@@ -468,6 +502,6 @@ class _Mission:
             burn_end=burn_end,
             controller=type(self.controller).__name__,
             controller_calls=self.calls,
-            controller_time_s=self.control_time_s,
+            controller_time_s=0.0,
             trajectory=recorder.finish(scenario, events) if recorder is not None else None,
         )

@@ -5,6 +5,7 @@
 * :mod:`.estimator` — the Kalman filter (``control.dlqe``).
 * :mod:`.lqr` — gain-scheduled LQR guidance (``control.dlqr``) with that filter.
 * :mod:`.pid` — decentralised PID guidance, the baseline.
+* :mod:`.policy` — a learnt feedback policy on the LQR's filter (``policy:PATH``, ``ocnet train --feedback``).
 
 :func:`design_controller` builds any of them by name from a scenario and a nominal plan; the design
 sees the scenario's *nominal* target (or, for a plan chosen at launch, the target as measured then),
@@ -25,12 +26,31 @@ from ocnet.errors import OcnetInputError
 from ocnet.scenario import Scenario
 
 CONTROLLERS = ("open-loop", "pid", "lqr")
-"""The names ``--controller`` takes."""
+"""The names ``--controller`` takes, beside ``policy:PATH`` (a feedback policy's zip)."""
+POLICY_PREFIX = "policy:"
+
+
+def is_policy(name: str) -> bool:
+    """Whether ``name`` is ``policy:PATH``."""
+    return isinstance(name, str) and name.startswith(POLICY_PREFIX)
 
 
 def check_name(name: str) -> str:
+    """``name`` if it is a controller: one of :data:`CONTROLLERS` or ``policy:PATH`` with PATH a file."""
+    if is_policy(name):
+        from pathlib import Path
+
+        path = name[len(POLICY_PREFIX):]
+        if not path or not Path(path).is_file():
+            raise OcnetInputError("--controller", f"{name!r}: {path or 'the path'} is not a file; give policy:PATH with "
+                                                  "a feedback policy saved by ocnet train --feedback")
+        from ocnet.solvers.control.policy import load_policy
+
+        load_policy(path)  # refuses a zip that is not a feedback policy, before anything is flown
+        return name
     if name not in CONTROLLERS:
-        raise OcnetInputError("--controller", f"{name!r} is not a controller; allowed {', '.join(CONTROLLERS)}")
+        raise OcnetInputError("--controller", f"{name!r} is not a controller; allowed {', '.join(CONTROLLERS)} or "
+                                              "policy:PATH")
     return name
 
 
@@ -44,14 +64,21 @@ def check_control_rate(rate, scenario: Scenario) -> None:
 
 def design_controller(name: str, scenario: Scenario, plan: Plan, options=None, cache=None,
                       target: dict[str, float] | None = None) -> Controller:
-    """The controller ``name`` (one of :data:`CONTROLLERS`) for ``plan`` in ``scenario``: open loop
-    flies the plan as it is; PID and LQR follow its nominal path (:mod:`.nominal`), designed against
-    the nominal target or, for a plan chosen per target, against the believed ``target``."""
+    """The controller ``name`` (one of :data:`CONTROLLERS`, or ``policy:PATH``) for ``plan`` in
+    ``scenario``: open loop flies the plan as it is; PID, LQR and a feedback policy follow its nominal
+    path (:mod:`.nominal`), designed against the nominal target or, for a plan chosen per target,
+    against the believed ``target``."""
     check_name(name)
     if name == "open-loop":
         return OpenLoop()
     from ocnet.solvers.control.nominal import design_flight
 
+    if is_policy(name):
+        from ocnet.solvers.control.policy import PolicyGuidance, load_policy
+
+        policy = load_policy(name[len(POLICY_PREFIX):])
+        check_control_rate(getattr(options, "control_rate_hz", None), scenario)
+        return PolicyGuidance(design_flight(scenario, plan, cache, target), policy, options)
     if name == "pid":
         from ocnet.solvers.control.pid import PIDGuidance as cls
     else:

@@ -159,7 +159,9 @@ class LQRGuidance(PathGuidance):
             v = v + a * tau
         return r, v
 
-    def __call__(self, obs: Observation) -> Command:
+    def estimate(self, obs: Observation) -> tuple[np.ndarray, int]:
+        """Filter ``obs``: the estimated deviation from the nominal path at the estimated range
+        (:data:`GAIN_STATES`) and the index of the gain scheduled now."""
         r, v = self.measure(obs)
         y = np.concatenate([r, v])
         if not self._started:
@@ -173,10 +175,17 @@ class LQRGuidance(PathGuidance):
         if not path.started(self._range):
             ref_v = np.array([0.0, 0.0, ref_v[2]])
         dev = np.concatenate([x[:3] - ref, x[3:] - ref_v])[REGULATED]
-        j = self._schedule(obs.time_s)
-        correction = -(self.gains[j] @ dev)
-        cmd = self.command(self._range, np.tile(correction, (4, 1)))
+        return dev, self._schedule(obs.time_s)
+
+    def apply(self, correction_n: np.ndarray, j: int) -> Command:
+        """Fly the common ``correction_n`` (3,) on the nominal thrust at the estimated range, and predict
+        the filter's next state with the thrust commanded (the input model of gain ``j``)."""
+        cmd = self.command(self._range, np.tile(correction_n, (4, 1)))
         u = cmd.vectors().mean(axis=0)
         self.filter.predict(u, self.discrete_B[j])
         self._last_u = u
         return cmd
+
+    def __call__(self, obs: Observation) -> Command:
+        dev, j = self.estimate(obs)
+        return self.apply(-(self.gains[j] @ dev), j)
