@@ -63,8 +63,9 @@ def add_parser(sub) -> None:
                          "1600/8000/2112 episode fractions)")
     tr.add_argument("--learning-rate", type=common.number, default=1e-4, metavar="LR",
                     help="PPO's learning rate, [1e-7, 1] (default 1e-4)")
-    tr.add_argument("--n-steps", type=int, default=32, metavar="N",
-                    help="episodes per environment per PPO update (default 32; with 2 cores: 64 per update)")
+    tr.add_argument("--n-steps", type=int, default=None, metavar="N",
+                    help="episodes per environment per PPO update (default 32; with 2 cores: 64 per update); with "
+                         "--feedback control periods per environment per update (default 256, about 3 missions)")
     tr.add_argument("--seed", type=common.seed, default=0, metavar="S",
                     help="seed of the training targets and PPO, >= 0 (default 0)")
     common.add_run_flags(tr, "runs/train-<UTC time>", "the training")
@@ -78,7 +79,7 @@ def _feedback(args: argparse.Namespace) -> int:
 
     for flag, given in (("--case", args.case != 1), ("--expert-samples", args.expert_samples != 128),
                         ("--expert-anchors", bool(args.expert_anchors)), ("--lr-schedule", args.lr_schedule != "constant"),
-                        ("--learning-rate", args.learning_rate != 1e-4), ("--n-steps", args.n_steps != 32)):
+                        ("--learning-rate", args.learning_rate != 1e-4)):
         if given:
             raise OcnetInputError(flag, "applies to the one-decision policy, not to --feedback")
     d = FeedbackOptions()
@@ -87,6 +88,7 @@ def _feedback(args: argparse.Namespace) -> int:
                            vary=parse_vary(args.vary) if args.vary is not None else NAMES,
                            rounds=d.rounds if args.rounds is None else args.rounds,
                            round_missions=d.round_missions if args.round_missions is None else args.round_missions,
+                           n_steps=d.n_steps if args.n_steps is None else args.n_steps,
                            from_scratch=args.from_scratch, seed=args.seed, n_envs=args.workers).check()
     out_dir = common.default_out("train-feedback-", args)
     bar = None
@@ -125,6 +127,7 @@ def run(args: argparse.Namespace) -> int:
             raise OcnetInputError(flag, "applies with --feedback")
     args.budget = 3000 if args.budget is None else args.budget
     args.vary = "z" if args.vary is None else args.vary
+    args.n_steps = 32 if args.n_steps is None else args.n_steps
     anchors = tuple(a.strip() for a in args.expert_anchors.split(",") if a.strip())
     opts = TrainOptions(budget=args.budget, case=args.case, vary=parse_vary(args.vary), expert_anchors=anchors,
                         from_scratch=args.from_scratch, expert_samples=args.expert_samples, seed=args.seed,

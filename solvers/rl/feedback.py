@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import os
 import time
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -117,9 +118,29 @@ def new_model(env, options: FeedbackOptions, log_std_init: float = 0.0):
                verbose=0, policy_kwargs={"net_arch": {"pi": [64, 64], "vf": [64, 64]}, "log_std_init": log_std_init})
 
 
+@contextmanager
+def one_torch_thread():
+    """Torch on one thread inside: a 2 × 64 network gains nothing from more, and two threads beside
+    busy mission workers were measured 25 times slower (200 epochs: 0.8 s on one thread, 19.6 s on two).
+    The thread count is part of a training's arithmetic, so every fit and update runs on one."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
 def fit_actor(model, features: np.ndarray, labels: np.ndarray, epochs: int, learning_rate: float, seed: int) -> float:
     """Regress the actor's mean of ``model`` (SB3 PPO) onto ``labels`` at ``features`` (MSE, Adam, full
     batch, torch seeded with ``seed``); returns the final MSE."""
+    with one_torch_thread():
+        return _fit_actor(model, features, labels, epochs, learning_rate, seed)
+
+
+def _fit_actor(model, features, labels, epochs, learning_rate, seed) -> float:
     import torch
 
     torch.manual_seed(seed)
@@ -129,8 +150,9 @@ def fit_actor(model, features: np.ndarray, labels: np.ndarray, epochs: int, lear
     params = list(policy.mlp_extractor.policy_net.parameters()) + list(policy.action_net.parameters())
     opt = torch.optim.Adam(params, lr=learning_rate)
     loss = torch.tensor(0.0)
-    for _ in range(epochs):
-        loss = ((policy.get_distribution(obs).distribution.mean - act) ** 2).mean()
+    for _ in range(epochs):  # the distribution's mean, without building the distribution every epoch
+        mean = policy.action_net(policy.mlp_extractor.forward_actor(policy.extract_features(obs)))
+        loss = ((mean - act) ** 2).mean()
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -139,6 +161,11 @@ def fit_actor(model, features: np.ndarray, labels: np.ndarray, epochs: int, lear
 
 def fit_critic(model, features: np.ndarray, returns: np.ndarray, epochs: int, learning_rate: float, seed: int) -> float:
     """Regress the critic of ``model`` onto the discounted ``returns`` at ``features``; the final MSE."""
+    with one_torch_thread():
+        return _fit_critic(model, features, returns, epochs, learning_rate, seed)
+
+
+def _fit_critic(model, features, returns, epochs, learning_rate, seed) -> float:
     import torch
 
     torch.manual_seed(seed)
@@ -362,7 +389,8 @@ def train_feedback(out_dir: str | Path, options: FeedbackOptions | None = None, 
             rollout = options.n_steps * vec.num_envs
             while done < ppo_budget:
                 cb = _episode_logger(run, done, progress)
-                model.learn(total_timesteps=rollout, callback=cb, reset_num_timesteps=False)
+                with one_torch_thread():
+                    model.learn(total_timesteps=rollout, callback=cb, reset_num_timesteps=False)
                 done = cb.count
                 _checkpoint(model, run, done)
         model.save(run.file(POLICY))
