@@ -104,6 +104,18 @@ def _policy(name: str, train: tuple[str, ...], evaluate: tuple[str, ...]) -> Art
     ), _compare_by_kind)
 
 
+def _feedback_policy(name: str, train: tuple[str, ...]) -> Artefact:
+    """A feedback policy: trained, flown beside the LQR on held-out seeds 0, 1, 2, shipped by ship_policy.py."""
+    tr = f"{{runs}}/{name}/train"
+    evals = [f"{{runs}}/{name}/eval-seed{s}" for s in (0, 1, 2)]
+    return Artefact(name, (f"policies/{name}.zip", f"policies/{name}.json"), (
+        ("ocnet", "train", "--feedback", *train, "--seed", "0", "--out", tr, "--json", "--no-progress"),
+        *(("ocnet", "evaluate", "--controller", "lqr", f"policy:{tr}/policy.zip", *TABLE, "--samples", "50",
+           "--seed", str(s), "--out", ev, "--json", "--no-progress", "--no-plot") for s, ev in enumerate(evals)),
+        ("python", "benchmarks/ship_policy.py", tr, *evals, "--feedback", "--name", name),
+    ), _compare_by_kind)
+
+
 TABLE = ("--vary", "z,x,y,spin_x,spin_z")
 ANCHORS = ("--expert-anchors", "robust,known_good", "--budget", "2000", "--expert-samples", "128")
 ARTEFACTS: tuple[Artefact, ...] = (
@@ -126,6 +138,7 @@ ARTEFACTS: tuple[Artefact, ...] = (
     ), _compare_by_kind),
     _policy("ppo_case1", ("--budget", "2000", "--expert-samples", "128"), ()),
     *(_policy(f"ppo_case{n}_table", ("--case", str(n), *TABLE, *ANCHORS), TABLE) for n in (1, 2, 3)),
+    _feedback_policy("ppo_feedback", ("--budget", "384")),
 )
 HAND_WRITTEN = ("scenarios/default.toml", "scenarios/known_good.toml")
 """Shipped inputs no command makes: the paper's scenario and the hand-picked known-good action."""

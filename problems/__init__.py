@@ -14,6 +14,8 @@
   ``policies/ppo_case1.json`` recording how it was made.
 * ``policies/ppo_caseN_table.zip`` — policies for Case N trained over the paper's whole target table
   (``ocnet evaluate --policy PATH --vary z,x,y,spin_x,spin_z``), each with its JSON record.
+* ``policies/ppo_feedback.zip`` — the feedback policy (``--controller policy:PATH``): the LQR distilled
+  by DAgger and fine-tuned by PPO (``ocnet train --feedback``), with its JSON record.
 * ``models/capture_model.json`` — the learned CQI / N_L / capture models of the capture-aware NLP
   (:mod:`ocnet.solvers.capture_model`), with the command and commit that made them.
 * :mod:`ocnet.problems.cases` — the three optimisation case studies (model §3).
@@ -36,6 +38,12 @@ ROBUST_CASE1_PATH = SCENARIO_DIR / "robust_case1.toml"
 GUIDANCE_NOMINAL_PATH = SCENARIO_DIR / "guidance_nominal.toml"
 POLICY_DIR = Path(str(files(__name__).joinpath("policies")))
 SHIPPED_POLICY_PATH = POLICY_DIR / "ppo_case1.zip"
+FEEDBACK_POLICY_PATH = POLICY_DIR / "ppo_feedback.zip"
+
+
+def decision_policies() -> list[Path]:
+    """The shipped one-decision policies (the paper's MDP: one plan per target), not the feedback one."""
+    return sorted(p for p in POLICY_DIR.glob("*.zip") if p != FEEDBACK_POLICY_PATH)
 CAPTURE_MODEL_PATH = Path(str(files(__name__).joinpath("models"))) / "capture_model.json"
 
 

@@ -110,6 +110,15 @@ def check_controllers(names: Sequence[str]) -> list[str]:
     return out
 
 
+def policy_files(controllers: Sequence[str]) -> dict[str, str]:
+    """The SHA-256 of each ``policy:PATH`` controller's file, recorded in a run's settings: a resumed
+    run whose policy file changed is refused, and a shipped policy's record can name its evaluation."""
+    from ocnet.files import file_sha256
+    from ocnet.solvers.control import POLICY_PREFIX, is_policy
+
+    return {c: file_sha256(c[len(POLICY_PREFIX):]) for c in controllers if is_policy(c)}
+
+
 def cell_key(value: float) -> str:
     """A study cell's name in its log and summary (``f"{value:g}"``, six significant digits)."""
     return f"{value:g}"
@@ -278,7 +287,8 @@ def closed_loop_campaign(
         fixed.check_for(scenario.mu.dry_mass_kg)
     targets = distribution.sample(samples, seed, HELD_OUT, scenario)
     chosen = fixed.to_dict() if fixed is not None else {"planner": plan.describe()}
-    settings = {"plan": chosen, "controllers": controllers, "samples": samples, "seed": seed,
+    settings = {"plan": chosen, "controllers": controllers, "policies": policy_files(controllers),
+                "samples": samples, "seed": seed,
                 "targets": distribution.describe(), "sensing": _plain(sensing),
                 "options": {k: _plain(v) for k, v in (options or {}).items()},
                 "scenario": scenario.to_dict()}
@@ -328,7 +338,8 @@ def tumbling_study(
     check_samples(samples)
     plan.check_for(scenario.mu.dry_mass_kg)
     zs = TargetDistribution().sample(samples, seed, HELD_OUT, scenario)
-    settings = {"plan": plan.to_dict(), "controllers": controllers, "axes": axes, "rates_deg_s": rates,
+    settings = {"plan": plan.to_dict(), "controllers": controllers, "policies": policy_files(controllers),
+                "axes": axes, "rates_deg_s": rates,
                 "samples": samples, "seed": seed, "sensing": _plain(sensing),
                 "scenario": scenario.to_dict()}
     run = RunDir.open(out_dir, "study tumbling", settings, resume=resume, seed=seed, details={"workers": workers},
@@ -391,7 +402,8 @@ def sensing_study(
     check_samples(samples)
     plan.check_for(scenario.mu.dry_mass_kg)
     targets = distribution.sample(samples, seed, HELD_OUT, scenario)
-    settings = {"plan": plan.to_dict(), "controllers": controllers, "scales": out_scales, "samples": samples,
+    settings = {"plan": plan.to_dict(), "controllers": controllers, "policies": policy_files(controllers),
+                "scales": out_scales, "samples": samples,
                 "seed": seed, "targets": distribution.describe(), "scenario": scenario.to_dict()}
     run = RunDir.open(out_dir, "study sensing", settings, resume=resume, seed=seed, details={"workers": workers},
                       scenario=scenario)

@@ -31,6 +31,9 @@ TUTORIALS = {
     "07_capture_aware_planning": (["Case 1, learned  ", "robust Case 1 plan (2 targets)", "on 4 held-out targets",
                                    "robust BO (3 targets per evaluation): 6 evaluations"],
                                   ["robust-bo-fast/bo/evaluations.jsonl", "reliability.png"]),
+    # captures are not asserted: the LQR's linear algebra is the CPU's BLAS (see 06)
+    "08_feedback_policy": (["DAgger round 1 flown by the student", "learnt gains within", "this run's policy ",
+                            "captures, mean fuel"], ["gains.png", "train-fast/policy.zip", "train-fast/cloned.zip"]),
 }
 
 

@@ -15,7 +15,7 @@ from conftest import finish, kill_when, start
 from ocnet.errors import OcnetInputError
 from ocnet.files import read_jsonl
 from ocnet.metrics import paper_reward
-from ocnet.problems import POLICY_DIR, SHIPPED_POLICY_PATH, known_good_actions
+from ocnet.problems import SHIPPED_POLICY_PATH, decision_policies, known_good_actions
 from ocnet.problems.cases import case_study
 from ocnet.problems.targets import nominal_params, observe
 from ocnet.scenario import Scenario
@@ -394,7 +394,7 @@ def test_policy_plans_each_closed_loop_mission_and_the_controller_tracks_its_pla
         assert r["controller"] == "open-loop" or o["controller_calls"] > 10
 
 
-@pytest.mark.parametrize("path", sorted(POLICY_DIR.glob("*.zip")), ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", decision_policies(), ids=lambda p: p.stem)
 def test_shipped_policies_load_and_their_records_say_how_they_were_made(path):
     """Each record names a clean commit and the commands that made and evaluated exactly this file,
     and the case it decides is the one the file acts in; the default policy's decision at the
@@ -419,7 +419,7 @@ def test_shipped_policies_load_and_their_records_say_how_they_were_made(path):
         assert simulate(Scenario(), p.actions(nominal_params())).success
 
 
-@pytest.mark.parametrize("path", sorted(POLICY_DIR.glob("*.zip")), ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", decision_policies(), ids=lambda p: p.stem)
 def test_the_policys_decision_is_sb3_predicts_bit_for_bit(path):
     """Policy decides by the actor's mean computed directly (four times faster than SB3's predict);
     on held-out targets over the whole table it gives predict's action exactly, so every evaluation

@@ -217,12 +217,13 @@ def _closed_loop(args: argparse.Namespace) -> int:
     who = f"; each plan chosen at launch by the policy {args.policy}" if args.policy is not None else ""
     print(f"ocnet evaluate: {args.samples} held-out targets varying {', '.join(vary)}, seed {args.seed}, "
           f"sensing {args.sensing or 'default'}{who}")
-    print(f"  {'controller':12} {'captures':>10} {'success':>8} {'mean fuel':>11} {'max fuel':>10} {'ms/call':>8}")
+    w = max(12, *(len(n) for n in res["controllers"]))
+    print(f"  {'controller':{w}} {'captures':>10} {'success':>8} {'mean fuel':>11} {'max fuel':>10} {'ms/call':>8}")
     for name, r in res["controllers"].items():
         fuel = f"{r['mean_fuel_per_mu_kg']:.4f} kg" if r["mean_fuel_per_mu_kg"] is not None else "-"
         top = f"{r['max_fuel_per_mu_kg']:.4f}" if r["max_fuel_per_mu_kg"] is not None else "-"
         ms = f"{r['controller_ms_per_call']:.3f}" if r["controller_ms_per_call"] is not None else "-"
-        print(f"  {name:12} {r['successes']:>5} / {r['samples']:<3} {100 * r['success_rate']:>6.0f} % {fuel:>11} "
+        print(f"  {name:{w}} {r['successes']:>5} / {r['samples']:<3} {100 * r['success_rate']:>6.0f} % {fuel:>11} "
               f"{top:>10} {ms:>8}")
     print(f"  run directory  {res['run_dir']}")
     return common.EXIT_OK

@@ -81,3 +81,26 @@ def distribution_figures(result: dict[str, Any], out_dir: str | Path) -> list[Pa
     fig.tight_layout()
     paths.append(_save(fig, out_dir / "capture_positions.png"))
     return paths
+
+
+GAIN_PANELS = (((0, 0), "X position (N/m)"), ((0, 2), "X velocity (N per m/s)"), ((1, 1), "Y position (N/m)"),
+               ((1, 3), "Y velocity (N per m/s)"), ((2, 4), "approach speed (N per m/s)"))
+"""(row, column) of a gain matrix (inputs x GAIN_STATES) and its label: the five diagonal gains."""
+
+
+def feedback_gains(times_s: np.ndarray, lqr: np.ndarray, learnt: dict[str, np.ndarray], path: str | Path) -> Path:
+    """The LQR's scheduled gains (S, 3, 5) against each policy's learnt gains (the same shape, from
+    :meth:`~ocnet.solvers.control.policy.PolicyGuidance.learnt_gains`) along the nominal burn."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(GAIN_PANELS), figsize=(13, 3.2), sharex=True)
+    for ax, ((i, j), label) in zip(axes, GAIN_PANELS):
+        ax.plot(times_s, lqr[:, i, j], "k-o", ms=3, label="LQR (expert)")
+        for name, g in learnt.items():
+            ax.plot(times_s, g[:, i, j], "--s", ms=3, label=name)
+        ax.set_title(label, fontsize=9)
+        ax.set_xlabel("time since ignition (s)")
+    axes[0].set_ylabel("gain")
+    axes[0].legend(fontsize=8)
+    fig.suptitle("Gains: the LQR's and what the feedback policy learnt (−∂correction/∂deviation)", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, Path(path))

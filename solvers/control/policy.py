@@ -176,3 +176,25 @@ class PolicyGuidance(LQRGuidance):
             limit = ACTION_SCALE * self.thrust_n
             return self.apply(np.clip(-(self.gains[self._j] @ self._dev), -limit, limit), self._j)
         return self.act(self.policy(f))
+
+    def learnt_gains(self, times_s: np.ndarray | None = None, step: float = 1e-3) -> np.ndarray:
+        """The policy's gains in the LQR's units — ``−∂correction/∂deviation`` (N per m or m/s; rows
+        :data:`~ocnet.solvers.control.lqr.INPUTS`, columns :data:`~ocnet.solvers.control.lqr.GAIN_STATES`)
+        on the nominal path (zero deviation) at ``times_s`` (default the LQR's ``schedule_s``), by central
+        differences of ``step`` in the features: what the policy learnt, beside :attr:`gains`."""
+        if self.policy is None:
+            raise OcnetInputError("policy", "the expert has the LQR's gains; learnt gains need a policy")
+        path = self.path
+        times = self.schedule_s if times_s is None else np.asarray(times_s, float)
+        scale = ACTION_SCALE * self.plan.thrust_n
+        out = []
+        for t in times:
+            k = int(np.clip(np.searchsorted(path.time_s, t), 0, len(path.time_s) - 1))
+            base = np.concatenate([np.zeros(5), [t / path.burn_time_s, path.range_m[k] / float(path.range_m[0])]])
+            J = np.empty((len(ACTIONS), 5))
+            for i in range(5):
+                e = np.zeros(len(FEATURES))
+                e[i] = step
+                J[:, i] = (self.policy(base + e) - self.policy(base - e)) / (2 * step)
+            out.append(-scale * J / self._scale[None, :])
+        return np.array(out)

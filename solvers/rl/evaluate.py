@@ -14,7 +14,6 @@ the number of targets.
 
 from __future__ import annotations
 
-import hashlib
 import math
 import statistics
 import time
@@ -25,6 +24,7 @@ import numpy as np
 
 from ocnet.actions import Actions
 from ocnet.errors import OcnetInputError
+from ocnet.files import file_sha256  # noqa: F401 - part of this module's interface (ship_policy)
 from ocnet.metrics import mission_reward
 from ocnet.problems.cases import case_study
 from ocnet.problems.targets import (
@@ -78,14 +78,6 @@ def fixed_actions() -> dict[str, Actions]:
 
     return {"fixed_optimum": case1_optimum_actions(), "known_good": anchor_actions("known_good"),
             "robust": anchor_actions("robust")}
-
-
-def file_sha256(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def actor_mean(model) -> Callable[[np.ndarray], np.ndarray] | None:

@@ -4,8 +4,8 @@ full model; and PPO from scratch at the same budget, the baseline (``ocnet train
 1. **DAgger** (Ross, Gordon & Bagnell 2011): ``rounds`` rounds of ``round_missions`` training targets
    each (the whole table by default, each with its own sensor seed). Round 0 flies the expert — the
    LQR on the guidance nominal — and every later round the student fitted so far; at every control
-   call the expert labels the state the flown policy reached (:class:`~ocnet.solvers.control.policy.
-   PolicyGuidance` with ``record``). After each round the student — a Stable-Baselines3 PPO actor,
+   call the expert labels the state the flown policy reached
+   (:class:`~ocnet.solvers.control.policy.PolicyGuidance` with ``record``). After each round the student — a Stable-Baselines3 PPO actor,
    2 × 64 tanh — is fitted to all the labels so far (its mean, MSE, Adam, full batch, seeded).
 2. **Critic**: regressed on the discounted final rewards of the last round's missions (the states
    the student visits), so PPO's first advantages are not noise.
