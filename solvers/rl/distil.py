@@ -44,6 +44,7 @@ from ocnet.problems.cases import case_study
 from ocnet.problems.targets import TRAIN, TargetDistribution, params_key
 from ocnet.records import ANY_OBJECT, BOOLEAN, COUNT, NUMBER, NUMBER_MAP, STRING, nullable, obj
 from ocnet.runs import RunDir
+from ocnet.solvers.rl.common import CHECKPOINT, env_thunk, restore_random_state, save_checkpoint, vec_env
 from ocnet.solvers.rl.expert import EXPERT_LOG, EXPERT_RECORD, ExpertOptions, expert_dataset
 
 PAPER_EPISODES = 11_712
@@ -52,9 +53,6 @@ EPISODES = "episodes.jsonl"
 EPISODE = obj({"episode": nullable(COUNT), "phase": STRING, "reward": nullable(NUMBER), "success": BOOLEAN},
               {"params": NUMBER_MAP, "fuel_per_mu_kg": nullable(NUMBER), "actions": nullable(ANY_OBJECT)})
 """A record of :data:`EPISODES`: one full-model episode of the budget (the expert's flights, then PPO's)."""
-CHECKPOINT = obj({"episodes": COUNT, "num_timesteps": COUNT, "random_state": ANY_OBJECT,
-                  "zip": {"type": "string", "pattern": r"^checkpoint-[0-9]{7}\.zip$"}})
-"""``checkpoint.json``: the PPO episodes done, the zip of the policy then (a name in the run folder), the random states."""
 
 
 CLONED = "cloned.zip"
@@ -134,29 +132,13 @@ def paper_schedule(base: float | None = None) -> Callable[[float], float]:
     return lr
 
 
-def _make_env(options: TrainOptions, rank: int, cache_dir: str | None, parent_pid: int | None = None):
-    seed = options.seed
-
-    def thunk():
+def _build(options: TrainOptions, cache_dir: str | None):
+    def build():
         from ocnet.solvers.rl.env import TetherNetEnv
 
-        if parent_pid is not None:  # a SubprocVecEnv worker: it ends with the training that started it
-            from ocnet.sim.batch import die_with_parent
+        return TetherNetEnv(options.case, vary=options.vary, cache_dir=cache_dir)
 
-            die_with_parent(parent_pid)
-        env = TetherNetEnv(options.case, vary=options.vary, cache_dir=cache_dir)
-        env.reset(seed=seed * 1000 + rank)
-        return env
-
-    return thunk
-
-
-def _vec_env(n_envs: int, options: TrainOptions, cache_dir: str | None):
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
-
-    if n_envs == 1:
-        return DummyVecEnv([_make_env(options, 0, cache_dir)])
-    return SubprocVecEnv([_make_env(options, k, cache_dir, os.getpid()) for k in range(n_envs)], start_method="fork")
+    return build
 
 
 def new_model(env, options: TrainOptions, log_std_init: float = 0.0):
@@ -222,56 +204,7 @@ class EpisodeLog(BaseCallback):
     def _on_rollout_start(self) -> None:
         # the previous update is done: checkpoint the policy together with the episodes that trained it
         if self.count > 0:
-            _checkpoint(self.model, self.run, self.offset + self.count)
-
-
-def _random_state(model) -> dict[str, Any]:
-    """Every random state the next update draws from, as JSON."""
-    import random
-
-    import torch
-
-    name, keys, pos, has_gauss, gauss = np.random.get_state()
-    last = model._last_obs
-    return {"torch": torch.get_rng_state().tolist(), "numpy": [name, keys.tolist(), pos, has_gauss, gauss],
-            "python": [random.getstate()[0], list(random.getstate()[1]), random.getstate()[2]],
-            "envs": model.get_env().env_method("get_state"),
-            "last_obs": None if last is None else np.asarray(last).tolist(),
-            "last_episode_starts": None if model._last_episode_starts is None else
-            np.asarray(model._last_episode_starts).tolist()}
-
-
-def _restore_random_state(model, state: dict[str, Any]) -> None:
-    import random
-
-    import torch
-
-    torch.set_rng_state(torch.tensor(state["torch"], dtype=torch.uint8))
-    name, keys, pos, has_gauss, gauss = state["numpy"]
-    np.random.set_state((name, np.array(keys, dtype=np.uint32), pos, has_gauss, gauss))
-    version, internal, gauss_next = state["python"]
-    random.setstate((version, tuple(internal), gauss_next))
-    env = model.get_env()
-    for k, s in enumerate(state["envs"]):
-        env.env_method("set_state", s, indices=[k])
-    if state["last_obs"] is not None:
-        model._last_obs = np.array(state["last_obs"], dtype=np.float32)
-        model._last_episode_starts = np.array(state["last_episode_starts"], dtype=bool)
-
-
-def _checkpoint(model, run: RunDir, episodes: int) -> None:
-    """The policy, its optimiser and every random state after ``episodes`` PPO episodes: the zip first
-    (under its own name), then ``checkpoint.json`` naming it, so a kill between the two leaves the
-    previous pair intact."""
-    name = f"checkpoint-{episodes:07d}.zip"
-    tmp = run.file(".checkpoint.tmp.zip")
-    model.save(tmp)
-    os.replace(tmp, run.file(name))
-    run.write_json("checkpoint.json", {"episodes": episodes, "num_timesteps": int(model.num_timesteps), "zip": name,
-                                       "random_state": _random_state(model)})
-    for old in run.path.glob("checkpoint-*.zip"):
-        if old.name != name:
-            old.unlink()  # superseded: the json names the new one
+            save_checkpoint(self.model, self.run, self.offset + self.count)
 
 
 def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: bool = False,
@@ -297,7 +230,7 @@ def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: b
     ppo_budget = (options.budget - expert_flights) // rollout * rollout  # whole PPO updates only
     if ppo_budget <= 0:
         raise OcnetInputError("--budget", f"the expert used {expert_flights} flights of the {options.budget}; raise --budget")
-    env = _vec_env(n_envs, options, cache_dir)
+    env = vec_env(_build(options, cache_dir), n_envs, options.seed)
     try:
         done = 0
         if run.resumed and run.exists("checkpoint.json"):
@@ -305,7 +238,7 @@ def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: b
             if not run.exists(ck["zip"]):
                 raise OcnetInputError("--resume", f"{run.path}/checkpoint.json names {ck['zip']}, which is not there")
             model = PPO.load(run.file(ck["zip"]), env=env, device="cpu")
-            _restore_random_state(model, ck["random_state"])
+            restore_random_state(model, ck["random_state"])
             done = int(ck["episodes"])
             if run.exists("pretrain.json"):
                 bc = run.read_json("pretrain.json")
@@ -323,13 +256,13 @@ def train(out_dir: str | Path, options: TrainOptions | None = None, *, resume: b
                              "params": r["params"], "fuel_per_mu_kg": r["fuel_per_mu_kg"], "actions": r["actions"]}
                             for r in records]  # the expert's flights are episodes of the budget too
             run.rewrite(EPISODES, episodes)  # a resume killed before the first checkpoint starts afresh
-            _checkpoint(model, run, 0)
+            save_checkpoint(model, run, 0)
         remaining = ppo_budget - done
         t_ppo = time.perf_counter()
         if remaining > 0:
             cb = EpisodeLog(run, done, ppo_budget, progress)
             model.learn(total_timesteps=remaining, callback=cb, reset_num_timesteps=False)
-        _checkpoint(model, run, ppo_budget)
+        save_checkpoint(model, run, ppo_budget)
         model.save(run.file("policy.zip"))
     finally:
         env.close()
@@ -372,7 +305,7 @@ def rebuild_cloned(run_dir: str | Path, out_path: str | Path) -> dict[str, Any]:
     if any(params_key(p) not in by_key for p in params):
         raise OcnetInputError("run", f"{run.path}/{EXPERT_LOG} lacks some of the run's expert targets")
     records = [by_key[params_key(p)] for p in params]
-    env = DummyVecEnv([_make_env(options, 0, None)])
+    env = DummyVecEnv([env_thunk(_build(options, None), options.seed * 1000)])
     try:
         model = new_model(env, options, 0.0)
         bc = pretrain(model, records, options)

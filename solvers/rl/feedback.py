@@ -136,51 +136,38 @@ def one_torch_thread():
 def fit_actor(model, features: np.ndarray, labels: np.ndarray, epochs: int, learning_rate: float, seed: int) -> float:
     """Regress the actor's mean of ``model`` (SB3 PPO) onto ``labels`` at ``features`` (MSE, Adam, full
     batch, torch seeded with ``seed``); returns the final MSE."""
-    with one_torch_thread():
-        return _fit_actor(model, features, labels, epochs, learning_rate, seed)
-
-
-def _fit_actor(model, features, labels, epochs, learning_rate, seed) -> float:
-    import torch
-
-    torch.manual_seed(seed)
-    policy = model.policy
-    obs = torch.tensor(np.asarray(features, np.float32))
-    act = torch.tensor(np.clip(np.asarray(labels, np.float32), -1.0, 1.0))
-    params = list(policy.mlp_extractor.policy_net.parameters()) + list(policy.action_net.parameters())
-    opt = torch.optim.Adam(params, lr=learning_rate)
-    loss = torch.tensor(0.0)
-    for _ in range(epochs):  # the distribution's mean, without building the distribution every epoch
-        mean = policy.action_net(policy.mlp_extractor.forward_actor(policy.extract_features(obs)))
-        loss = ((mean - act) ** 2).mean()
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-    return float(loss.detach())
+    p = model.policy
+    return _regress(lambda obs: p.action_net(p.mlp_extractor.forward_actor(p.extract_features(obs))),
+                    list(p.mlp_extractor.policy_net.parameters()) + list(p.action_net.parameters()),
+                    features, np.clip(np.asarray(labels, np.float32), -1.0, 1.0), epochs, learning_rate, seed)
 
 
 def fit_critic(model, features: np.ndarray, returns: np.ndarray, epochs: int, learning_rate: float, seed: int) -> float:
     """Regress the critic of ``model`` onto the discounted ``returns`` at ``features``; the final MSE."""
-    with one_torch_thread():
-        return _fit_critic(model, features, returns, epochs, learning_rate, seed)
+    p = model.policy
+    return _regress(lambda obs: p.predict_values(obs).flatten(),
+                    list(p.mlp_extractor.value_net.parameters()) + list(p.value_net.parameters()),
+                    features, returns, epochs, learning_rate, seed)
 
 
-def _fit_critic(model, features, returns, epochs, learning_rate, seed) -> float:
+def _regress(predict, params, features, targets, epochs: int, learning_rate: float, seed: int) -> float:
+    """Full-batch Adam on the MSE of ``predict(features)`` against ``targets`` over ``params``, one
+    torch thread, seeded; the final MSE. (The actor's mean is computed without building SB3's
+    distribution every epoch.)"""
     import torch
 
-    torch.manual_seed(seed)
-    policy = model.policy
-    obs = torch.tensor(np.asarray(features, np.float32))
-    ret = torch.tensor(np.asarray(returns, np.float32))
-    params = list(policy.mlp_extractor.value_net.parameters()) + list(policy.value_net.parameters())
-    opt = torch.optim.Adam(params, lr=learning_rate)
-    loss = torch.tensor(0.0)
-    for _ in range(epochs):
-        loss = ((policy.predict_values(obs).flatten() - ret) ** 2).mean()
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-    return float(loss.detach())
+    with one_torch_thread():
+        torch.manual_seed(seed)
+        obs = torch.tensor(np.asarray(features, np.float32))
+        target = torch.tensor(np.asarray(targets, np.float32))
+        opt = torch.optim.Adam(params, lr=learning_rate)
+        loss = torch.tensor(0.0)
+        for _ in range(epochs):
+            loss = ((predict(obs) - target) ** 2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        return float(loss.detach())
 
 
 # --- DAgger --------------------------------------------------------------------------------------
@@ -260,27 +247,13 @@ def _round_stats(records: list[dict[str, Any]]) -> dict[str, Any]:
 # --- PPO -----------------------------------------------------------------------------------------
 
 
-def _make_env(options: FeedbackOptions, rank: int, cache_dir: str | None, parent_pid: int | None = None):
-    def thunk():
+def _build(options: FeedbackOptions, cache_dir: str | None):
+    def build():
         from ocnet.solvers.rl.feedback_env import FeedbackEnv
 
-        if parent_pid is not None:
-            from ocnet.sim.batch import die_with_parent
+        return FeedbackEnv(vary=options.vary, cache_dir=cache_dir)
 
-            die_with_parent(parent_pid)
-        env = FeedbackEnv(vary=options.vary, cache_dir=cache_dir)
-        env.reset(seed=options.seed * 1000 + rank)
-        return env
-
-    return thunk
-
-
-def _vec_env(n_envs: int, options: FeedbackOptions, cache_dir: str | None):
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
-
-    if n_envs == 1:
-        return DummyVecEnv([_make_env(options, 0, cache_dir)])
-    return SubprocVecEnv([_make_env(options, k, cache_dir, os.getpid()) for k in range(n_envs)], start_method="fork")
+    return build
 
 
 def _episode_logger(run: RunDir, offset: int, progress: Callable[[], None] | None):
@@ -318,7 +291,7 @@ def train_feedback(out_dir: str | Path, options: FeedbackOptions | None = None, 
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from ocnet.solvers.control.policy import MLPPolicy
-    from ocnet.solvers.rl.distil import CHECKPOINT, _checkpoint, _restore_random_state
+    from ocnet.solvers.rl.common import CHECKPOINT, restore_random_state, save_checkpoint, vec_env
     from ocnet.solvers.rl.feedback_env import FeedbackEnv
 
     options = (options or FeedbackOptions()).check()
@@ -365,7 +338,7 @@ def train_feedback(out_dir: str | Path, options: FeedbackOptions | None = None, 
             model.save(run.file(CLONED))
     t_dagger = time.perf_counter() - t0
     ppo_budget = options.budget - dagger_missions
-    vec = _vec_env(n_envs, options, cache_dir) if ppo_budget > 0 else None
+    vec = vec_env(_build(options, cache_dir), n_envs, options.seed) if ppo_budget > 0 else None
     t_ppo = time.perf_counter()
     try:
         if vec is not None:
@@ -375,7 +348,7 @@ def train_feedback(out_dir: str | Path, options: FeedbackOptions | None = None, 
                     raise OcnetInputError("--resume", f"{run.path}/checkpoint.json names {ck['zip']}, "
                                                       "which is not there")
                 model = PPO.load(run.file(ck["zip"]), env=vec, device="cpu")
-                _restore_random_state(model, ck["random_state"])
+                restore_random_state(model, ck["random_state"])
                 done = int(ck["episodes"])
                 run.rewrite(EPISODES, [e for e in run.records(EPISODES, EPISODE) if e["episode"] <= done])
             else:
@@ -385,14 +358,14 @@ def train_feedback(out_dir: str | Path, options: FeedbackOptions | None = None, 
                     model = PPO.load(run.file(CLONED), env=vec, device="cpu")
                 done = 0
                 run.rewrite(EPISODES, [])
-                _checkpoint(model, run, 0)
+                save_checkpoint(model, run, 0)
             rollout = options.n_steps * vec.num_envs
             while done < ppo_budget:
                 cb = _episode_logger(run, done, progress)
                 with one_torch_thread():
                     model.learn(total_timesteps=rollout, callback=cb, reset_num_timesteps=False)
                 done = cb.count
-                _checkpoint(model, run, done)
+                save_checkpoint(model, run, done)
         model.save(run.file(POLICY))
     finally:
         if vec is not None:
