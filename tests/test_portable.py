@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from ocnet.problems import known_good_actions
+from ocnet.problems import FEEDBACK_POLICY_PATH, known_good_actions
 from ocnet.sim.portable import fly, fly_for_cpu
 
 KG = known_good_actions().to_dict()
@@ -24,8 +24,14 @@ MISSIONS = {
     "reference capture": {"integrator": "reference", "actions": KG, "record_interval_s": 0.5},
     "fast massless tether": {"integrator": "fast", "tether": {"mass_model": "massless"}, "actions": KG,
                              "record_interval_s": 0.5},
-
+    # closed loop: the controllers' own arithmetic (the LQR's design and filter, the policy's network)
+    "lqr offset tumbling": {"integrator": "fast", "controller": "lqr", "sensor_seed": [0, 0, 1], "record_interval_s": 0.5,
+                            "target": {"position_m": (12.0, -2.0, -50.0), "angular_velocity_rad_s": (0.05, 0.0, 0.03)}},
 }
+if FEEDBACK_POLICY_PATH.exists():
+    MISSIONS["feedback policy"] = {"integrator": "fast", "controller": f"policy:{FEEDBACK_POLICY_PATH}",
+                                   "sensor_seed": [0, 0, 2], "record_interval_s": 0.5,
+                                   "target": {"position_m": (5.0, 0.0, -50.0), "angular_velocity_rad_s": (0.0, 0.0, -0.05)}}
 
 
 
@@ -37,8 +43,10 @@ def _has_fma() -> bool:
 
 
 def test_missions_are_bit_identical_when_the_kernels_are_compiled_for_the_generic_x86_64_target():
+    """... and, in the same subprocess, OpenBLAS's pre-AVX kernel and NumPy's baseline loops, which the
+    closed loop's arithmetic would otherwise meet on another CPU."""
     here = fly(MISSIONS)
-    there = fly_for_cpu(MISSIONS, "generic")
+    there = fly_for_cpu(MISSIONS, "generic", blas_core="Prescott", numpy_baseline=True)
     for name in MISSIONS:
         assert there[name] == here[name], name
     # the missions are not all alike (a comparison of identical flights would prove nothing)
@@ -73,3 +81,31 @@ def test_the_comparison_sees_arithmetic_that_does_depend_on_the_cpu(tmp_path):
 
     assert run(None) == 2.0 ** -29 + 2.0 ** -60
     assert run("generic") == 2.0 ** -29
+
+
+BLAS_PROBE = """
+import numpy as np
+from ocnet.linalg import matvec
+rng = np.random.default_rng(0)
+A, x = rng.standard_normal((64, 64)), rng.standard_normal(64)
+print((A @ x).tobytes().hex(), matvec(A, x).tobytes().hex())
+"""
+
+
+def test_the_blas_kernel_moves_a_matrix_product_and_not_ocnets():
+    """Negative control of the closed loop's half: NumPy's ``@`` goes through OpenBLAS, whose kernel
+    (here forced with ``OPENBLAS_CORETYPE``) changes the bits of a 64 × 64 product; ocnet.linalg.matvec,
+    what the controllers use, gives the same bits under every kernel and NumPy's baseline loops."""
+    def run(core: str, baseline: bool) -> tuple[str, str]:
+        env = {**os.environ, "OPENBLAS_CORETYPE": core}
+        if baseline:
+            from ocnet.sim.portable import NUMPY_ABOVE_BASELINE
+
+            env["NPY_DISABLE_CPU_FEATURES"] = NUMPY_ABOVE_BASELINE
+        r = subprocess.run([sys.executable, "-c", BLAS_PROBE], env=env, capture_output=True, text=True, check=True)
+        blas, ours = r.stdout.split()
+        return blas, ours
+
+    results = [run(core, baseline) for core, baseline in (("Haswell", False), ("Prescott", True), ("SkylakeX", False))]
+    assert len({ours for _, ours in results}) == 1
+    assert len({blas for blas, _ in results}) > 1, "no two OpenBLAS kernels differ here: the control shows nothing"

@@ -29,6 +29,7 @@ import numpy as np
 from ..actions import Plan, ThrustPlan
 from ..controller import Command, Controller, OpenLoop
 from ..errors import ControllerError, OcnetInputError, check_range
+from ..linalg import matvec
 from ..metrics import capture_quality, distance, is_success, mean_over_mus, violations
 from ..model import layout as L
 from ..model.frames import quat_matrix
@@ -125,7 +126,7 @@ class Stepper:
         return Observation(
             time_s=(self.step - since_step) * m.dt,
             target_position_m=s.target_pos.copy(), target_velocity_m_s=s.target_vel.copy(),
-            target_attitude=s.target_quat.copy(), target_rate_rad_s=quat_matrix(s.target_quat) @ s.target_omega,
+            target_attitude=s.target_quat.copy(), target_rate_rad_s=matvec(quat_matrix(s.target_quat), s.target_omega),
             mu_position_m=s.pos[mu].copy(), mu_velocity_m_s=s.vel[mu].copy(), mu_mass_kg=s.mass[mu].copy(),
             net_com_m=self.net_com(),
             net_com_velocity_m_s=(w[:, None] * s.vel[:n]).sum(axis=0) / w.sum(),

@@ -6,6 +6,11 @@ correctly rounded IEEE arithmetic (LLVM neither contracts to FMA nor reassociate
 depend on the instruction set; this module is how that claim is checked, by the suite and by
 ``benchmarks/bench_portable.py``. ``generic`` is the baseline x86-64 (SSE2, no FMA): the target a
 wheel built for "any x86-64" would meet.
+
+A closed-loop mission also runs the controller's NumPy arithmetic, so the subprocess can meet another
+CPU's there too: ``blas_core`` picks OpenBLAS's kernel (``OPENBLAS_CORETYPE``, e.g. ``Prescott``, a
+pre-AVX one) and ``numpy_baseline`` keeps NumPy's ufuncs on their x86-64 baseline
+(``NPY_DISABLE_CPU_FEATURES``: no AVX2, no AVX-512 loops).
 """
 
 from __future__ import annotations
@@ -40,28 +45,50 @@ def trajectory_digest(tr) -> str:
 
 def fly(missions: dict[str, dict]) -> dict[str, dict]:
     """Fly each mission — ``{"integrator", "target", "tether", "actions", "record_interval_s"}``, the
-    target's and tether's changes optional — from t = 0 (no deployment cache) and return its outcome
-    (less :data:`VOLATILE`) and trajectory digest."""
+    target's and tether's changes optional; or, closed loop, ``"controller"`` (a name of
+    :func:`~ocnet.solvers.control.design_controller`, designed on the nominal target) and
+    ``"sensor_seed"`` flying the guidance nominal plan through the default sensing — from t = 0 (no
+    deployment cache) and return its outcome (less :data:`VOLATILE`) and trajectory digest."""
     from .cache import DeploymentCache
 
     out = {}
     for name, m in missions.items():
-        sc = Scenario().with_changes(target=m.get("target", {}), tether=m.get("tether", {}),
-                                     mission={"integrator": m["integrator"]})
+        base = Scenario().with_changes(tether=m.get("tether", {}), mission={"integrator": m["integrator"]})
+        sc = base.with_changes(target=m.get("target", {}))
+        controller = sensor = None
+        if "controller" in m:
+            from ocnet.problems import guidance_nominal_plan
+            from ocnet.sensing import NoisySensor
+            from ocnet.solvers.control import design_controller
 
-        o = simulate(sc, Actions.from_dict(m["actions"]), record=True, record_interval_s=m["record_interval_s"],
-                     deployment_cache=DeploymentCache())
+            plan = guidance_nominal_plan()
+            controller = design_controller(m["controller"], base, plan)
+            sensor = NoisySensor(base.sensing, m["sensor_seed"])
+        else:
+            plan = Actions.from_dict(m["actions"])
+        o = simulate(sc, plan, controller=controller, sensor=sensor, record=True,
+                     record_interval_s=m["record_interval_s"], deployment_cache=DeploymentCache())
         out[name] = {"outcome": {k: v for k, v in o.to_dict().items() if k not in VOLATILE},
                      "trajectory_sha256": trajectory_digest(o.trajectory)}
     return out
 
 
-def fly_for_cpu(missions: dict[str, dict], cpu_name: str = "generic", timeout_s: float = 900.0) -> dict[str, dict]:
+NUMPY_ABOVE_BASELINE = "X86_V3,X86_V4,AVX512_ICL,AVX512_SPR"
+"""NumPy's dispatch targets above its x86-64 baseline (``NPY_DISABLE_CPU_FEATURES``)."""
+
+
+def fly_for_cpu(missions: dict[str, dict], cpu_name: str = "generic", timeout_s: float = 900.0, *,
+                blas_core: str | None = None, numpy_baseline: bool = False) -> dict[str, dict]:
     """:func:`fly` in a fresh Python process whose kernels numba compiles for ``cpu_name`` (an LLVM CPU
     name; ``host``: this machine's), with its own empty numba cache, so nothing compiled for another
-    target is loaded."""
+    target is loaded; with ``blas_core`` and ``numpy_baseline`` its NumPy meets another CPU too
+    (module docstring)."""
     with tempfile.TemporaryDirectory() as tmp:
         env = {**os.environ, "NUMBA_CACHE_DIR": tmp}
+        if blas_core is not None:
+            env["OPENBLAS_CORETYPE"] = blas_core
+        if numpy_baseline:
+            env["NPY_DISABLE_CPU_FEATURES"] = NUMPY_ABOVE_BASELINE
         env.pop("NUMBA_CPU_FEATURES", None)
         if cpu_name == "host":
             env.pop("NUMBA_CPU_NAME", None)

@@ -10,6 +10,8 @@ whose input gain comes from the linearised reduced model, measured in position a
 Examples
 --------
 >>> import numpy as np
+
+from ocnet.linalg import matvec, snap
 >>> from ocnet.solvers.control.estimator import KalmanFilter
 >>> A = np.array([[1.0, 0.1], [0.0, 1.0]]); B = np.array([[0.005], [0.1]])
 >>> kf = KalmanFilter.design(A, B, np.eye(2), G=B, process_cov=np.eye(1) * 0.01, measurement_cov=np.eye(2) * 1e-4)
@@ -27,11 +29,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ocnet.linalg import matvec, snap
+
 
 @dataclass
 class KalmanFilter:
     """Steady-state Kalman filter of ``(A, B, C)``; ``gain`` is the measurement-update gain
-    ``M = P Cᵀ (C P Cᵀ + R)⁻¹`` and ``predictor_gain`` the ``L = A M`` that ``control.dlqe`` returns."""
+    ``M = P Cᵀ (C P Cᵀ + R)⁻¹`` and ``predictor_gain`` the ``L = A M`` that ``control.dlqe`` returns.
+    The matrices are snapped (:func:`ocnet.linalg.snap`) and applied by :func:`ocnet.linalg.matvec`,
+    so the filter's estimates are the same bits on every CPU."""
 
     A: np.ndarray
     B: np.ndarray
@@ -49,7 +55,8 @@ class KalmanFilter:
         L, P, _ = control.dlqe(A, G, C, process_cov, measurement_cov)
         P = np.asarray(P)
         M = P @ C.T @ np.linalg.inv(C @ P @ C.T + measurement_cov)
-        return cls(np.asarray(A), np.asarray(B), np.asarray(C), M, np.asarray(L), P)
+        # what the filter flies with, snapped: LAPACK's design differs between CPUs in the last bits
+        return cls(snap(A), snap(B), snap(C), snap(M), snap(L), P)
 
     def reset(self, x0: np.ndarray) -> None:
         """Start from the prediction ``x0``."""
@@ -57,12 +64,12 @@ class KalmanFilter:
 
     def update(self, y: np.ndarray) -> np.ndarray:
         """Correct the prediction with the measurement ``y``; return the filtered estimate."""
-        self.x = self.x + self.gain @ (np.asarray(y, float) - self.C @ self.x)
+        self.x = self.x + matvec(self.gain, np.asarray(y, float) - matvec(self.C, self.x))
         return self.x
 
     def predict(self, u: np.ndarray, B: np.ndarray | None = None) -> np.ndarray:
         """Advance one period with input ``u`` (and, for a scheduled model, its current ``B``)."""
-        self.x = self.A @ self.x + (self.B if B is None else B) @ np.asarray(u, float)
+        self.x = matvec(self.A, self.x) + matvec(self.B if B is None else B, np.asarray(u, float))
         return self.x
 
 

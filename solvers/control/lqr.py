@@ -40,6 +40,7 @@ import numpy as np
 
 from ocnet.controller import Command
 from ocnet.errors import check_range
+from ocnet.linalg import matvec, snap
 from ocnet.scenario import Scenario
 from ocnet.sensing import Observation
 from ocnet.solvers.control.estimator import KalmanFilter, double_integrator, relative_navigation_filter
@@ -116,8 +117,8 @@ class LQRGuidance(PathGuidance):
             K, _, _ = control.dlqr(Ad[np.ix_(REGULATED, REGULATED)], Bd[np.ix_(REGULATED, [0, 1, 2])], Q, R)
             gains.append(np.asarray(K))
             discrete_B.append(Bd)
-        self.gains = np.array(gains)
-        self.discrete_B = np.array(discrete_B)
+        self.gains = snap(np.array(gains), axes=(1, 2))  # the same gains on every CPU (ocnet.linalg)
+        self.discrete_B = snap(np.array(discrete_B), axes=(1, 2))
         s = design.scenario.sensing  # the filter is designed for the scenario's default noise
         k = s.noise_scale
         mu_pos, mu_vel = k * s.mu_position_sigma_m / 2.0, k * s.mu_velocity_sigma_m_s / 2.0  # centroid of 4
@@ -188,4 +189,4 @@ class LQRGuidance(PathGuidance):
 
     def __call__(self, obs: Observation) -> Command:
         dev, j = self.estimate(obs)
-        return self.apply(-(self.gains[j] @ dev), j)
+        return self.apply(-matvec(self.gains[j], dev), j)

@@ -33,6 +33,7 @@ import numpy as np
 
 from ocnet.controller import Command
 from ocnet.errors import OcnetInputError
+from ocnet.linalg import matvec
 from ocnet.sensing import Observation
 from ocnet.solvers.control import POLICY_PREFIX
 from ocnet.solvers.control.lqr import LQRGuidance, LQROptions
@@ -64,7 +65,7 @@ class MLPPolicy:
         h = np.asarray(features, np.float64)
         act = np.tanh if self.activation == "tanh" else (lambda z: np.maximum(z, 0.0))
         for k, (W, b) in enumerate(self.layers):
-            h = W @ h + b
+            h = matvec(W, h) + b
             if k < len(self.layers) - 1:
                 h = act(h)
         return np.clip(h, -1.0, 1.0)
@@ -158,7 +159,7 @@ class PolicyGuidance(LQRGuidance):
 
     def expert_action(self) -> np.ndarray:
         """The LQR's correction at the last estimate, in the policy's action units."""
-        return np.clip(-(self.gains[self._j] @ self._dev) / (ACTION_SCALE * self.thrust_n), -1.0, 1.0)
+        return np.clip(-matvec(self.gains[self._j], self._dev) / (ACTION_SCALE * self.thrust_n), -1.0, 1.0)
 
     def act(self, action) -> Command:
         """The command of ``action`` (:data:`ACTIONS`) at the last estimate; a non-finite action or one of
@@ -174,7 +175,7 @@ class PolicyGuidance(LQRGuidance):
             self.samples.append((f, self.expert_action()))
         if self.policy is None:  # the LQR's own arithmetic, so the expert flies the LQR's mission to the bit
             limit = ACTION_SCALE * self.thrust_n
-            return self.apply(np.clip(-(self.gains[self._j] @ self._dev), -limit, limit), self._j)
+            return self.apply(np.clip(-matvec(self.gains[self._j], self._dev), -limit, limit), self._j)
         return self.act(self.policy(f))
 
     def learnt_gains(self, times_s: np.ndarray | None = None, step: float = 1e-3) -> np.ndarray:
