@@ -25,13 +25,13 @@ TUTORIALS = {
     "03_reduced_order_ipopt": (["IPOPT: Solve_Succeeded"], ["approach_case3.png"]),
     "04_case3_pipeline": (["verified: success True", "F = 5.0"], ["fast/bo/convergence.png"]),
     "05_distill_ppo": (["cloned", "policy inference"], ["fast/train/policy.zip", "fast/evaluate/result.json"]),
-    # the LQR's single mission is not asserted: the closed loop's linear algebra goes through the CPU's BLAS
-    # kernel, and on an AVX-512 machine this chaotic mission misses where it captured on an AVX2 one
+    # the LQR's single mission is not asserted: the capture is chaotic, and a change of the closed loop's
+    # arithmetic (the controllers' portable linear algebra of ocnet.linalg, say) re-rolls it
     "06_closed_loop": (["LQR       success", "open loop success False", "captures, mean fuel"], ["lqr_mu_tracks.png"]),
     "07_capture_aware_planning": (["Case 1, learned  ", "robust Case 1 plan (2 targets)", "on 4 held-out targets",
                                    "robust BO (3 targets per evaluation): 6 evaluations"],
                                   ["robust-bo-fast/bo/evaluations.jsonl", "reliability.png"]),
-    # captures are not asserted: the LQR's linear algebra is the CPU's BLAS (see 06)
+    # captures are not asserted (see 06)
     "08_feedback_policy": (["DAgger round 1 flown by the student", "learnt gains within", "this run's policy ",
                             "captures, mean fuel"], ["gains.png", "train-fast/policy.zip", "train-fast/cloned.zip"]),
 }

@@ -16,10 +16,12 @@ PACKAGES = {"ocnet": ROOT / "ocnet", "ocnet.problems": ROOT / "problems", "ocnet
 # they sit beside the model, below sim. A module may import its own layer and the ones below.
 LAYERS = [
     ("ocnet.errors", 0), ("ocnet.files", 0), ("ocnet.records", 0),
+    ("ocnet.linalg", 0),  # CPU-independent matrix arithmetic on numpy, no ocnet import: sim and the controllers use it
     ("ocnet.runs", 1), ("ocnet.scenario", 1), ("ocnet.actions", 1), ("ocnet.sensing", 1), ("ocnet.controller", 1),
     ("ocnet.model.frames", 1),  # pure attitude arithmetic on numpy, no ocnet import: the sensors use it too
     ("ocnet.model", 2), ("ocnet.metrics", 2), ("ocnet.outcome", 2),
     ("ocnet.sim", 3),
+    ("ocnet.sim.portable", 5),  # the CPU check flies closed-loop missions too: it sits above the controllers
     ("ocnet.problems", 4),
     ("ocnet.solvers", 5),
     ("ocnet.cli", 6), ("ocnet.viz", 6),

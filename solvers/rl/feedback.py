@@ -120,9 +120,9 @@ def new_model(env, options: FeedbackOptions, log_std_init: float = 0.0):
 
 @contextmanager
 def one_torch_thread():
-    """Torch on one thread inside: a 2 × 64 network gains nothing from more, and two threads beside
-    busy mission workers were measured 25 times slower (200 epochs: 0.8 s on one thread, 19.6 s on two).
-    The thread count is part of a training's arithmetic, so every fit and update runs on one."""
+    """Torch on one thread inside: a 2 × 64 network gains nothing from more, and on two threads beside
+    busy mission workers a fit ran many times slower. The thread count is part of a training's
+    arithmetic, so every fit and update runs on one."""
     import torch
 
     before = torch.get_num_threads()
