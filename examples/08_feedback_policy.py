@@ -1,5 +1,5 @@
 """Tutorial 8 — a learned feedback controller: the LQR distilled into a PPO policy by DAgger
-=======================================================================================
+===========================================================================================
 
 The policy steers the MUs through the control hook, every control period.
 
