@@ -22,6 +22,9 @@ CHECKPOINT = obj({"episodes": COUNT, "num_timesteps": COUNT, "random_state": ANY
                   "zip": {"type": "string", "pattern": r"^checkpoint-[0-9]{7}\.zip$"}})
 """``checkpoint.json``: the PPO episodes done, the zip of the policy then (a name in the run folder), the random states."""
 
+CLONED = "cloned.zip"
+"""The distilled policy before PPO fine-tunes it, kept in a training's run directory beside ``policy.zip``."""
+
 
 def env_thunk(build: Callable[[], Any], seed: int, parent_pid: int | None = None) -> Callable[[], Any]:
     """A thunk making ``build()`` reset with ``seed``; with ``parent_pid`` (a SubprocVecEnv worker) the

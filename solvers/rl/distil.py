@@ -44,7 +44,7 @@ from ocnet.problems.cases import case_study
 from ocnet.problems.targets import TRAIN, TargetDistribution, params_key
 from ocnet.records import ANY_OBJECT, BOOLEAN, COUNT, NUMBER, NUMBER_MAP, STRING, nullable, obj
 from ocnet.runs import RunDir
-from ocnet.solvers.rl.common import CHECKPOINT, env_thunk, restore_random_state, save_checkpoint, vec_env
+from ocnet.solvers.rl.common import CHECKPOINT, CLONED, env_thunk, restore_random_state, save_checkpoint, vec_env
 from ocnet.solvers.rl.expert import EXPERT_LOG, EXPERT_RECORD, ExpertOptions, expert_dataset
 
 PAPER_EPISODES = 11_712
@@ -53,10 +53,6 @@ EPISODES = "episodes.jsonl"
 EPISODE = obj({"episode": nullable(COUNT), "phase": STRING, "reward": nullable(NUMBER), "success": BOOLEAN},
               {"params": NUMBER_MAP, "fuel_per_mu_kg": nullable(NUMBER), "actions": nullable(ANY_OBJECT)})
 """A record of :data:`EPISODES`: one full-model episode of the budget (the expert's flights, then PPO's)."""
-
-
-CLONED = "cloned.zip"
-"""The distilled policy before PPO fine-tunes it, kept in the run directory beside ``policy.zip``."""
 
 
 def command_of(options: "TrainOptions") -> str:

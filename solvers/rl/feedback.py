@@ -36,6 +36,8 @@ from ocnet.errors import OcnetInputError
 from ocnet.problems.targets import NAMES, TRAIN, TargetDistribution
 from ocnet.records import ANY_OBJECT, BOOLEAN, COUNT, NUMBER, NUMBER_MAP, obj
 from ocnet.runs import RunDir
+from ocnet.solvers.control.policy import FEATURES
+from ocnet.solvers.rl.common import CLONED
 
 DAGGER_LOG = "dagger.jsonl"
 DAGGER_RECORD = obj({"round": COUNT, "index": COUNT, "params": NUMBER_MAP, "success": BOOLEAN, "reward": NUMBER,
@@ -45,7 +47,6 @@ EPISODES = "episodes.jsonl"
 EPISODE = obj({"episode": COUNT, "success": BOOLEAN, "reward": NUMBER, "steps": COUNT}, {"params": NUMBER_MAP,
                                                                                         "fuel_per_mu_kg": NUMBER})
 """A record of :data:`EPISODES`: one PPO episode."""
-CLONED = "cloned.zip"
 POLICY = "policy.zip"
 EXPERTS = ("lqr",)
 """The closed-loop experts a feedback policy is distilled from (Case 4's MPC joins when it is built)."""
@@ -234,7 +235,7 @@ def _returns(records: list[dict[str, Any]], gamma: float) -> tuple[np.ndarray, n
         n = len(rec["features"])
         feats.extend(rec["features"])
         rets.extend(rec["reward"] * gamma ** (n - 1 - k) for k in range(n))
-    return np.array(feats, np.float32).reshape(-1, 7), np.array(rets, np.float32)
+    return np.array(feats, np.float32).reshape(-1, len(FEATURES)), np.array(rets, np.float32)
 
 
 def _round_stats(records: list[dict[str, Any]]) -> dict[str, Any]:
