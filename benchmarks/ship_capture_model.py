@@ -36,7 +36,7 @@ def features(records, base, cache: Path) -> dict:
     """The closing features and labels of ``records``, cached in ``cache`` (an .npz)."""
     import ocnet.solvers.capture_model as cm
     import ocnet.solvers.reduced as red
-    from ocnet.solvers.capture_model import dataset_arrays
+    from ocnet.solvers.capture_fit import dataset_arrays
 
     key = hashlib.sha256((Path(red.__file__).read_text() + repr(cm.FEATURES) + str(len(records))).encode()).hexdigest()
     if cache.exists():
@@ -62,7 +62,7 @@ def main() -> int:
 
     from ocnet.runs import RunDir
     from ocnet.solvers.capture_data import capture_dataset, fly_records, refinement_proposals
-    from ocnet.solvers.capture_model import fit_capture_model
+    from ocnet.solvers.capture_fit import fit_capture_model
 
     base = Scenario()
     data = Path(args.data)

@@ -94,7 +94,7 @@ def test_closing_features_are_the_closing_state_of_the_flight_and_mirror_with_it
     """The features of a reduced flight are its closing state relative to the centre of mass (and the
     centre of mass relative to the target); the mirror-image decision (ψ → (−ψ₄, −ψ₃, −ψ₂, −ψ₁)) flies
     the mirror-image flight, whose features are :func:`mirrored`'s image of the first."""
-    from ocnet.solvers.capture_model import mirrored
+    from ocnet.solvers.capture_fit import mirrored
     from ocnet.solvers.reduced import ReducedModel
 
     base = Scenario()

@@ -14,7 +14,7 @@ from ocnet import Actions, Command, OcnetInputError, OpenLoop, PerfectSensor, Sc
 from ocnet.errors import ControllerError
 from ocnet.problems import known_good_actions
 from ocnet.sim.cache import DeploymentCache
-from ocnet.sim.portable import trajectory_digest
+from ocnet.solvers.portable import trajectory_digest
 
 GOLDEN = {integrator: json.loads((Path(__file__).parent / "data" / name).read_text())
           for integrator, name in (("reference", "golden_missions.json"), ("fast", "golden_missions_fast.json"))}

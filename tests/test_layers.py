@@ -21,7 +21,6 @@ LAYERS = [
     ("ocnet.model.frames", 1),  # pure attitude arithmetic on numpy, no ocnet import: the sensors use it too
     ("ocnet.model", 2), ("ocnet.metrics", 2), ("ocnet.outcome", 2),
     ("ocnet.sim", 3),
-    ("ocnet.sim.portable", 5),  # the CPU check flies closed-loop missions too: it sits above the controllers
     ("ocnet.problems", 4),
     ("ocnet.solvers", 5),
     ("ocnet.cli", 6), ("ocnet.viz", 6),
@@ -146,3 +145,60 @@ def test_ipopt_follows_the_case_studys_dry_mass(dry):
     rate = case.scenario.thrusters.propellant_rate_kg_s(8.9)
     held = rate * case.scenario.time_step_s  # one full-model step of propellant in hand
     assert res.x["m0_kg"] == pytest.approx(dry + res.fuel_per_mu_kg + held, abs=2e-6)
+
+
+def _module_graph(sources) -> dict[str, set[str]]:
+    """Module -> the ocnet modules it imports (at the top or inside a function), from ``sources``:
+    (module name, path, is a package __init__)."""
+    sources = list(sources)
+    names = {m for m, _, _ in sources}
+    graph: dict[str, set[str]] = {}
+    for module, path, is_package in sources:
+        package = module if is_package else module.rpartition(".")[0]
+        edges = graph.setdefault(module, set())
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = package.split(".")[: len(package.split(".")) - (node.level - 1)] if node.level else []
+                target = ".".join(base + ([node.module] if node.module else []))
+                targets = [f"{target}.{a.name}" if f"{target}.{a.name}" in names else target for a in node.names]
+            else:
+                continue
+            edges.update(t for t in targets if t in names and t != module)
+    return graph
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """One import circle through each module that is on one (depth-first search)."""
+    found, done = [], set()
+
+    def visit(m: str, path: list[str]) -> None:
+        if m in path:
+            found.append(path[path.index(m):] + [m])
+            return
+        if m in done:
+            return
+        for n in sorted(graph.get(m, ())):
+            visit(n, path + [m])
+        done.add(m)
+
+    for m in sorted(graph):
+        visit(m, [])
+    return found
+
+
+def test_no_module_imports_itself_round_a_circle():
+    """A circle — even through an import inside a function — means neither module can be understood,
+    tested or moved without the other (the deployment cache, the MuJoCo twin and the mission once
+    formed one)."""
+    circles = _cycles(_module_graph(modules()))
+    assert not circles, "\n".join(" -> ".join(c) for c in circles)
+
+
+def test_the_circle_check_finds_a_circle_through_a_function_level_import(tmp_path):
+    (tmp_path / "a.py").write_text("from .b import x\n")
+    (tmp_path / "b.py").write_text("def f():\n    from . import c\n")
+    (tmp_path / "c.py").write_text("import ocnet.sim.a\n")
+    sources = [(f"ocnet.sim.{n}", tmp_path / f"{n}.py", False) for n in "abc"]
+    assert _cycles(_module_graph(sources)) == [["ocnet.sim.a", "ocnet.sim.b", "ocnet.sim.c", "ocnet.sim.a"]]

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from ocnet.problems import FEEDBACK_POLICY_PATH, known_good_actions
-from ocnet.sim.portable import fly, fly_for_cpu
+from ocnet.solvers.portable import fly, fly_for_cpu
 
 KG = known_good_actions().to_dict()
 MISSIONS = {
@@ -103,7 +103,7 @@ def test_the_blas_kernel_moves_a_matrix_product_and_not_ocnets():
     def run(core: str, baseline: bool) -> tuple[str, str]:
         env = {**os.environ, "OPENBLAS_CORETYPE": core}
         if baseline:
-            from ocnet.sim.portable import NUMPY_ABOVE_BASELINE
+            from ocnet.solvers.portable import NUMPY_ABOVE_BASELINE
 
             env["NPY_DISABLE_CPU_FEATURES"] = NUMPY_ABOVE_BASELINE
         r = subprocess.run([sys.executable, "-c", BLAS_PROBE], env=env, capture_output=True, text=True, check=True)

@@ -3,7 +3,7 @@
 Optional (``pip install -e ".[mujoco]"``); only :func:`ocnet.sim.mission.simulate` reaches it, and
 only for ``mission.integrator = "mujoco"``. The twin is built from ocnet's :class:`SystemModel` (the
 same bodies, masses, threads, ring, target and stowed state) as an MJCF model, and flown by
-:class:`MujocoStepper`, which stands where :class:`~ocnet.sim.mission.Stepper` stands: the mission's
+:class:`MujocoStepper`, which stands where :class:`~ocnet.sim.stepper.Stepper` stands: the mission's
 phases, the control hook, the sensor, the events and the :class:`~ocnet.Outcome` are ocnet's own,
 computed from MuJoCo's states. What MuJoCo owns is the dynamics:
 
@@ -56,7 +56,7 @@ from ..errors import OcnetInputError
 from ..model import layout as L
 from ..model.system import SystemModel, SystemState
 from ..scenario import Scenario
-from .mission import Stepper
+from .stepper import Stepper
 
 try:  # the optional extra
     import mujoco as _mj
@@ -263,7 +263,7 @@ def build_mjcf(model: SystemModel, scenario: Scenario, settings: MujocoSettings 
 
 class MujocoStepper(Stepper):
     """One mission's state on MuJoCo, advanced ``n`` steps at a time with ocnet's phase flags: a
-    :class:`~ocnet.sim.mission.Stepper` whose ``advance`` is MuJoCo's (``s`` mirrors MuJoCo's state
+    :class:`~ocnet.sim.stepper.Stepper` whose ``advance`` is MuJoCo's (``s`` mirrors MuJoCo's state
     after every call, in ocnet's layout; the read-outs are Stepper's)."""
 
     def __init__(self, model: SystemModel, scenario: Scenario, state: SystemState | None = None,

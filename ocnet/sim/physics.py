@@ -158,15 +158,17 @@ def sphere_penetration(R, rx, ry, rz, r, Rc, H):
     ``(pen, wx, wy, wz)``; ``pen <= 0`` means no contact.
 
     Most spheres near the target touch nothing, so the body-frame coordinates are tested against the
-    slab and the shell first, with squares only (:data:`CONTACT_REJECT_MARGIN`): the exact distance,
-    its square roots and divisions are computed only for the few that may touch."""
-    ly = R[0, 1] * rx + R[1, 1] * ry + R[2, 1] * rz  # body frame (cylinder axis = body y)
-    if abs(ly) - H > r + CONTACT_REJECT_MARGIN:
-        return 0.0, 0.0, 0.0, 0.0
-    lx = R[0, 0] * rx + R[1, 0] * ry + R[2, 0] * rz
+    shell and the slab first, with squares only (:data:`CONTACT_REJECT_MARGIN`): the exact distance,
+    its square roots and divisions are computed only for the few that may touch. The shell goes first:
+    a net wrapped around the rocket body lies mostly within its length but off its surface, so the
+    shell rejects most of what the slab lets through (the order of the two tests changes no result)."""
+    lx = R[0, 0] * rx + R[1, 0] * ry + R[2, 0] * rz  # body frame (cylinder axis = body y)
     lz = R[0, 2] * rx + R[1, 2] * ry + R[2, 2] * rz
     shell = Rc + r + CONTACT_REJECT_MARGIN
     if lx * lx + lz * lz > shell * shell:
+        return 0.0, 0.0, 0.0, 0.0
+    ly = R[0, 1] * rx + R[1, 1] * ry + R[2, 1] * rz
+    if abs(ly) - H > r + CONTACT_REJECT_MARGIN:
         return 0.0, 0.0, 0.0, 0.0
     dist, nx, ny, nz = cylinder_distance(lx, ly, lz, Rc, H)
     wx = R[0, 0] * nx + R[0, 1] * ny + R[0, 2] * nz

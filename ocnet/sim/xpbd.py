@@ -120,19 +120,23 @@ def _pull(pos, prev, inv_mass, a, b, rest, k, c, h, ox, oy, oz):
 
 
 @njit(cache=True, inline="always")
-def project_taut(pos, prev, inv_mass, a, b, rest, l, ex, ey, ez, gamma, inv_den) -> None:
-    """One XPBD projection of a taut tension-only link from ``a`` to ``b`` (length ``l`` > ``rest``
-    along ``e``), with its per-link constants γ and 1/denominator (:func:`thread_coefficients`): the
-    net's threads and the discretised tether's segments alike. A link never pushes."""
+def taut_correction(pos, prev, a, b, rest, l, ex, ey, ez, gamma, inv_den) -> float:
+    """The XPBD projection of a taut tension-only link from ``a`` to ``b`` (length ``l`` > ``rest`` along
+    ``e``, per-link constants γ and 1/denominator of :func:`thread_coefficients`): the impulse-length
+    Δλ, for the net's threads and the discretised tether's segments alike. The caller moves the ends by
+    ``w·Δλ`` along ``e`` (:func:`~ocnet.sim.physics.shift_pair`) only when Δλ < 0: a link never pushes.
+
+    It decides nothing and moves nothing on purpose. numba's IR inlining of a helper that branches and
+    hands its arrays on to another helper inside the branch leaves an atomic reference-count increment
+    and decrement around each call; inside the thread loop that made every mission 1.35x slower with
+    every bit unchanged (``tests/test_kernel_code.py`` reads the compiled loops for it)."""
     rel = ((pos[b, 0] - prev[b, 0]) - (pos[a, 0] - prev[a, 0])) * ex \
         + ((pos[b, 1] - prev[b, 1]) - (pos[a, 1] - prev[a, 1])) * ey \
         + ((pos[b, 2] - prev[b, 2]) - (pos[a, 2] - prev[a, 2])) * ez
-    dl = (rest - l - gamma * rel) * inv_den
-    if dl < 0.0:
-        shift_pair(pos, a, b, inv_mass[a] * dl, inv_mass[b] * dl, ex, ey, ez)
+    return (rest - l - gamma * rel) * inv_den
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_chain(pos, prev, inv_mass, st, p, centre, chaser, gamma0, inv_den0, gamma, inv_den) -> None:
     """One Gauss–Seidel pass along the discretised tether's paid-out segments, from the net's centre
     node towards the winch (so the net's pull reaches the whole line within the pass). The segments'
@@ -146,7 +150,9 @@ def solve_chain(pos, prev, inv_mass, st, p, centre, chaser, gamma0, inv_den0, ga
         b = chaser + 1 + q
         taut, l, ex, ey, ez = taut_thread(pos, a, b, seg)
         if taut:
-            project_taut(pos, prev, inv_mass, a, b, seg, l, ex, ey, ez, g, d)
+            dl = taut_correction(pos, prev, a, b, seg, l, ex, ey, ez, g, d)
+            if dl < 0.0:
+                shift_pair(pos, a, b, inv_mass[a] * dl, inv_mass[b] * dl, ex, ey, ez)
         a = b
         g = gamma
         d = inv_den
@@ -162,19 +168,26 @@ def thread_coefficients(inv_mass, ti, tj, kk, cc, h, gamma, inv_den, first, last
         inv_den[e] = 1.0 / ((1.0 + gamma[e]) * (inv_mass[ti[e]] + inv_mass[tj[e]]) + 1.0 / (k * h * h))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_threads(pos, prev, inv_mass, ti, tj, l0, gamma, inv_den) -> None:
-    """One Gauss–Seidel pass over all threads (the loop lives here so the arrays cross one call)."""
+    """One Gauss–Seidel pass over all threads (the loop lives here so the arrays cross one call).
+
+    ``ti``/``tj`` are unsigned (:func:`advance_fast` converts them once per call), so indexing skips
+    numba's wrap-around of negative indices; NumPy's error model drops the division-by-zero check of
+    ``1/l`` (a taut link has ``l`` > ``rest`` > 0). Neither changes a bit; together they save about 5 %
+    of a mission (BENCHMARKS.md, "The speed guard")."""
     for e in range(ti.shape[0]):
         a = ti[e]
         b = tj[e]
         rest = l0[e]
         taut, l, ex, ey, ez = taut_thread(pos, a, b, rest)
         if taut:
-            project_taut(pos, prev, inv_mass, a, b, rest, l, ex, ey, ez, gamma[e], inv_den[e])
+            dl = taut_correction(pos, prev, a, b, rest, l, ex, ey, ez, gamma[e], inv_den[e])
+            if dl < 0.0:
+                shift_pair(pos, a, b, inv_mass[a] * dl, inv_mass[b] * dl, ex, ey, ez)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def project_contacts(pos, prev, mass, inv_mass, radius, tx, tv, Rn, w_world, p, h, t_imp, t_ang) -> float:
     """Project every sphere out of the target (compliant, damped) with Coulomb friction.
 
@@ -283,6 +296,8 @@ def advance_fast(
     for i in range(n_bodies):
         inv_mass[i] = 1.0 / mass[i]
     thread_coefficients(inv_mass, ti, tj, kk, cc, h, gamma_t, inv_den, 0, n_thr)
+    ti_u = ti.astype(np.uint64)  # unsigned: no wrap-around of negative indices in the thread pass
+    tj_u = tj.astype(np.uint64)
     seg_gamma0 = seg_den0 = seg_gamma = seg_den = 0.0
     if chain:  # the tether's segments: the masses of their ends never change
         ikh = 1.0 / (p[P_SEG_K] * h)
@@ -336,7 +351,7 @@ def advance_fast(
         quat_to_matrix(tq, Rn)
 
         # ---- constraints, one Gauss–Seidel pass: threads, locked links, tether
-        solve_threads(pos, prev, inv_mass, ti, tj, l0, gamma_t, inv_den)
+        solve_threads(pos, prev, inv_mass, ti_u, tj_u, l0, gamma_t, inv_den)
         if closing:
             n_ring = ring.shape[0]
             for q in range(n_ring):

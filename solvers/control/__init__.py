@@ -25,15 +25,7 @@ from ocnet.actions import Plan
 from ocnet.controller import Controller, OpenLoop
 from ocnet.errors import OcnetInputError
 from ocnet.scenario import Scenario
-
-CONTROLLERS = ("open-loop", "pid", "lqr", "mpc")
-"""The names ``--controller`` takes, beside ``policy:PATH`` (a feedback policy's zip)."""
-POLICY_PREFIX = "policy:"
-
-
-def is_policy(name: str) -> bool:
-    """Whether ``name`` is ``policy:PATH``."""
-    return isinstance(name, str) and name.startswith(POLICY_PREFIX)
+from ocnet.solvers.control.names import CONTROLLERS, POLICY_PREFIX, is_policy  # noqa: F401 - the names, re-exported
 
 
 def check_name(name: str) -> str:

@@ -35,7 +35,7 @@ from ocnet.controller import Command
 from ocnet.errors import OcnetInputError
 from ocnet.linalg import matvec
 from ocnet.sensing import Observation
-from ocnet.solvers.control import POLICY_PREFIX
+from ocnet.solvers.control.names import POLICY_PREFIX
 from ocnet.solvers.control.lqr import LQRGuidance, LQROptions
 from ocnet.solvers.control.nominal import DesignFlight
 

@@ -30,7 +30,7 @@ import subprocess
 import sys
 
 import ocnet
-from ocnet.sim.portable import fly
+from ocnet.solvers.portable import fly
 
 KNOWN_GOOD = {"psi_deg": [60.0, 90.0, -90.0, -60.0], "theta_deg": 40.0, "m0_kg": 2.5, "thrust_n": 8.9}
 KNOWN_GOOD_MASSLESS = {"psi_deg": [60.0, 80.0, -80.0, -60.0], "theta_deg": 45.0, "m0_kg": 2.5, "thrust_n": 8.9}

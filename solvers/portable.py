@@ -24,9 +24,9 @@ import tempfile
 
 import numpy as np
 
-from ..actions import Actions
-from ..scenario import Scenario
-from .mission import simulate
+from ocnet.actions import Actions
+from ocnet.scenario import Scenario
+from ocnet.sim.mission import simulate
 
 VOLATILE = ("wall_time_s", "deployment_cached", "controller_time_s")
 """Outcome fields that are timings or cache bookkeeping, not results."""
@@ -49,7 +49,7 @@ def fly(missions: dict[str, dict]) -> dict[str, dict]:
     :func:`~ocnet.solvers.control.design_controller`, designed on the nominal target) and
     ``"sensor_seed"`` flying the guidance nominal plan through the default sensing — from t = 0 (no
     deployment cache) and return its outcome (less :data:`VOLATILE`) and trajectory digest."""
-    from .cache import DeploymentCache
+    from ocnet.sim.cache import DeploymentCache
 
     out = {}
     for name, m in missions.items():
@@ -95,7 +95,7 @@ def fly_for_cpu(missions: dict[str, dict], cpu_name: str = "generic", timeout_s:
             env.pop("NUMBA_CPU_NAME", None)
         else:
             env["NUMBA_CPU_NAME"] = cpu_name
-        r = subprocess.run([sys.executable, "-m", "ocnet.sim.portable"], input=json.dumps(missions), env=env,
+        r = subprocess.run([sys.executable, "-m", "ocnet.solvers.portable"], input=json.dumps(missions), env=env,
                            capture_output=True, text=True, timeout=timeout_s)
         if r.returncode != 0:
             raise RuntimeError(f"the {cpu_name} flight failed: {r.stderr.strip()[-2000:]}")
