@@ -39,6 +39,8 @@ source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 exclude_patterns = ["_build", "generated/README.md", "gallery/*.ipynb", "gallery/*.py", "gallery/*.zip"]
 html_theme = "furo"
 html_title = "ocnet"
+# No typographic conversion: "--" stays two hyphens and quotes stay straight, so every command pastes.
+smartquotes = False
 html_static_path: list[str] = []
 templates_path: list[str] = []
 

@@ -69,7 +69,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
@@ -77,6 +77,7 @@ import numpy as np
 from ocnet.actions import Actions
 from ocnet.errors import OcnetInputError, check_range
 from ocnet.problems.cases import CaseStudy
+from ocnet.solvers.compiled import check_level, compiled_nlpsol
 from ocnet.solvers.reduced import ReducedModel, ReducedOptions
 
 FUEL_SCALE_KG = 0.05
@@ -140,8 +141,21 @@ class IpoptOptions:
     """IPOPT's print level (0 silent … 12)."""
     starts: tuple[tuple[float, ...], ...] = DEFAULT_STARTS
     reduced: ReducedOptions = field(default_factory=ReducedOptions)
+    compile: str = "auto"
+    """How the NLP's functions are evaluated: ``auto`` (compiled to C at ``-O1`` and kept on disk where a
+    C compiler is found, else ``off``), ``off`` (CasADi's virtual machine), ``O0`` or ``O1``
+    (:mod:`ocnet.solvers.compiled`). The answers are the same to the bit; compiled, a solve takes about a
+    quarter of the time, and the first build of a problem on a machine compiles it (seconds)."""
+
+    def settings(self) -> dict:
+        """What defines the answers (a resumed run must match it): every field but :attr:`compile`,
+        which changes the speed only."""
+        out = asdict(self)
+        out.pop("compile")
+        return out
 
     def check(self) -> None:
+        check_level(self.compile)
         if self.capture_constraints not in CAPTURE_CONSTRAINTS:
             raise OcnetInputError("--capture-constraints", f"{self.capture_constraints!r} is not allowed; allowed "
                                                            f"{', '.join(CAPTURE_CONSTRAINTS)}")
@@ -194,12 +208,15 @@ class IpoptResult:
     per_target: list[dict[str, Any]] | None = None
     """The answer against each target of the NLP (one, or the robust NLP's K): burn time, fuel, the
     closing state and, with learned constraints, the predicted CQI, P(N_L ≥ 8) and P(capture)."""
+    compiled: str = "off"
+    """How the NLP was evaluated: ``off``, or ``hit`` / ``compiled`` (its compiled library loaded from
+    the cache, or compiled for this build; :mod:`ocnet.solvers.compiled`)."""
 
     def to_dict(self) -> dict[str, Any]:
         a = self.actions
         return {
             "status": self.status, "success": self.success, "iterations": self.iterations,
-            "build_time_s": self.build_time_s, "solve_time_s": self.solve_time_s,
+            "build_time_s": self.build_time_s, "solve_time_s": self.solve_time_s, "compiled": self.compiled,
             "x": self.x,
             "actions": None if a is None else {"psi": list(a.psi_deg), "theta": a.theta_deg, "m0": a.m0_kg,
                                                "thrust": a.thrust_n},
@@ -368,12 +385,14 @@ class ReducedProblem:
         q_mean = {"fuel_per_mu_kg": fuel}
         objective = case.objective_value(q_mean) / FUEL_SCALE_KG if o.objective == "fuel" else speed2_mean / 100.0
         nlp = {"x": w, "p": ca.vertcat(ca.vec(targets), vcap), "f": objective, "g": ca.vertcat(*g)}
-        self._solver = ca.nlpsol("reduced_ocp", "ipopt", nlp, {
+        solver_options = {
             "ipopt.print_level": o.print_level, "print_time": False, "ipopt.sb": "yes",
             "ipopt.max_iter": o.max_iter, "ipopt.tol": o.tol,
             "ipopt.hessian_approximation": o.hessian, "show_eval_warnings": False,
             "calc_lam_p": False,
-        })
+        }
+        symbolic = ca.nlpsol("reduced_ocp", "ipopt", nlp, solver_options)
+        self._solver, self.compile_info = compiled_nlpsol(symbolic, "reduced_ocp", solver_options, o.compile)
         self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
         per_target = [ca.vertcat(fuels[k], burn_times[k], ca.vec(coms[k]), ca.vec(mus_T[k]), speeds[k],
                                  heads_out[k] if heads_out else ca.DM.nan(3)) for k in range(K)]
@@ -447,7 +466,7 @@ class ReducedProblem:
         if best is None:
             status, viol = failure
             return IpoptResult(case.number, status, False, iters, self.build_time_s, solve_time,
-                               None, None, None, None, None, None, viol, tries)
+                               None, None, None, None, None, None, viol, tries, compiled=self._compiled())
         fuel, wv, stats, viol = best
         u = np.clip(wv[: self.dim], 0.0, 1.0)
         x = case.denormalise(u)
@@ -458,8 +477,12 @@ class ReducedProblem:
             case.number, stats["return_status"], True, iters, self.build_time_s, solve_time,
             case.named(x), case.to_actions(x), fuel, first["burn_time_s"], first["com_at_closing_m"],
             first["mu_at_closing_m"], viol, tries, first["closing_speed_m_s"], stats["return_status"] != SOLVED,
-            rows,
+            rows, self._compiled(),
         )
+
+    def _compiled(self) -> str:
+        info = self.compile_info
+        return info["cache"] if info["compiled"] else "off"
 
     def is_answer(self, status: str, violation: float) -> bool:
         """Whether IPOPT's return is an answer: ``Solve_Succeeded`` (or, if accepted, the acceptable

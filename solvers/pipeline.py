@@ -217,7 +217,7 @@ class Pipeline:
     def settings(self, method: str = "pipeline") -> dict[str, Any]:
         """What defines a run of ``method`` (a resumed run must match it)."""
         o = self.options
-        out: dict[str, Any] = {"case": self.case.describe(), "ipopt": asdict(o.ipopt),
+        out: dict[str, Any] = {"case": self.case.describe(), "ipopt": o.ipopt.settings(),
                                "scenario": self.case.scenario.to_dict()}
         if method == "pipeline":
             out.update(seed_points=o.seed_points, seed_spread=o.seed_spread, bo=o.bo.settings(),
@@ -315,7 +315,7 @@ def run_robust(case: CaseStudy, options: PipelineOptions, robust: RobustOptions,
     if nlp:
         options = replace(options, ipopt=replace(options.ipopt, capture_constraints="learned"))
         options.ipopt.check()
-        settings["ipopt"] = asdict(options.ipopt)
+        settings["ipopt"] = options.ipopt.settings()
     if method != "ipopt":
         options.bo.check()
         settings.update(bo=options.bo.settings(), seed_points=options.seed_points, seed_spread=options.seed_spread)

@@ -25,11 +25,12 @@ import tempfile
 import numpy as np
 
 from ocnet.actions import Actions
+from ocnet.outcome import VOLATILE_FIELDS
 from ocnet.scenario import Scenario
 from ocnet.sim.mission import simulate
 
-VOLATILE = ("wall_time_s", "deployment_cached", "controller_time_s")
-"""Outcome fields that are timings or cache bookkeeping, not results."""
+VOLATILE = VOLATILE_FIELDS
+"""Outcome fields that are timings or cache bookkeeping, not results (:data:`ocnet.outcome.VOLATILE_FIELDS`)."""
 
 
 def trajectory_digest(tr) -> str:

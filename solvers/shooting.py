@@ -45,6 +45,7 @@ import numpy as np
 from ocnet.actions import ThrustPlan
 from ocnet.errors import OcnetInputError
 from ocnet.problems.cases import PLAN_PSI_BOUNDS_DEG, PLAN_THETA_BOUNDS_DEG, PlanCase
+from ocnet.solvers.compiled import c_compiler, compiled_nlpsol
 from ocnet.solvers.ipopt import ACCEPTABLE, FUEL_SCALE_KG, SOLVED, _silhouette_axes, is_answer
 from ocnet.solvers.reduced import ReducedModel, ReducedOptions
 
@@ -56,13 +57,6 @@ F_REGULARISATION = 1e-4
 
 
 JIT_LEVELS = ("off", "O0", "O1")
-
-
-def c_compiler() -> str | None:
-    """The C compiler CasADi's JIT would call (``cc``, else ``gcc``), or ``None``."""
-    import shutil
-
-    return shutil.which("cc") or shutil.which("gcc")
 
 
 @dataclass
@@ -85,11 +79,12 @@ class ShootingOptions:
     accept_acceptable: bool = False
     print_level: int = 0
     jit: str = "off"
-    """CasADi's JIT to C of the NLP's functions: ``off``, or the C compiler's optimisation level ``O0`` or
-    ``O1`` (needs ``cc`` or ``gcc`` on the PATH). It compiles once per NLP structure (per N), then every
-    solve of that structure is faster, to the same answer. Measured on the three-interval NLP
-    (``python benchmarks/bench_shooting.py``, BENCHMARKS.md): ``O0`` compiles in about 90 s and solves 3 ×
-    faster, ``O1`` compiles for about 6.5 min and solves 9 × faster; worth it for many solves of one N."""
+    """The NLP's functions compiled to C (:mod:`ocnet.solvers.compiled`): ``off``, or the C compiler's
+    optimisation level ``O0`` or ``O1`` (needs ``cc`` or ``gcc`` on the PATH). A problem compiles once
+    per machine (the library is kept on disk, keyed by its generated source), then every solve of it, in
+    any process, is faster, to the same answer. Measured on the three-interval NLP (``python
+    benchmarks/bench_shooting.py``, BENCHMARKS.md): ``O0`` compiles in about 90 s and solves 3 × faster,
+    ``O1`` compiles for about 6.5 min and solves 9 × faster."""
     reduced: ReducedOptions = field(default_factory=ReducedOptions)
 
     def check(self) -> "ShootingOptions":
@@ -294,13 +289,14 @@ class PlanProblem:
         self.constraint_names = names
         fuel = ca.sum1(fuel_q) / 4.0
         objective = fuel / FUEL_SCALE_KG + F_REGULARISATION * uf
-        self._solver = ca.nlpsol("plan_ocp", "ipopt", {"x": w, "p": ca.vertcat(target, reserve), "f": objective, "g": ca.vertcat(*g)}, {
+        solver_options = {
             "ipopt.print_level": o.print_level, "print_time": False, "ipopt.sb": "yes",
-            "ipopt.max_iter": o.max_iter, "ipopt.max_wall_time": o.max_wall_time_s, "ipopt.tol": o.tol, "ipopt.hessian_approximation": o.hessian,
-            "show_eval_warnings": False, "calc_lam_p": False,
-            **({"jit": True, "compiler": "shell", "jit_options": {"flags": [f"-{o.jit}"], "verbose": False}}
-               if o.jit != "off" else {}),
-        })
+            "ipopt.max_iter": o.max_iter, "ipopt.max_wall_time": o.max_wall_time_s, "ipopt.tol": o.tol,
+            "ipopt.hessian_approximation": o.hessian, "show_eval_warnings": False, "calc_lam_p": False,
+        }
+        symbolic = ca.nlpsol("plan_ocp", "ipopt", {"x": w, "p": ca.vertcat(target, reserve), "f": objective,
+                                                   "g": ca.vertcat(*g)}, solver_options)
+        self._solver, self.compile_info = compiled_nlpsol(symbolic, "plan_ocp", solver_options, o.jit)
         self._rows = (lbg, ubg)
         self._outputs = ca.Function("outputs", [w, target], [
             fuel, fuel_q, T, m0, F, ca.horzcat(*thr_rows), ca.horzcat(*psi_rows), ca.horzcat(*th_rows),

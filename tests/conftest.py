@@ -112,3 +112,65 @@ def angular_momentum(st: Stepper) -> np.ndarray:
     R = quat_matrix(s.target_quat)
     L += R @ (st.model.target_inertia * s.target_omega)
     return L
+
+
+def tree(folder) -> dict[str, tuple]:
+    """Every path under ``folder`` (itself included): its kind, mode, modification time and, for a
+    file, its bytes' digest; a link's target, never followed. Two equal trees: nothing was changed."""
+    import hashlib
+    import stat
+
+    out = {}
+    for p in [folder, *sorted(folder.rglob("*"))]:
+        st_ = p.lstat()
+        body = os.readlink(p) if stat.S_ISLNK(st_.st_mode) else \
+            hashlib.sha256(p.read_bytes()).hexdigest() if stat.S_ISREG(st_.st_mode) else None
+        out[str(p.relative_to(folder))] = (stat.S_IFMT(st_.st_mode), st_.st_mode, st_.st_mtime_ns, body)
+    return out
+
+
+def rewrite_entry(path, *, sign: bool = False, drop: tuple[str, ...] = (), **changes) -> None:
+    """Replace arrays of the deployment-cache entry ``path`` (and ``drop`` some); ``sign``: sign its
+    state anew under its own key, as the cache does, so the digest passes it and only the checks
+    behind the digest can refuse it."""
+    from ocnet.sim import cache as cache_module
+
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files if k not in drop}
+    arrays.update(changes)
+    if sign:
+        key = str(arrays[cache_module.KEY_FIELD])
+        arrays[cache_module.DIGEST_FIELD] = np.array(cache_module._digest(key, arrays))
+    np.savez(path.with_suffix(".tmp.npz"), **arrays)
+    path.with_suffix(".tmp.npz").replace(path)
+
+
+@functools.lru_cache(maxsize=None)
+def nominal_design(*, tether: str = "discretised", density: float | None = None, m0: float | None = None):
+    """The guidance nominal plan's design flight (a controller's path) on the default scenario with
+    that tether model, net density and initial MU mass; cached: every test of one design shares it."""
+    import dataclasses
+
+    from ocnet.problems import guidance_nominal_plan
+    from ocnet.solvers.control.nominal import design_flight
+
+    plan = guidance_nominal_plan()
+    if m0 is not None:
+        plan = dataclasses.replace(plan, m0_kg=m0)
+    net = {} if density is None else {"density_kg_m3": density}
+    return design_flight(Scenario().with_changes(net=net, tether={"mass_model": tether}), plan)
+
+
+def spaces_env(observations: int, actions: int) -> type:
+    """A stand-in ``gym.Env`` class with only spaces (boxes on [-1, 1]) and a zero reset: enough to
+    build a fresh, untrained model of that shape. gymnasium is imported here, not with conftest."""
+    import gymnasium as gym
+
+    class Spaces(gym.Env):
+        observation_space = gym.spaces.Box(-1.0, 1.0, (observations,), np.float32)
+        action_space = gym.spaces.Box(-1.0, 1.0, (actions,), np.float32)
+
+        def reset(self, seed=None, options=None):
+            return np.zeros(observations, np.float32), {}
+
+    return Spaces

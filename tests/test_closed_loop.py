@@ -13,7 +13,7 @@ import control
 import numpy as np
 import pytest
 
-from conftest import finish, kill_when, start
+from conftest import finish, kill_when, nominal_design, start
 from ocnet import Scenario, simulate
 from ocnet.errors import OcnetInputError
 from ocnet.problems import guidance_nominal_plan
@@ -29,14 +29,8 @@ OCNET = [sys.executable, "-m", "ocnet.cli"]
 
 
 @functools.lru_cache(maxsize=None)
-def _design(density: float = 1390.0, tether: str = "discretised"):
-    sc = Scenario().with_changes(net={"density_kg_m3": density}, tether={"mass_model": tether})
-    return design_flight(sc, guidance_nominal_plan())
-
-
-@functools.lru_cache(maxsize=None)
 def _lqr() -> LQRGuidance:
-    return LQRGuidance(_design())
+    return LQRGuidance(nominal_design())
 
 
 def _truth(t: float, k: float = 0.0) -> Observation:
@@ -115,7 +109,7 @@ def test_kalman_filter_converges_to_the_truth_on_a_noise_free_linear_case():
 
 
 def test_lqr_gains_come_from_python_control_on_the_linearised_model():
-    design = _design(tether="massless")
+    design = nominal_design(tether="massless")
     lqr = LQRGuidance(design)
     A, B = lqr.continuous[0]
     M = design.path.mass_kg[0]
@@ -131,7 +125,7 @@ def test_lqr_gains_come_from_python_control_on_the_linearised_model():
     assert np.allclose(lqr.gains[0], K)
     # a heavier net is another model: a smaller B and a larger velocity gain for the same weights (the
     # position gain of a double integrator's LQR hardly depends on B: sqrt(q/r) in continuous time)
-    heavy = LQRGuidance(_design(2 * 1390.0, tether="massless"))
+    heavy = LQRGuidance(nominal_design(density=2 * 1390.0, tether="massless"))
     assert heavy.continuous[0][1][3, 0] < B[3, 0] * 0.8
     assert heavy.gains[0][0, 2] > lqr.gains[0][0, 2] * 1.1
     # the paper's tether (the default) pulls on the net's centre: the same plan linearises to another
@@ -143,8 +137,8 @@ def test_lqr_gains_come_from_python_control_on_the_linearised_model():
 
 def test_bad_controller_options_are_refused_by_name():
     with pytest.raises(OcnetInputError, match="force_scale_n"):
-        LQRGuidance(_design(), LQROptions(force_scale_n=-1.0))
-    fast = LQRGuidance(_design(), LQROptions(control_rate_hz=2000.0))  # above the 1 kHz integrator
+        LQRGuidance(nominal_design(), LQROptions(force_scale_n=-1.0))
+    fast = LQRGuidance(nominal_design(), LQROptions(control_rate_hz=2000.0))  # above the 1 kHz integrator
     with pytest.raises(OcnetInputError, match="control_period_s"):
         simulate(Scenario(), guidance_nominal_plan(), controller=fast)
     with pytest.raises(OcnetInputError, match="--control-rate"):
@@ -162,7 +156,7 @@ def test_lqr_reproduces_the_nominal_plan_without_offsets_and_noise():
     plan = guidance_nominal_plan()
     massless = Scenario().with_changes(tether={"mass_model": "massless"})
     open_loop = simulate(massless, plan)
-    closed = simulate(massless, plan, controller=LQRGuidance(_design(tether="massless")), sensor=PerfectSensor())
+    closed = simulate(massless, plan, controller=LQRGuidance(nominal_design(tether="massless")), sensor=PerfectSensor())
     assert open_loop.success and closed.success
     assert closed.fuel_per_mu_kg == pytest.approx(open_loop.fuel_per_mu_kg, rel=0.02)
     assert closed.controller == "LQRGuidance" and closed.controller_calls > 30
@@ -206,7 +200,7 @@ def test_a_plan_chosen_per_target_is_designed_against_the_target_measured_at_lau
     assert measured_at_launch(p, s, [3, 0, 5, 1]) == measured_at_launch(p, s, [3, 0, 5, 1]) \
         != measured_at_launch(p, s, [3, 0, 5])
     plan = guidance_nominal_plan()
-    nominal = _design().path
+    nominal = nominal_design().path
     # a target believed 1 m farther along X, still within the closing distance of the plan's path: the
     # same flight, so the path relative to it is the nominal one 1 m back in X (until the closing instant)
     shifted = design_flight(base, plan, target={**p, "x_offset_m": 1.0}).path
@@ -294,8 +288,8 @@ def test_study_cli_writes_the_map_and_refuses_bad_input(tmp_path):
 def test_closing_assist_thrusts_after_the_closing_and_counts_its_fuel():
     plan = guidance_nominal_plan()
     plain = simulate(Scenario(), plan, controller=_lqr(), sensor=PerfectSensor())
-    helped = simulate(Scenario(), plan, controller=LQRGuidance(_design(), LQROptions(closing_assist_s=2.0,
-                                                                                     assist_throttle=0.5)),
+    helped = simulate(Scenario(), plan, controller=LQRGuidance(nominal_design(), LQROptions(closing_assist_s=2.0,
+                                                                                            assist_throttle=0.5)),
                       sensor=PerfectSensor())
     rate = Scenario().thrusters.reference_propellant_rate_kg_s  # kg/s at F = 8.9 N
     extra = np.array(helped.fuel_by_mu_kg) - np.array(plain.fuel_by_mu_kg)
@@ -304,4 +298,4 @@ def test_closing_assist_thrusts_after_the_closing_and_counts_its_fuel():
     assert np.all(extra > 0.1 * 0.5 * rate * 2.0) and np.all(extra <= 0.5 * rate * 2.0 + 1e-12)
     assert helped.controller_calls == plain.controller_calls + 20
     with pytest.raises(OcnetInputError, match="closing_assist_s"):
-        simulate(Scenario(), plan, controller=LQRGuidance(_design(), LQROptions(closing_assist_s=30.0)))
+        simulate(Scenario(), plan, controller=LQRGuidance(nominal_design(), LQROptions(closing_assist_s=30.0)))

@@ -8,10 +8,13 @@ from __future__ import annotations
 import argparse
 import importlib
 import inspect
+import math
 import os
 import re
+import shutil
 import subprocess
 import sys
+from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
@@ -40,13 +43,45 @@ TUTORIALS = {
 }
 
 
+SOURCES = ("docs", "examples", "BENCHMARKS.md", "RESULTS.md")
+"""The site's sources: docs/ and what it takes in by relative path (the tutorials, two included pages)."""
+OUTPUTS = {"docs": {"_build", "generated", "gallery", "sg_execution_times.rst"}, "examples": {"output"}}
+"""What earlier builds or tutorial runs may have left in the sources: not copied."""
+
+
+def _files(paths) -> dict[str, tuple[int, int]]:
+    """Every file under ``paths`` (relative to the checkout), with its size and modification time."""
+    out = {}
+    for name in paths:
+        root = ROOT / name
+        for f in [root] if root.is_file() else sorted(root.rglob("*")):
+            if f.is_file() or f.is_symlink():
+                st = f.lstat()
+                out[str(f.relative_to(ROOT))] = (st.st_size, st.st_mtime_ns)
+    return out
+
+
 @pytest.fixture(scope="module")
 def site(tmp_path_factory):
+    """The site built from a copy of its sources in a temporary folder: the build (generated pages, the
+    gallery, its execution times, the tutorials' outputs) writes nothing into the checkout."""
     out = tmp_path_factory.mktemp("site")
+    src = out / "src"
+    for name in SOURCES:
+        if (ROOT / name).is_dir():
+            skip = OUTPUTS.get(name, set())
+            shutil.copytree(ROOT / name, src / name, ignore=lambda d, names, top=str(ROOT / name), skip=skip:
+                            [n for n in names if n == "__pycache__" or (d == top and n in skip)])
+        else:
+            shutil.copy2(ROOT / name, src / name)
+    before = _files(SOURCES)
     env = {**os.environ, "OCNET_DOCS_TUTORIAL_OUT": str(out / "tutorials")}
     r = subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html", "docs",
-                        str(out / "html")], cwd=ROOT, env=env, capture_output=True, text=True, timeout=1500)
+                        str(out / "html")], cwd=src, env=env, capture_output=True, text=True, timeout=1500)
     assert r.returncode == 0, (r.stdout + r.stderr)[-4000:]
+    after = _files(SOURCES)
+    changed = sorted(k for k in before.keys() | after.keys() if before.get(k) != after.get(k))
+    assert not changed, f"the build wrote into the checkout: {changed[:10]}"
     return out
 
 
@@ -131,14 +166,105 @@ def test_every_command_and_flag_is_on_its_how_to_page(site):
     assert "--reuse-deployment" in _text(pages / "ocnet-simulate.html")
 
 
+class _Rows(HTMLParser):
+    """A generated page's table rows (their cells' text) by the ``[section]`` of the heading above them."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.rows: dict[str | None, list[list[str]]] = {}
+        self.section: str | None = None
+        self.heading: str | None = None
+        self.row: list[str] | None = None
+        self.cell: str | None = None
+
+    def handle_starttag(self, tag, attrs):
+        if tag == "h2":
+            self.heading = ""
+        elif tag == "tr":
+            self.row = []
+        elif tag == "td" and self.row is not None:
+            self.cell = ""
+
+    def handle_endtag(self, tag):
+        if tag == "h2" and self.heading is not None:
+            m = re.match(r"\s*\[(\w+)\]", self.heading)
+            self.section, self.heading = (m.group(1) if m else None), None
+            assert self.section not in self.rows, f"[{self.section}] twice on the page"
+            self.rows[self.section] = []
+        elif tag == "td" and self.cell is not None:
+            self.row.append(self.cell.strip())
+            self.cell = None
+        elif tag == "tr" and self.row is not None:
+            if self.row:  # not the header row (th cells)
+                self.rows[self.section].append(self.row)
+            self.row = None
+
+    def handle_data(self, data):
+        if self.heading is not None:
+            self.heading += data
+        if self.cell is not None:
+            self.cell += data
+
+
+def _interval(text: str) -> tuple[float, float, bool, bool]:
+    """``(0, 50]`` as (low, high, low open, high open), unbounded ends as ∓inf."""
+    m = re.fullmatch(r"([\[(])(.+), (.+)([\])])", text)
+    assert m, f"{text!r} is not an interval"
+    lo = -math.inf if m.group(2) == "−∞" else float(m.group(2))
+    hi = math.inf if m.group(3) == "∞" else float(m.group(3))
+    return lo, hi, m.group(1) == "(", m.group(4) == ")"
+
+
 def test_the_model_page_lists_every_scenario_parameter_with_its_range(site):
+    """Each section's table has one row per field of that section, and each row's allowed values are
+    the field's definition (its range, to the page's six digits, with its open ends, or its choices)."""
     import dataclasses
 
     from ocnet.scenario import _SECTIONS
 
-    text = _text(site / "html" / "generated" / "parameters.html")
+    parser = _Rows()
+    parser.feed((site / "html" / "generated" / "parameters.html").read_text(encoding="utf-8"))
+    assert [s for s in parser.rows if s is not None] == list(_SECTIONS)
     for section, cls in _SECTIONS.items():
-        assert f"[{section}]" in text
-        for f in dataclasses.fields(cls):
-            assert f.name in text, f"{section}.{f.name} is not on the parameters page"
-    assert "[3.9" not in text and "(0, 50]" in text  # the target's diameter: its range, from its definition
+        rows = {row[0]: row for row in parser.rows[section]}
+        fields = dataclasses.fields(cls)
+        assert len(rows) == len(parser.rows[section]), f"[{section}]: a field has two rows"
+        assert sorted(rows) == sorted(f.name for f in fields), f"[{section}]: rows are not its fields"
+        for f in fields:
+            allowed = rows[f.name][2]
+            if "choices" in f.metadata:
+                assert allowed == "one of " + ", ".join(map(str, f.metadata["choices"])), f"{section}.{f.name}"
+                continue
+            lo, hi, lo_open, hi_open = f.metadata["range"]
+            want = (-math.inf if lo is None else lo, math.inf if hi is None else hi, lo_open, hi_open)
+            got = _interval(allowed)
+            assert got[2:] == want[2:] and all(math.isclose(g, w, rel_tol=1e-5) or g == w
+                                               for g, w in zip(got[:2], want[:2])), f"{section}.{f.name}: {allowed}"
+    assert {r[0]: r[2] for r in parser.rows["target"]}["diameter_m"] == "(0, 50]"  # its range, not its default 3.9
+
+
+# a flag or a quoted argument after the typographic conversion a command must never meet: an en or em
+# dash before a flag's letters, a curly quote around an argument
+_CONVERTED = re.compile(r"(?:^|[\s(`])[\u2013\u2014][a-z]|[\u201c\u201d\u2018\u2019][.\[\w-]*\[[\w,]+\][\u201c\u201d\u2018\u2019]")
+
+
+def _command_damage(text: str) -> list[str]:
+    return [text[max(0, m.start() - 30): m.end() + 30] for m in _CONVERTED.finditer(text)]
+
+
+def test_no_command_on_the_site_has_a_converted_dash_or_quote(site):
+    """Every page's text and every code block: ``--flag`` stays two hyphens and ``".[extra]"`` straight
+    quotes, so a command copied from the site runs."""
+    damaged = {}
+    for page in (site / "html").rglob("*.html"):
+        if "_static" in page.parts:
+            continue
+        found = _command_damage(_text(page))
+        if found:
+            damaged[str(page.relative_to(site / "html"))] = found[:3]
+    assert not damaged, damaged
+
+
+def test_the_command_check_sees_a_converted_flag_and_quote():
+    assert _command_damage("run ocnet solve \u2013case 3 then") and _command_damage("pip install -e \u201c.[mujoco]\u201d")
+    assert not _command_damage("ocnet solve --case 3; pip install -e \".[mujoco]\"; 2\u20133 min")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conftest import rewrite_entry
 from ocnet import Actions, Scenario, simulate
 from ocnet.problems import known_good_actions
 from ocnet.problems.agreement import TARGETS, agreement_cases
@@ -221,56 +222,82 @@ def _entry(tmp_path, scenario=None):
     return path
 
 
-def _rewrite(path, **changes):
-    with np.load(path) as data:
-        arrays = {k: data[k] for k in data.files}
-    arrays.update(changes)
-    np.savez(path.with_suffix(".tmp.npz"), **arrays)
-    path.with_suffix(".tmp.npz").replace(path)
+@pytest.fixture(scope="module")
+def uncached():
+    """The known-good mission of the default scenario flown with no cache."""
+    return simulate(Scenario(), KG).mission_dict()
 
 
-@pytest.mark.parametrize("damage", ["truncated", "not a zip", "nan positions", "another net", "another key",
-                                    "a folder", "a field missing"])
-def test_a_damaged_entry_is_a_miss_and_the_mission_flies_its_deployment(tmp_path, damage):
-    """Never trusted, never a crash: a torn file, garbage, NaN, a state of another model (a 7 x 7 net's
-    under the default's key), a good entry copied under another key's name, a folder, a missing array —
-    each read as a miss; the mission equals one flown with no cache, and the store puts a good entry
-    in its place."""
+def _served(folder, like=None) -> bool:
+    return DeploymentCache(folder).lookup(Scenario(), KG.m0_kg, like=like) is not None
+
+
+REFUSED_BY = {"a changed value": "digest", "another net": "model", "float32 positions": "model",
+              "nan positions": "values", "infinite velocities": "values"}
+"""The damages that only one check can refuse: the digest (a value changed, not signed anew), or — signed
+anew, so the digest passes — the comparison with the model's state (shape, dtype) or the values."""
+
+
+@pytest.mark.parametrize("damage", ["truncated", "not a zip", "a changed value", "nan positions", "infinite velocities",
+                                    "another net", "float32 positions", "another key", "a folder", "a field missing"])
+def test_a_damaged_entry_is_a_miss_and_the_mission_flies_its_deployment(tmp_path, damage, uncached):
+    """Never trusted, never a crash: a torn file, garbage, a value changed under the old digest, NaN or
+    infinity signed anew, a state of another model signed anew (a 7 x 7 net's, or float32 positions, under
+    the default's key), a good entry copied under another key's name, a folder, a missing array — each
+    read as a miss, by the check named in REFUSED_BY where only one can refuse it; the mission equals one
+    flown with no cache, and the store puts a good entry in its place."""
+    from ocnet.model.system import build_model
+
+    like = build_model(Scenario(), m0_kg=KG.m0_kg, thrust_n=KG.thrust_n).initial  # what a mission asks with
     path = _entry(tmp_path)
+    with np.load(path) as data:
+        pos, vel = data["pos"].copy(), data["vel"].copy()
+    rewrite_entry(path, sign=True)
+    assert _served(tmp_path, like)  # signed anew by the test, the whole entry is served: its signing is the cache's
     if damage == "truncated":
         path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
     elif damage == "not a zip":
         path.write_bytes(b"not an npz at all")
+    elif damage == "a changed value":
+        pos[5, 1] += 0.25
+        rewrite_entry(path, pos=pos)
     elif damage == "nan positions":
-        with np.load(path) as data:
-            pos = data["pos"].copy()
         pos[5, 1] = np.nan
-        _rewrite(path, pos=pos)
+        rewrite_entry(path, sign=True, pos=pos)
+    elif damage == "infinite velocities":
+        vel[7, 2] = -np.inf
+        rewrite_entry(path, sign=True, vel=vel)
     elif damage == "another net":
         small = tmp_path / "small"
         other = _entry(small, Scenario().with_changes(net={"side_length_m": 6.0, "stowed_side_length_m": 0.6}))
         with np.load(other) as data:
-            _rewrite(path, **{k: data[k] for k in data.files if k != "_key"})
+            rewrite_entry(path, sign=True, **{k: data[k] for k in data.files if k != "_key"})
+    elif damage == "float32 positions":
+        rewrite_entry(path, sign=True, pos=pos.astype(np.float32))
     elif damage == "another key":
-        with np.load(path) as data:
-            _rewrite(path, _key=np.array("free-" + "0" * 24))
+        rewrite_entry(path, _key=np.array("free-" + "0" * 24))
     elif damage == "a folder":
         path.unlink()
         path.mkdir()
     else:
-        with np.load(path) as data:
-            arrays = {k: data[k] for k in data.files if k != "lock_c"}
-        np.savez(path.with_suffix(".tmp.npz"), **arrays)
-        path.with_suffix(".tmp.npz").replace(path)
-    from ocnet.model.system import build_model
-
-    like = build_model(Scenario(), m0_kg=KG.m0_kg, thrust_n=KG.thrust_n).initial  # what a mission asks with
+        rewrite_entry(path, drop=("lock_c",))
     cache = DeploymentCache(tmp_path)
     assert cache.lookup(Scenario(), KG.m0_kg, like=like) is None
+    check = REFUSED_BY.get(damage)
+    if check == "digest":  # the very same arrays, signed anew, are served: it was the digest
+        twin = tmp_path / "signed"
+        twin.mkdir()
+        (twin / path.name).write_bytes(path.read_bytes())
+        rewrite_entry(twin / path.name, sign=True)
+        assert _served(twin, like)
+    elif check == "model":  # looked up without the model's state it is served: it was the comparison
+        assert _served(tmp_path)
+    elif check == "values":  # of the model's shapes and dtypes, yet refused even without them: the values
+        assert not _served(tmp_path)
     out = simulate(Scenario(), KG, deployment_cache=cache)
-    assert not out.deployment_cached and out.mission_dict() == simulate(Scenario(), KG).mission_dict()
+    assert not out.deployment_cached and out.mission_dict() == uncached
     if damage != "a folder":
-        assert DeploymentCache(tmp_path).lookup(Scenario(), KG.m0_kg) is not None  # replaced by a good one
+        assert _served(tmp_path)  # replaced by a good one
 
 
 def test_pruning_removes_only_entries_the_cache_wrote(tmp_path):

@@ -5,12 +5,13 @@ bad input is refused in one line."""
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
 import numpy as np
 import pytest
-from conftest import finish, kill_when, run_cli, start
+from conftest import finish, kill_when, run_cli, spaces_env, start
 
 from ocnet import Scenario, simulate
 from ocnet.files import read_jsonl
@@ -209,32 +210,37 @@ def test_a_policy_cloned_from_a_linear_expert_reproduces_its_gains():
     assert np.linalg.norm(clone_b - expert_b) < 0.1 * np.linalg.norm(expert_b) < 0.2 * gap
 
 
-def test_both_trainings_start_from_the_same_weights_on_any_torch_thread_count():
-    """PPO's orthogonal initialisation gives other weights on two torch threads than on one; both
-    trainings build their network on one, so a seed gives one start on a machine of any core count."""
-    import gymnasium as gym
+def test_both_trainings_start_from_the_same_weights_on_any_torch_thread_count(monkeypatch):
+    """PPO's orthogonal initialisation gives other weights on two torch threads than on one (the
+    control: the same construction with ``one_torch_thread`` a no-op); both trainings build their
+    network on one, so a seed gives one start on a machine of any core count."""
+    import contextlib
+
     import torch
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from ocnet.solvers.rl import distil, feedback
 
-    class Spaces(gym.Env):
-        observation_space = gym.spaces.Box(-1.0, 1.0, (len(FEATURES),), np.float32)
-        action_space = gym.spaces.Box(-1.0, 1.0, (len(ACTIONS),), np.float32)
+    Spaces = spaces_env(len(FEATURES), len(ACTIONS))
 
-        def reset(self, seed=None, options=None):
-            return np.zeros(len(FEATURES), np.float32), {}
+    def same(a, b) -> bool:
+        return all(bool((a[k] == b[k]).all()) for k in a)
 
     threads = torch.get_num_threads()
     try:
-        for new_model, options in ((feedback.new_model, feedback.FeedbackOptions()),
-                                   (distil.new_model, distil.TrainOptions())):
-            weights = []
+        for module, options in ((feedback, feedback.FeedbackOptions()), (distil, distil.TrainOptions())):
+            weights, unpinned = [], []
             for n in (1, 2):
                 torch.set_num_threads(n)
-                weights.append(new_model(DummyVecEnv([Spaces]), options).policy.state_dict())
+                weights.append(module.new_model(DummyVecEnv([Spaces]), options).policy.state_dict())
                 assert torch.get_num_threads() == n  # restored
-            assert all(bool((weights[0][k] == weights[1][k]).all()) for k in weights[0]), new_model.__module__
+                with monkeypatch.context() as m:
+                    m.setattr(module, "one_torch_thread", contextlib.nullcontext)
+                    unpinned.append(module.new_model(DummyVecEnv([Spaces]), options).policy.state_dict())
+            name = module.__name__
+            assert not same(*unpinned), f"{name}: the control shows no difference between one and two threads"
+            assert same(unpinned[0], weights[0]), f"{name}: on one thread, pinned or not"
+            assert same(*weights), f"{name}: other weights on two torch threads"
     finally:
         torch.set_num_threads(threads)
 
@@ -303,19 +309,33 @@ def test_the_trained_policy_flies_through_every_command(trained, tmp_path):
     assert set(res["controllers"]) == {"lqr", f"policy:{out / 'policy.zip'}"}
 
 
-@pytest.mark.parametrize("args, field", [
+@pytest.mark.parametrize("args, refusal", [
     (["train", "--feedback", "--case", "2"], "--case"),
     (["train", "--feedback", "--rounds", "0"], "--rounds"),
     (["train", "--feedback", "--budget", "10", "--rounds", "4", "--round-missions", "5"], "--budget"),
     (["train", "--rounds", "3"], "--rounds"),
-    (["simulate", "--controller", "policy:/no/such/file.zip"], "--controller"),
-    (["simulate", "--controller", "policy:problems/policies/ppo_case1.zip"], "--controller"),
-    (["evaluate", "--controller", "policy:README.md", "--samples", "2"], "--controller"),
-    (["simulate", "--controller", "nmpc"], "--controller"),
+    (["simulate", "--controller", "policy:/no/such/file.zip"], "--controller: .* is not a file"),
+    (["simulate", "--controller", "policy:{shipped}"],
+     r"--controller policy:.*ppo_case1\.zip: .* maps an observation \(5,\) to an action \(5,\); a feedback policy"),
+    (["evaluate", "--controller", "policy:{tmp}/notes.md", "--samples", "2"],
+     r"--controller policy:.*notes\.md: .* is not a policy zip"),
+    (["simulate", "--controller", "policy:{tmp}/other.zip"],
+     r"--controller policy:.*other\.zip: .* cannot be read as a PPO policy"),
+    (["simulate", "--controller", "nmpc"], "--controller: 'nmpc' is not a controller"),
     (["train", "--feedback", "--expert", "pid"], "--expert"),
 ])
-def test_bad_feedback_input_is_refused_in_one_line(args, field, tmp_path):
+def test_bad_feedback_input_is_refused_in_one_line(args, refusal, tmp_path):
+    """Each refusal is the one named (files by absolute path, so a missing file cannot stand in for a
+    file of the wrong kind wherever the suite runs), in one line, before anything is written."""
+    import zipfile
+
+    from ocnet.problems import SHIPPED_POLICY_PATH
+
+    (tmp_path / "notes.md").write_text("# not a policy\n")
+    with zipfile.ZipFile(tmp_path / "other.zip", "w") as z:
+        z.writestr("data", "not a policy")
+    args = [a.format(tmp=tmp_path, shipped=SHIPPED_POLICY_PATH) for a in args]
     code, out, err = run_cli(args + ["--out", str(tmp_path / "never")] if args[0] != "simulate" else args)
     assert code == 2 and out == ""
-    assert len(err.strip().splitlines()) == 1 and field in err, err
+    assert len(err.strip().splitlines()) == 1 and re.search(refusal, err), err
     assert not (tmp_path / "never").exists()

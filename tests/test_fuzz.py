@@ -11,13 +11,13 @@ from __future__ import annotations
 import os
 import re
 import tomllib
-from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import run_cli as conftest_run_cli
+from conftest import tree
 from ocnet.problems import DEFAULT_SCENARIO_PATH
 from ocnet.runs import RunDir
 
@@ -68,11 +68,6 @@ def run_cli(argv: list[str]) -> tuple[int, str]:
     return code, err
 
 
-def snapshot(folder: Path) -> dict[str, tuple[bytes, int]]:
-    return {str(p.relative_to(folder)): (p.read_bytes(), p.stat().st_mtime_ns)
-            for p in sorted(folder.rglob("*")) if p.is_file()}
-
-
 @pytest.fixture(scope="module")
 def existing(tmp_path_factory):
     """A finished-looking run of another command, to be left untouched."""
@@ -110,7 +105,7 @@ def hostile_argv(draw):
 def test_hostile_flags_are_refused_in_one_line(case, where, resume, existing, tmp_path_factory):
     argv, chosen = case
     out = (tmp_path_factory.mktemp("new") / "run") if where == "new" else existing
-    before = snapshot(existing)
+    before = tree(existing)
     code, err = run_cli([*argv, "--out", str(out), *(["--resume"] if resume and argv[0] != "simulate" else [])])
     lines = err.strip().splitlines()
     assert code == 2 and len(lines) == 1, (argv, code, err)
@@ -119,7 +114,7 @@ def test_hostile_flags_are_refused_in_one_line(case, where, resume, existing, tm
     names = [n for flag in chosen for n in NAMES[flag]]
     assert any(n in refused_field(lines[0]) for n in names), (argv, lines[0])
     assert "Traceback" not in err
-    assert snapshot(existing) == before
+    assert tree(existing) == before
     if where == "new":
         assert not out.exists(), f"{argv} wrote {out} although it was refused"
 

@@ -10,11 +10,9 @@ CI runs a small budget; ``OCNET_FUZZ_EXAMPLES=500 python -m pytest tests/test_fu
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import shutil
-import stat
 from pathlib import Path
 
 import numpy as np
@@ -22,10 +20,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import run_cli
+from conftest import rewrite_entry, run_cli, tree
 from ocnet import Scenario, simulate
-from ocnet.problems import DEFAULT_SCENARIO_PATH, known_good_actions
+from ocnet.problems import known_good_actions
 from ocnet.sim.cache import DeploymentCache, deployment_keys
+from ocnet.solvers.portable import VOLATILE
 
 EXAMPLES = int(os.environ.get("OCNET_FUZZ_EXAMPLES", "40"))
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=True,
@@ -40,32 +39,21 @@ RUNS = {
     "sensing": ["study", "sensing", "--scales", "0", "1", "--samples", "1", "--controller", "open-loop"],
 }
 COMMON = ["--workers", "1", "--no-progress", "--no-plot", "--json"]
-VOLATILE = ("wall_time_s", "controller_time_s", "deployment_cached")
 LOG = "evaluations.jsonl"
 
 
-def tree(folder: Path) -> dict[str, tuple]:
-    """Every path under ``folder`` (itself included): its kind, mode, modification time and, for a
-    file, its bytes' digest; a link's target, never followed."""
-    out = {}
-    for p in [folder, *sorted(folder.rglob("*"))]:
-        st_ = p.lstat()
-        kind = stat.S_IFMT(st_.st_mode)
-        body = os.readlink(p) if stat.S_ISLNK(st_.st_mode) else \
-            hashlib.sha256(p.read_bytes()).hexdigest() if stat.S_ISREG(st_.st_mode) else None
-        out[str(p.relative_to(folder))] = (kind, st_.st_mode, st_.st_mtime_ns, body)
-    return out
+def _mission(line: str) -> str:
+    """One log record as two flights of the same mission share it (no timings)."""
+    rec = json.loads(line)
+    if isinstance(rec.get("outcome"), dict):
+        rec["outcome"] = {k: v for k, v in rec["outcome"].items() if k not in VOLATILE}
+    return json.dumps(rec, sort_keys=True)
 
 
-def missions(folder: Path) -> list:
-    """A campaign log's records as two flights of the same missions share them (no timings), sorted."""
-    out = []
-    for line in _lines(folder / LOG):
-        rec = json.loads(line)
-        if "outcome" in rec:
-            rec["outcome"] = {k: v for k, v in rec["outcome"].items() if k not in VOLATILE}
-        out.append(json.dumps(rec, sort_keys=True))
-    return sorted(out)
+def missions(folder: Path, data: bytes | None = None) -> list:
+    """A campaign log's records (``data``, else the folder's log) as :func:`_mission` gives them, sorted."""
+    data = (folder / LOG).read_bytes() if data is None else data
+    return sorted(_mission(line) for line in data.decode("utf-8").split("\n") if line)
 
 
 @pytest.fixture(scope="module")
@@ -199,16 +187,28 @@ def test_every_kind_of_run_resumes_whole_or_killed_to_the_same_missions(kind, cu
     assert missions(folder) == result
 
 
+EITHER = ("drop-key", "retype", "retype-outcome", "bytes")
+"""The mutations a resume may accept (an optional key gone, a null where a field allows one, a space
+between two tokens); the test loses one other record as well, as a kill does, so an accepted resume flies."""
+
+
 @FUZZ
 @given(case=hostile_folder())
-
 def test_a_hostile_run_folder_is_refused_on_resume_with_nothing_changed(case, finished, tmp_path_factory):
+    """Refused in one line with the folder as it was; or, where either answer is allowed, accepted
+    with every record kept as the folder gave it and the lost mission flown to the uninterrupted run's."""
     kind, how, rnd, value = case
     original, result = finished[kind]
     folder = tmp_path_factory.mktemp("hostile") / kind
     shutil.copytree(original, folder, symlinks=True)
+    if how in EITHER:
+        lines = _lines(folder / LOG)
+        lost = lines.pop(rnd.randrange(len(lines)))
+        _write_lines(folder / LOG, lines)
     must_refuse = _mutate(folder, how, rnd, value)
+    assert (must_refuse is None) == (how in EITHER)
     before = tree(folder)
+    given = (folder / LOG).read_bytes() if how in EITHER else b""
     code, out, err = run_cli([*RUNS[kind], *COMMON, "--out", str(folder), "--resume"])
     assert "Traceback" not in err, err
     if must_refuse is True:
@@ -221,7 +221,10 @@ def test_a_hostile_run_folder_is_refused_on_resume_with_nothing_changed(case, fi
     assert code == 0, (how, code, err)
     if must_refuse is False:  # a killed run: nothing lost, nothing doubled, every mission as it was
         assert missions(folder) == result
-
+    else:  # accepted: nothing re-flown or doubled, the lost mission flown as the uninterrupted run flew it
+        assert missions(folder) == sorted([*missions(folder, given), _mission(lost)]), \
+            f"{how}: the resumed missions are not the given ones and the uninterrupted run's lost one"
+        assert len(set(missions(folder)) - set(result)) <= 1  # only the mutated record differs from that run's
 
 
 # ---------------------------------------------------------------- sensing files
@@ -324,13 +327,15 @@ def entry(tmp_path_factory):
 
 @st.composite
 def hostile_entry(draw):
-    how = draw(st.sampled_from(["truncate", "flip", "shape", "dtype", "nan", "key", "folder", "fifo", "devzero", "bytes"]))
+    how = draw(st.sampled_from(["truncate", "flip", "shape", "dtype", "nan", "inf", "key", "folder", "fifo", "devzero",
+                                "bytes"]))
     return how, draw(st.randoms(use_true_random=False))
 
 
-def _rewrite(path: Path, arrays: dict) -> None:
-    with open(path, "wb") as f:
-        np.savez(f, **arrays)
+SIGNED = {"shape": "always", "dtype": "model", "nan": "always", "inf": "always"}
+"""The damage signed anew, so the digest passes it, and the check behind it that must refuse: the model's
+dtypes (only a lookup given the model's state compares them), or always — the values, and the shapes
+(an array one element longer is no state's, whatever model it is for)."""
 
 
 @FUZZ
@@ -346,26 +351,27 @@ def test_a_cache_entry_that_is_not_whole_is_a_miss_never_a_crash(case, entry, tm
     with np.load(path) as data:
         arrays = {k: data[k].copy() for k in data.files}
     name = rnd.choice(sorted(k for k in arrays if not k.startswith("_")))
+    floats = sorted(k for k in cache_module._STATE_FIELDS if arrays[k].dtype.kind == "f" and k != "scalars")
+    if how in SIGNED:  # the test's signing is the cache's: the whole entry signed anew is served
+        rewrite_entry(path, sign=True)
+        assert DeploymentCache(folder).lookup(scenario, m0, like=like) is not None
     if how == "truncate":
         path.write_bytes(good[:rnd.randrange(len(good))])
     elif how == "flip":  # one bit of the file: the zip's CRC or the entry's own digest sees it
         at = rnd.randrange(len(good))
         path.write_bytes(good[:at] + bytes([good[at] ^ (1 << rnd.randrange(8))]) + good[at + 1:])
     elif how == "shape":
-        arrays[name] = np.zeros(arrays[name].size + 1, arrays[name].dtype)
-        _rewrite(path, arrays)
+        rewrite_entry(path, sign=True, **{name: np.zeros(arrays[name].size + 1, arrays[name].dtype)})
     elif how == "dtype":
-        arrays[name] = arrays[name].astype(np.float32 if arrays[name].dtype != np.float32 else np.float64)
-        _rewrite(path, arrays)
-    elif how == "nan":  # NaN under a digest that matches: the finiteness check alone refuses it
-        a = arrays[name].astype(float).ravel()
-        a[rnd.randrange(a.size)] = np.nan
-        arrays[name] = a.reshape(arrays[name].shape).astype(arrays[name].dtype) if arrays[name].dtype.kind == "f" else a
-        arrays["_sha256"] = np.array(cache_module._digest(str(arrays["_key"]), {k: arrays[k] for k in cache_module._STATE_FIELDS}))
-        _rewrite(path, arrays)
+        rewrite_entry(path, sign=True, **{name: arrays[name].astype(np.float32 if arrays[name].dtype != np.float32
+                                                                    else np.float64)})
+    elif how in ("nan", "inf"):  # a value no state holds, of the model's shape and dtype
+        name = rnd.choice(floats)
+        a = arrays[name].copy()
+        a.flat[rnd.randrange(a.size)] = np.nan if how == "nan" else rnd.choice([np.inf, -np.inf])
+        rewrite_entry(path, sign=True, **{name: a})
     elif how == "key":  # another entry's state copied under this name
-        arrays["_key"] = np.array("free-" + "0" * 24)
-        _rewrite(path, arrays)
+        rewrite_entry(path, _key=np.array("free-" + "0" * 24))
     elif how == "folder":
         path.unlink()
         path.mkdir()
@@ -378,6 +384,13 @@ def test_a_cache_entry_that_is_not_whole_is_a_miss_never_a_crash(case, entry, tm
     else:
         path.write_bytes(bytes(rnd.randrange(256) for _ in range(rnd.randint(0, 400))))
     got = DeploymentCache(folder).lookup(scenario, m0, like=like)  # never raises
+    if how in SIGNED:  # refused by the check it names, not the digest
+        assert got is None, f"a signed {how} entry ({name}) was served"
+        unlike = DeploymentCache(folder).lookup(scenario, m0)
+        if SIGNED[how] == "model":
+            assert unlike is not None, f"a signed {how} entry ({name}) is refused even without the model's state"
+        else:
+            assert unlike is None, f"a signed {how} entry ({name}) was served without the model's state"
     if got is None:  # a miss: the mission flies its deployment
         return
     # served: only a bit flipped where neither the state nor its key lies (the zip's own metadata),
@@ -385,7 +398,6 @@ def test_a_cache_entry_that_is_not_whole_is_a_miss_never_a_crash(case, entry, tm
     assert how == "flip", f"a {how} entry was served"
     for f in cache_module._STATE_FIELDS:
         np.testing.assert_array_equal(getattr(got, f), getattr(state, f))
-
 
 
 def test_a_broken_cache_entry_is_flown_again_as_if_there_were_no_cache(entry, tmp_path):

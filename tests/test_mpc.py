@@ -5,14 +5,15 @@ and its refusals."""
 from __future__ import annotations
 
 import dataclasses
-import functools
 import json
+import re
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
+from conftest import nominal_design
 from ocnet import Scenario, simulate
 from ocnet.errors import OcnetInputError
 from ocnet.problems import guidance_nominal_plan
@@ -21,19 +22,10 @@ from ocnet.sensing import NoisySensor, PerfectSensor
 from ocnet.solvers.control import design_controller
 from ocnet.solvers.control.lqr import LQRGuidance
 from ocnet.solvers.control.mpc import MPCGuidance, MPCOptions, prediction_qp
-from ocnet.solvers.control.nominal import design_flight
 
 OCNET = [sys.executable, "-m", "ocnet.cli"]
 W = {"period_s": 0.1, "force": 2.0, "position": 2.0, "velocity": 1.0, "terminal_position": 0.25,
      "terminal_velocity": 0.25, "terminal_speed": 0.5}
-
-
-@functools.lru_cache(maxsize=None)
-def _design(tether: str = "discretised", m0: float | None = None):
-    plan = guidance_nominal_plan()
-    if m0 is not None:
-        plan = dataclasses.replace(plan, m0_kg=m0)
-    return design_flight(Scenario().with_changes(tether={"mass_model": tether}), plan)
 
 
 def _cost(u: np.ndarray, d0: np.ndarray, tau: np.ndarray, b: np.ndarray, w: dict) -> float:
@@ -98,7 +90,7 @@ def test_its_decision_is_right_for_its_own_model_and_wrong_for_another():
                         force_scale_n=100.0, max_correction_fraction=2.0)
     dev = np.array([0.6, -0.4, 0.0, 0.05, 0.0, 0.1])
     plans = {}
-    for key, design in (("light", _design()), ("heavy", _design(m0=4.0))):
+    for key, design in (("light", nominal_design()), ("heavy", nominal_design(m0=4.0))):
         c = MPCGuidance(design, strict)
         c.reset(Scenario(), c.plan)
         c.plan_correction(dev, 1.0)
@@ -117,7 +109,7 @@ def test_mpc_reproduces_the_nominal_plan_without_offsets_and_noise():
     plan = guidance_nominal_plan()
     massless = Scenario().with_changes(tether={"mass_model": "massless"})
     open_loop = simulate(massless, plan)
-    mpc = MPCGuidance(_design("massless"))
+    mpc = MPCGuidance(nominal_design(tether="massless"))
     closed = simulate(massless, plan, controller=mpc, sensor=PerfectSensor())
     assert open_loop.success and closed.success
     assert closed.fuel_per_mu_kg == pytest.approx(open_loop.fuel_per_mu_kg, rel=0.02)
@@ -135,27 +127,48 @@ def test_mpc_captures_an_offset_target_that_open_loop_misses_and_is_seeded():
     again = simulate(sc, plan, controller=mpc, sensor=NoisySensor(seed=[0, 0, 0]))
     assert again.fuel_by_mu_kg == hit.fuel_by_mu_kg and again.cqi_settled == hit.cqi_settled
     # not the LQR's mission: another controller, other commands
-    lqr = simulate(sc, plan, controller=LQRGuidance(_design()), sensor=NoisySensor(seed=[0, 0, 0]))
+    lqr = simulate(sc, plan, controller=LQRGuidance(nominal_design()), sensor=NoisySensor(seed=[0, 0, 0]))
     assert lqr.fuel_by_mu_kg != hit.fuel_by_mu_kg
 
 
-@pytest.mark.parametrize("solver", ["osqp", "qpoases"])
-def test_every_qp_solver_gives_the_same_correction(solver):
+@pytest.mark.parametrize("solver, status", [("osqp", "solved"), ("qpoases", "Successful return.")])
+def test_every_qp_solver_gives_the_same_correction(solver, status):
+    """Each plugin solves (its own return status and CasADi class, not the default qrqp's) to the
+    default's plan, and that plan is the QP's minimiser under a limit that binds on some decisions and
+    not on others (its optimality conditions, from H and g), a correction well away from zero."""
     dev = np.array([0.8, 0.3, 0.0, -0.2, 0.1, 0.3])
-    ref = MPCGuidance(_design())
-    other = MPCGuidance(_design(), MPCOptions(solver=solver))
+    options = MPCOptions(max_correction_fraction=0.03)
+    ref = MPCGuidance(nominal_design(), options)
+    other = MPCGuidance(nominal_design(), dataclasses.replace(options, solver=solver))
     for c in (ref, other):
         c.reset(Scenario(), c.plan)
-    np.testing.assert_allclose(other.plan_correction(dev, 2.5), ref.plan_correction(dev, 2.5), atol=1e-5)
+    u, u_ref = other.plan_correction(dev, 2.5), ref.plan_correction(dev, 2.5)
+    assert other.solve_status == {status: 1} and ref.solve_status == {"success": 1}
+    assert other._solver.class_name().lower().startswith(solver) and ref._solver.class_name() == "Qrqp"
+    np.testing.assert_allclose(other.last_plan, ref.last_plan, atol=1e-5)
+    np.testing.assert_allclose(u, u_ref, atol=1e-5)
+    # the minimiser of ½uᵀHu + gᵀu on |u| ≤ bound: zero gradient inside, pushing outwards on the bound
+    tau, bound = other.last_blocks_s, 0.03 * other.thrust_n
+    b = 4.0 / np.interp(2.5 + np.cumsum(tau) - 0.5 * tau, other.path.time_s, other.path.mass_kg)
+    H, g = (np.asarray(a, float) for a in other._qp(dev, tau, b))
+    x = other.last_plan.ravel()
+    grad = H @ x + g.ravel()
+    on = np.isclose(np.abs(x), bound, rtol=1e-6)
+    assert 3 <= on.sum() <= len(x) - 3 and np.linalg.norm(u) > 0.3
+    assert np.max(np.abs(grad[~on])) < 1e-5 * np.max(np.abs(g)) and np.all(grad[on] * np.sign(x[on]) < 0)
 
 
 def test_bad_mpc_settings_are_refused_by_name():
     for field, value in (("horizon_blocks", 0), ("terminal_position_scale_m", 0.0), ("max_correction_fraction", 3.0),
                          ("solver", "ipopt")):
-        with pytest.raises(OcnetInputError, match=field):
+        with pytest.raises(OcnetInputError, match=f"^{field}: ") as refused:
             MPCOptions(**{field: value}).check()
+        assert refused.value.field == field
     r = subprocess.run([*OCNET, "simulate", "--controller", "nmpc"], capture_output=True, text=True)
-    assert r.returncode == 2 and "mpc" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    # refused by argparse's type or by the name check after it: either way naming --controller
+    assert re.match(r"ocnet simulate: error: (argument )?--controller: 'nmpc' is not a controller; "
+                    r"allowed open-loop, pid, lqr, mpc or policy:PATH", r.stderr), r.stderr
 
 
 def test_simulate_flies_mpc_from_the_command_line():

@@ -2,15 +2,43 @@
 
 from __future__ import annotations
 
+import importlib.metadata
 import os
 import subprocess
 import sys
+import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
+from packaging.requirements import Requirement
 
-pytest.importorskip("mujoco", reason="the MuJoCo twin is the optional extra: pip install -e \".[mujoco]\"")
 
+def _missing_from_all_but_mujoco() -> list[str]:
+    """The distributions of pyproject's ``.[all]`` (the README's install), less MuJoCo's extra, that are not
+    installed: none missing means this is ``.[all]``, where a missing MuJoCo is a broken install."""
+    extras = tomllib.loads((Path(__file__).resolve().parent.parent / "pyproject.toml").read_text())
+    extras = extras["project"]["optional-dependencies"]
+    named = set().union(*(Requirement(r).extras for r in extras["all"])) - {"mujoco"}
+    missing = []
+    for req in (Requirement(r) for extra in sorted(named) for r in extras[extra]):
+        if req.marker is None or req.marker.evaluate():
+            try:
+                importlib.metadata.version(req.name)
+            except importlib.metadata.PackageNotFoundError:
+                missing.append(req.name)
+    return missing
+
+
+try:
+    import mujoco  # noqa: F401
+except ImportError as e:
+    if not _missing_from_all_but_mujoco():
+        pytest.fail(f"the rest of .[all] is installed but mujoco does not import ({e}): "
+                    "pip install -c constraints.txt -e \".[all]\"", pytrace=False)
+    pytest.skip("the MuJoCo twin is the optional extra: pip install -e \".[mujoco]\"", allow_module_level=True)
+
+from conftest import linear_momentum  # noqa: E402
 from ocnet import Scenario, simulate  # noqa: E402
 from ocnet.actions import Actions  # noqa: E402
 from ocnet.errors import OcnetInputError  # noqa: E402
@@ -22,12 +50,6 @@ from ocnet.sim.cache import DeploymentCache  # noqa: E402
 from ocnet.sim.mission import ignition_state, stepper  # noqa: E402
 
 SMALL = {"net": {"side_length_m": 4.0, "stowed_side_length_m": 0.4}, "mission": {"integrator": "mujoco"}}
-
-
-def momentum(r) -> np.ndarray:
-    """Linear momentum of every point body and the target (parked tether masses are at rest)."""
-    s = r.s
-    return (s.mass[:, None] * s.vel).sum(axis=0) + r.scenario.target.mass_kg * s.target_vel
 
 
 def test_twin_is_a_stepper_of_the_same_bodies():
@@ -52,12 +74,12 @@ def test_twin_conserves_momentum_in_deployment():
     velocity, so the bodies' momentum holds to round-off while the net opens and the tether pays out."""
     sc = Scenario().with_changes(**SMALL)
     r = stepper(build_model(sc, m0_kg=2.5, thrust_n=8.9), sc)
-    p0 = momentum(r)
+    p0 = linear_momentum(r)
     scale = float((r.s.mass * np.linalg.norm(r.s.vel, axis=1)).sum())
     r.advance(2500, burning=False, closing=False, tether_locked=False, stop=False)
     assert r.s.scalars[L.S_TETHER_N] >= 1  # the tether paid out masses on the way
     assert r.mjd.nefc > 0  # taut threads acted
-    np.testing.assert_allclose(momentum(r), p0, atol=1e-9 * scale)
+    np.testing.assert_allclose(linear_momentum(r), p0, atol=1e-9 * scale)
 
 
 def test_twin_thrust_is_the_commanded_impulse():
@@ -68,9 +90,9 @@ def test_twin_thrust_is_the_commanded_impulse():
     from ocnet.controller import Command
 
     r.command(Command(np.tile([0.0, 0.0, -1.0], (4, 1)), np.full(4, 5.0)))
-    p0 = momentum(r)
+    p0 = linear_momentum(r)
     r.advance(400, burning=True, closing=False, tether_locked=False, stop=False)
-    np.testing.assert_allclose(momentum(r) - p0, [0.0, 0.0, -4 * 5.0 * 400 * model.dt], atol=1e-9)
+    np.testing.assert_allclose(linear_momentum(r) - p0, [0.0, 0.0, -4 * 5.0 * 400 * model.dt], atol=1e-9)
     np.testing.assert_allclose(r.s.scalars[L.S_MU_BURN:L.S_MU_BURN + 4], 400 * model.dt * 5.0 / 8.9, rtol=1e-12)
 
 

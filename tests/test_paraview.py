@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from conftest import flight, run_cli
-from ocnet.model.frames import quat_matrix
+from ocnet.model.frames import quat_from_y_to, quat_matrix
 from ocnet.model.system import build_model
 from ocnet.problems import default_scenario, known_good_actions
+from ocnet.problems.agreement import MISS_ACTIONS
 from ocnet.sim.mission import simulate
 from ocnet.viz.paraview import PARTS, read_paraview, write_paraview
 
@@ -32,19 +33,37 @@ def test_every_instant_reads_back_to_the_trajectorys_positions_exactly(series):
 
 
 
-def test_the_target_is_its_cylinder_in_its_pose(series):
-    tr, frames = series
-    sc = default_scenario()
-    for s in (0, len(frames) // 2, len(frames) - 1):
-        mesh = frames[s][1]
-        surface = mesh.points[mesh.point_data["body"] == -1]
-        axis = quat_matrix(tr.target_quat[s])[:, 1]  # the body y axis
-        rel = surface - tr.target_pos[s]
-        along = rel @ axis
-        radial = np.linalg.norm(rel - np.outer(along, axis), axis=1)
-        rim = np.abs(radial) > 1e-6  # the two cap centres lie on the axis
-        np.testing.assert_allclose(radial[rim], 0.5 * sc.target.diameter_m, rtol=1e-9)
-        np.testing.assert_allclose(np.abs(along), 0.5 * sc.target.length_m, rtol=1e-9)
+@pytest.fixture(scope="module")
+def tumbling(tmp_path_factory):
+    """A flight past a tilted target whose spin is off its axis (it tumbles), recorded every second."""
+    sc = default_scenario().with_changes(target={"axis": (0.3, 1.0, 0.4), "angular_velocity_rad_s": (0.06, 0.05, -0.08)})
+    tr = simulate(sc, MISS_ACTIONS, record=True, record_interval_s=1.0).trajectory
+    return sc, tr, read_paraview(write_paraview(tr, sc, tmp_path_factory.mktemp("vtk-tumbling")))
+
+
+def test_the_target_is_its_cylinder_in_its_pose(tumbling):
+    """Taken into the body frame of each instant's recorded quaternion and position, the drawn surface is
+    one and the same body-fixed cylinder of the scenario's size about body y — so a drawing that ignored,
+    transposed or lagged the rotation (or kept only the axis, not the spin about it) fails."""
+    sc, tr, frames = tumbling
+    axes = np.array([quat_matrix(q)[:, 1] for q in tr.target_quat])
+    assert np.degrees(np.arccos(np.clip(axes @ axes[0], -1, 1))).max() > 90  # the axis tumbles
+    twist = [np.arccos(np.clip((np.trace(quat_matrix(quat_from_y_to(a)).T @ quat_matrix(q)) - 1) / 2, -1, 1))
+             for a, q in zip(axes, tr.target_quat)]
+    assert np.degrees(max(twist)) > 30  # and turns about itself: the axis alone does not give the pose
+    assert len(frames) == len(tr.time_s) > 20
+    first = None
+    for s, (_, mesh) in enumerate(frames):
+        R = quat_matrix(tr.target_quat[s])
+        body = (mesh.points[mesh.point_data["body"] == -1] - tr.target_pos[s]) @ R  # Rᵀ (p − c), point by point
+        if first is None:
+            first = body
+            radial = np.hypot(body[:, 0], body[:, 2])
+            rim = radial > 1e-6  # the two cap centres lie on the axis
+            np.testing.assert_allclose(radial[rim], 0.5 * sc.target.diameter_m, rtol=1e-12)
+            np.testing.assert_allclose(np.abs(body[:, 1]), 0.5 * sc.target.length_m, rtol=1e-12)
+            assert (body[rim, 1] > 0).sum() == (body[rim, 1] < 0).sum() >= 8 and (~rim).sum() == 2
+        np.testing.assert_allclose(body, first, rtol=0, atol=1e-9, err_msg=f"instant {s} (t = {tr.time_s[s]} s)")
 
 
 def test_thread_cells_carry_the_tension_of_their_law(series):

@@ -4,11 +4,14 @@ search of its settings (its log and resume), ``--plan FILE`` and ``ocnet solve -
 from __future__ import annotations
 
 import json
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import run_cli
+from conftest import finish, kill_when, run_cli, start
 from ocnet.errors import OcnetInputError
 from ocnet.problems.cases import plan_case
 
@@ -82,34 +85,89 @@ def test_the_nlp_takes_other_settings_without_a_rebuild(solved):
         problem.with_case(plan_case(intervals=3, min_arrival_speed_m_s=3.0, headroom=0.3))
 
 
-def test_a_killed_search_resumes_to_the_uninterrupted_one(tmp_path, monkeypatch):
-    """The search's log and replay: the evaluation is replaced by a cheap deterministic score of the settings
-    (a full one is an NLP solve and ten missions), so this checks the optimiser's replay, not the physics."""
-    from ocnet import Scenario
-    from ocnet.solvers import plan_search as ps
+def _scorer(counts: str, hang_at: int | None = None):
+    """An evaluation replaced by a cheap deterministic score of the settings (a full one is an NLP solve
+    and ten missions); each start and end is noted in the file ``counts``; from ``hang_at`` on it hangs,
+    to be killed mid-evaluation."""
+    def note(what: str) -> None:
+        with open(counts, "a", encoding="utf-8") as f:
+            f.write(what + "\n")
 
-    def score(self, index, settings):
+    def evaluate(self, index, settings):
+        note(f"start {index}")
+        if hang_at is not None and index >= hang_at:
+            time.sleep(600)
         s = (settings["headroom"] - 0.2) ** 2 + (settings["min_arrival_speed_m_s"] - 3.0) ** 2 / 10
+        note(f"end {index}")
         return {"index": index, "settings": settings, "ipopt": {"plan": None}, "captures": 0, "flown": 0,
                 "mean_fuel_per_mu_kg": None, "score": s + 0.01 * settings["intervals"]}
 
-    monkeypatch.setattr(ps.PlanSearch, "evaluate", score)
-    whole = ps.PlanSearch(Scenario(), ps.SearchOptions(budget=7, initial_points=3, targets=2))
-    a = whole.run(whole.open(tmp_path / "whole"))
-    part = ps.PlanSearch(Scenario(), ps.SearchOptions(budget=4, initial_points=3, targets=2))
-    part.run(part.open(tmp_path / "part"))
-    rest = ps.PlanSearch(Scenario(), ps.SearchOptions(budget=7, initial_points=3, targets=2))
-    b = rest.run(rest.open(tmp_path / "part", resume=True))
-    assert [r["settings"] for r in a["history"]] == [r["settings"] for r in b["history"]]
-    assert len((tmp_path / "part" / "search.jsonl").read_text().splitlines()) == 7
+    return evaluate
+
+
+SEARCH = {"budget": 7, "initial_points": 3, "targets": 2}
+
+
+def _search_in_a_process(folder: str, counts: str, hang_at: int | None) -> None:
+    """The search of :data:`SEARCH` into ``folder`` with :func:`_scorer` (the body of a child process)."""
+    from ocnet import Scenario
+    from ocnet.solvers import plan_search as ps
+
+    ps.PlanSearch.evaluate = _scorer(counts, hang_at)
+    search = ps.PlanSearch(Scenario(), ps.SearchOptions(**SEARCH))
+    search.run(search.open(folder))
+
+
+def _child(folder, counts, hang_at=None) -> list[str]:
+    code = (f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); import test_plan_case as t; "
+            f"t._search_in_a_process({str(folder)!r}, {str(counts)!r}, {hang_at!r})")
+    return [sys.executable, "-c", code]
+
+
+def _counted(counts: Path, what: str) -> list[int]:
+    lines = counts.read_text().splitlines() if counts.exists() else []
+    return sorted(int(line.split()[1]) for line in lines if line.split()[0] == what)
+
+
+def test_a_killed_search_resumes_to_the_uninterrupted_one(tmp_path, monkeypatch):
+    """A search SIGKILLed mid-evaluation, its last record then torn as well, resumes to the uninterrupted
+    search's log and answer: no logged evaluation run again, none lost, the torn and the killed one run
+    once more. This checks the log and the optimiser's replay, not the physics (see :func:`_scorer`)."""
+    from ocnet import Scenario
+    from ocnet.solvers import plan_search as ps
+
+    whole, part = tmp_path / "whole", tmp_path / "part"
+    twin = start(_child(whole, tmp_path / "whole.counts"))  # the uninterrupted search, beside the killed one
+    killed = tmp_path / "killed.counts"
+    kill_when(_child(part, killed, hang_at=4), lambda: "start 4" in (killed.read_text() if killed.exists() else ""),
+              deadline_s=300)
+    assert finish(twin, 300).returncode == 0
+    assert _counted(killed, "start") == [0, 1, 2, 3, 4] and _counted(killed, "end") == [0, 1, 2, 3]
+    log = part / "search.jsonl"
+    data = log.read_bytes()
+    assert data.count(b"\n") == 4 and data.endswith(b"\n")  # killed in evaluation 4, with 0 … 3 logged
+    last = data.rstrip(b"\n").rfind(b"\n") + 1
+    log.write_bytes(data[:last + (len(data) - last) // 2])  # record 3 torn, as a kill mid-write leaves it
+
+    resumed = tmp_path / "resumed.counts"
+    monkeypatch.setattr(ps.PlanSearch, "evaluate", _scorer(str(resumed)))
+    rest = ps.PlanSearch(Scenario(), ps.SearchOptions(**SEARCH))
+    b = rest.run(rest.open(part, resume=True))
+    assert _counted(resumed, "start") == _counted(resumed, "end") == [3, 4, 5, 6]
+    assert _counted(tmp_path / "whole.counts", "end") == list(range(7))
+    got, want = log.read_text().splitlines(), (whole / "search.jsonl").read_text().splitlines()
+    assert got == want  # the uninterrupted search's records, each once, in order
+    records = [json.loads(line) for line in want]
+    assert [r["index"] for r in records] == list(range(7))
+    assert b["evaluations"] == 7 and b["best"] == min(records, key=lambda r: (r["score"], r["index"]))
     # a log that is not this search's is refused
-    lines = (tmp_path / "part" / "search.jsonl").read_text().splitlines()
+    lines = log.read_text().splitlines()
     bad = json.loads(lines[1])
     bad["settings"]["headroom"] = 0.123
-    (tmp_path / "part" / "search.jsonl").write_text("\n".join([lines[0], json.dumps(bad), *lines[2:]]) + "\n")
-    again = ps.PlanSearch(Scenario(), ps.SearchOptions(budget=7, initial_points=3, targets=2))
+    log.write_text("\n".join([lines[0], json.dumps(bad), *lines[2:]]) + "\n")
+    again = ps.PlanSearch(Scenario(), ps.SearchOptions(**SEARCH))
     with pytest.raises(OcnetInputError, match="not the point the search asks"):
-        again.run(again.open(tmp_path / "part", resume=True))
+        again.run(again.open(part, resume=True))
 
 
 @pytest.mark.parametrize("argv, field", [

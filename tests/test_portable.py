@@ -7,9 +7,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-from pathlib import Path
-
-import pytest
 
 from ocnet.problems import FEEDBACK_POLICY_PATH, known_good_actions
 from ocnet.solvers.portable import fly, fly_for_cpu
@@ -39,52 +36,92 @@ if FEEDBACK_POLICY_PATH.exists():
 
 
 
-def _has_fma() -> bool:
-    try:
-        return " fma " in Path("/proc/cpuinfo").read_text().split("flags", 1)[1].split("\n", 1)[0] + " "
-    except (OSError, IndexError):
-        return False
+CPU_PROBE = """
+import hashlib
+
+import numpy as np
+from numba import njit
 
 
-def test_missions_are_bit_identical_when_the_kernels_are_compiled_for_the_generic_x86_64_target():
+@njit(fastmath=True)
+def product_minus_one(x):
+    return x * x - 1.0
+
+
+@njit(fastmath=True)
+def fast_sum(a):
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i]
+    return s
+
+
+def cpu_probe():
+    rng = np.random.default_rng(0)
+    a = rng.standard_normal(1000) * 10.0 ** rng.integers(-8, 8, 1000)
+    A, x = rng.standard_normal((64, 64)), rng.standard_normal(64)
+    return {"fma": float(product_minus_one(1.0 + 2.0 ** -30)).hex(), "vector sum": float(fast_sum(a)).hex(),
+            "blas": hashlib.sha256((A @ x).tobytes()).hexdigest()}
+"""
+"""Arithmetic that does depend on the CPU: with fast-math numba contracts ``x·x − 1`` to one FMA where the
+target has one (exact: 2⁻²⁹ + 2⁻⁶⁰; the generic target rounds x·x first: 2⁻²⁹) and vectorises the sum with
+the target's vector width (AVX's 4 lanes against SSE2's 2: another order of additions); NumPy's ``@`` goes
+through OpenBLAS's kernel."""
+
+PROBE_HOOK = CPU_PROBE + """
+import ocnet.sim.mission as _mission
+
+_simulate = _mission.simulate
+
+
+class _Probed:
+    def __init__(self, o):
+        self.trajectory = o.trajectory
+        self._outcome = {**o.to_dict(), "cpu_probe": cpu_probe()}
+
+    def to_dict(self):
+        return self._outcome
+
+
+def _probed_simulate(*args, **kwargs):
+    return _Probed(_simulate(*args, **kwargs))
+
+
+_mission.simulate = _probed_simulate
+"""
+"""A ``sitecustomize`` for :func:`fly_for_cpu`'s subprocess: each mission it flies also reports
+:data:`CPU_PROBE` as that process computes it."""
+
+
+def test_missions_are_bit_identical_when_the_kernels_are_compiled_for_the_generic_x86_64_target(tmp_path, monkeypatch):
     """... and, in the same subprocess, OpenBLAS's pre-AVX kernel and NumPy's baseline loops, which the
-    closed loop's arithmetic would otherwise meet on another CPU."""
+    closed loop's arithmetic would otherwise meet on another CPU. The negative control rides in that
+    subprocess: each mission it flies reports :data:`CPU_PROBE`, which must be the generic target's and
+    differ from this process's — else the comparison would be of this CPU with itself."""
+    (tmp_path / "sitecustomize.py").write_text(PROBE_HOOK)
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(filter(None, [str(tmp_path), os.environ.get("PYTHONPATH")])))
+    probe: dict = {}
+    exec(CPU_PROBE, probe)
+    here_probe = probe["cpu_probe"]()
+
     here = fly(MISSIONS)
     there = fly_for_cpu(MISSIONS, "generic", blas_core="Prescott", numpy_baseline=True)
+    assert sorted(there) == sorted(MISSIONS)
+    probes = {tuple(sorted(there[name]["outcome"].pop("cpu_probe").items())) for name in MISSIONS}
+    assert len(probes) == 1
+    there_probe = dict(probes.pop())
     for name in MISSIONS:
         assert there[name] == here[name], name
     # the missions are not all alike (a comparison of identical flights would prove nothing)
     assert len({r["trajectory_sha256"] for r in here.values()}) == len(MISSIONS)
     assert here["fast capture"]["outcome"]["success"]
 
-
-PROBE = """
-import numpy as np
-from numba import njit
-
-@njit(fastmath=True)
-def product_minus_one(x):
-    return x * x - 1.0
-
-print(repr(product_minus_one(1.0 + 2.0 ** -30)))
-"""
-
-
-@pytest.mark.skipif(not _has_fma(), reason="this CPU has no FMA: fast-math arithmetic is the same as the generic target's")
-def test_the_comparison_sees_arithmetic_that_does_depend_on_the_cpu(tmp_path):
-    """Negative control: with fast-math, numba contracts ``x·x − 1`` to one FMA on this CPU (exact:
-    2⁻²⁹ + 2⁻⁶⁰) but not on the generic target (x·x rounded first: 2⁻²⁹) — the kind of difference that
-    re-rolled every mission, and that a subprocess compiled for ``generic`` does show."""
-    def run(cpu: str | None) -> float:
-        env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / (cpu or "host"))}
-        env.pop("NUMBA_CPU_NAME", None)
-        if cpu:
-            env["NUMBA_CPU_NAME"] = cpu
-        r = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, check=True)
-        return float(r.stdout)
-
-    assert run(None) == 2.0 ** -29 + 2.0 ** -60
-    assert run("generic") == 2.0 ** -29
+    # the subprocess compiled for the generic target (no FMA) and ran another OpenBLAS kernel
+    assert there_probe["fma"] == (2.0 ** -29).hex(), "the subprocess's kernels were not compiled for generic"
+    assert there_probe["blas"] != here_probe["blas"], "the subprocess ran this process's OpenBLAS kernel"
+    differ = [k for k in ("fma", "vector sum") if there_probe[k] != here_probe[k]]
+    assert differ, ("no control shows this CPU's numba arithmetic differing from the generic target's "
+                    f"({here_probe}): the comparison cannot tell them apart here")
 
 
 BLAS_PROBE = """
@@ -106,12 +143,16 @@ def test_the_blas_kernel_moves_a_matrix_product_and_not_ocnets():
             from ocnet.solvers.portable import NUMPY_ABOVE_BASELINE
 
             env["NPY_DISABLE_CPU_FEATURES"] = NUMPY_ABOVE_BASELINE
-        r = subprocess.run([sys.executable, "-c", BLAS_PROBE], env=env, capture_output=True, text=True, check=True)
+        r = subprocess.run([sys.executable, "-c", BLAS_PROBE], env=env, capture_output=True, text=True)
+        if r.returncode in (-4, 132):  # SIGILL: a kernel this CPU cannot run (AVX-512 code on an AVX2 CPU)
+            return None
+        assert r.returncode == 0, r.stderr
         blas, ours = r.stdout.split()
         return blas, ours
 
-    results = [run(core, baseline) for core, baseline in (("Haswell", False), ("Prescott", True), ("SkylakeX", False))]
-    assert len({ours for _, ours in results}) == 1
+    cores = (("Haswell", False), ("Prescott", True), ("SkylakeX", False))
+    results = [res for res in (run(core, baseline) for core, baseline in cores) if res is not None]
+    assert len(results) >= 2 and len({ours for _, ours in results}) == 1
     assert len({blas for blas, _ in results}) > 1, "no two OpenBLAS kernels differ here: the control shows nothing"
 
 

@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import finish, kill_when, start
+from conftest import finish, kill_when, spaces_env, start
 from ocnet.errors import OcnetInputError
 from ocnet.files import read_jsonl
 from ocnet.metrics import paper_reward
@@ -220,7 +220,9 @@ def test_pretraining_clones_the_expert_and_sets_the_noise(trained):
 
     cloned = PPO.load(out / "cloned.zip", device="cpu")
     assert mse(cloned) < 1e-3
-    untrained = PPO("MlpPolicy", _Spaces(cloned), device="cpu", seed=0,
+    shaped = spaces_env(*cloned.observation_space.shape, *cloned.action_space.shape)()  # the cloned model's spaces
+    assert (shaped.observation_space, shaped.action_space) == (cloned.observation_space, cloned.action_space)
+    untrained = PPO("MlpPolicy", shaped, device="cpu", seed=0,
                     policy_kwargs={"net_arch": {"pi": [64, 64], "vf": [64, 64]}})
     assert mse(untrained) > 10 * 1e-3
     np.testing.assert_array_equal(cloned.policy.log_std.detach().numpy(), TrainOptions().init_log_std)
@@ -228,34 +230,31 @@ def test_pretraining_clones_the_expert_and_sets_the_noise(trained):
     assert model.policy.log_std.detach().numpy().max() < -1.5  # still near the set −3 after a few updates
 
 
-def _Spaces(model):
-    """A stand-in environment with ``model``'s spaces (for a fresh, untrained model of the same shape)."""
-    import gymnasium as gym
-
-    class Spaces(gym.Env):
-        observation_space = model.observation_space
-        action_space = model.action_space
-
-    return Spaces()
-
-
-def test_the_cloned_policy_is_kept_and_rebuilt_to_the_bit(trained, tmp_path):
+def test_the_cloned_policy_is_kept_and_rebuilt_to_the_bit(trained, tmp_path, monkeypatch):
     """A distilled run keeps its policy before fine-tuning (cloned.zip); rebuild_cloned makes it again,
     weight for weight, from the run's expert log and options, with torch set to one thread and to two
-    (the fit runs on one whatever the machine has: on two it gives other weights), and refuses a run
-    it cannot rebuild."""
+    (the network is built and fitted on one whatever the machine has; the control: built unpinned on
+    two threads, the fit kept pinned as it is slow unpinned, it is not given back), and refuses a run it
+    cannot rebuild."""
+    import contextlib
+
     import torch
     from stable_baselines3 import PPO
 
     from ocnet.errors import OcnetInputError
     from ocnet.runs import RunDir
+    from ocnet.solvers.rl import distil
     from ocnet.solvers.rl.distil import rebuild_cloned
 
     result, out, _, full = trained
     assert result["cloned_policy"] == str(out / "cloned.zip")
     weights = lambda p: PPO.load(p, device="cpu").policy.state_dict()  # noqa: E731
+
+    def same(a, b) -> bool:
+        return all(bool((a[k] == b[k]).all()) for k in a)
+
     cloned, tuned = weights(out / "cloned.zip"), weights(out / "policy.zip")
-    assert not all(bool((cloned[k] == tuned[k]).all()) for k in cloned)  # PPO moved it
+    assert not same(cloned, tuned)  # PPO moved it
     threads = torch.get_num_threads()
     try:
         for n in (1, 2):
@@ -263,8 +262,23 @@ def test_the_cloned_policy_is_kept_and_rebuilt_to_the_bit(trained, tmp_path):
             rebuilt = rebuild_cloned(full, tmp_path / f"rebuilt-{n}.zip")
             assert torch.get_num_threads() == n  # restored
             assert rebuilt["pretrain"] == json.loads((full / "pretrain.json").read_text())
-            again = weights(tmp_path / f"rebuilt-{n}.zip")
-            assert all(bool((cloned[k] == again[k]).all()) for k in cloned), f"rebuilt on {n} torch threads"
+            assert same(cloned, weights(tmp_path / f"rebuilt-{n}.zip")), f"rebuilt on {n} torch threads"
+        real_new_model = distil.new_model
+
+        def unpinned_new_model(*args, **kwargs):
+            with monkeypatch.context() as m:
+                m.setattr(distil, "one_torch_thread", contextlib.nullcontext)
+                return real_new_model(*args, **kwargs)
+
+        with monkeypatch.context() as m:  # the control: the network built unpinned on two threads
+            m.setattr(distil, "new_model", unpinned_new_model)
+            try:
+                rebuild_cloned(full, tmp_path / "unpinned.zip")
+                reproduced = same(cloned, weights(tmp_path / "unpinned.zip"))
+            except OcnetInputError as exc:
+                assert "differs from the run's" in str(exc), exc
+                reproduced = False
+        assert not reproduced, "the control shows no difference between one and two threads"
     finally:
         torch.set_num_threads(threads)
     with pytest.raises(OcnetInputError, match="^run: .* holds no ocnet run"):
@@ -452,14 +466,11 @@ def test_a_policy_of_another_form_is_decided_by_sb3_predict(tmp_path):
     """The direct mean is the mode only for a Gaussian unsquashed policy; a state-dependent-noise
     policy (its own distribution) is decided by SB3's predict — seen by counting predict's calls, and
     by its action being predict's — while a Gaussian one never calls it."""
-    import gymnasium as gym
     from stable_baselines3 import PPO
 
     from ocnet.solvers.rl.evaluate import Policy, actor_mean
 
-    class Spaces(gym.Env):
-        observation_space = gym.spaces.Box(-1.0, 1.0, (5,), np.float32)
-        action_space = gym.spaces.Box(-1.0, 1.0, (5,), np.float32)
+    Spaces = spaces_env(5, 5)
 
     assert actor_mean(PPO("MlpPolicy", Spaces(), device="cpu", seed=0)) is not None
     assert actor_mean(PPO("MlpPolicy", Spaces(), use_sde=True, device="cpu", seed=0)) is None

@@ -8,14 +8,10 @@ from pathlib import Path
 
 import pytest
 
+from conftest import tree
 from ocnet.cli import main
 from ocnet.errors import OcnetInputError
 from ocnet.runs import RunDir
-
-
-def snapshot(folder: Path) -> dict[str, tuple[bytes, int]]:
-    return {str(p.relative_to(folder)): (p.read_bytes(), p.stat().st_mtime_ns)
-            for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
 def test_a_new_run_records_its_command_settings_seed_and_provenance(tmp_path):
@@ -57,22 +53,22 @@ def test_refusals_name_what_is_wrong_and_change_nothing(tmp_path, setup, kwargs,
         (target / "manifest.json").write_text("{not json")
     else:
         target.write_text("a file")
-    before = snapshot(tmp_path)
+    before = tree(tmp_path)
     args = {"command": "evaluate", "settings": {"samples": 3}} | kwargs
     with pytest.raises(OcnetInputError) as exc:
         RunDir.open(target, args.pop("command"), args.pop("settings"), **args)
     assert message in str(exc.value) and "\n" not in str(exc.value)
-    assert snapshot(tmp_path) == before
+    assert tree(tmp_path) == before
 
 
 def test_a_run_read_back_is_the_run_written_and_reading_writes_nothing(tmp_path):
     run = RunDir.open(tmp_path / "r", "train", {"budget": 8}, seed=3)
     run.append("log.jsonl", {"i": 0})
-    before = snapshot(tmp_path)
+    before = tree(tmp_path)
     back = RunDir.read(tmp_path / "r", "train")
     assert back.manifest == run.manifest and back.records("log.jsonl") == [{"i": 0}] and not back.resumed
     assert RunDir.read(tmp_path / "r").manifest["seed"] == 3
-    assert snapshot(tmp_path) == before
+    assert tree(tmp_path) == before
 
 
 @pytest.mark.parametrize("setup, command, message", [
@@ -119,7 +115,7 @@ def other_run(tmp_path):
 
 @pytest.mark.parametrize("name", list(COMMANDS))
 def test_every_command_refuses_another_commands_directory(name, other_run, capsys):
-    before = snapshot(other_run)
+    before = tree(other_run)
     for resume in ([], ["--resume"]) if name != "simulate" else ([],):
         assert main([*COMMANDS[name], "--out", str(other_run), *resume]) == 2
         err = capsys.readouterr().err.strip().splitlines()
@@ -128,7 +124,7 @@ def test_every_command_refuses_another_commands_directory(name, other_run, capsy
             assert "`ocnet simulate`" in err[0] and f"`ocnet {name.split(' (')[0]}" in err[0], err[0]
         else:
             assert "already holds a run of `ocnet simulate`" in err[0], err[0]
-    assert snapshot(other_run) == before
+    assert tree(other_run) == before
 
 
 def test_solve_refuses_to_resume_another_cases_run_and_changes_nothing(tmp_path, capsys):
@@ -138,13 +134,13 @@ def test_solve_refuses_to_resume_another_cases_run_and_changes_nothing(tmp_path,
     assert json.loads((out / "result.json").read_text())["method"] == "ipopt"
 
     capsys.readouterr()
-    before = snapshot(out)
+    before = tree(out)
     assert main(["solve", "--case", "2", "--method", "ipopt", "--out", str(out), "--resume"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--resume (case." in err[0]
     assert main(["solve", "--case", "1", "--method", "bo", "--out", str(out), "--resume"]) == 2
     assert "made by `ocnet solve --method ipopt`, not `ocnet solve --method bo`" in capsys.readouterr().err
-    assert snapshot(out) == before
+    assert tree(out) == before
 
 
 def test_an_out_that_is_a_file_is_refused_before_the_mission_flies(tmp_path, capsys):
@@ -175,14 +171,14 @@ def test_benchmark_scripts_refuse_a_foreign_run_folder_in_one_line_with_exit_2(t
 
     run = RunDir.open(tmp_path / "known-good", "simulate", {"actions": "known-good"})  # also a study's name
     run.write_json("outcome.json", {"success": True})
-    before = snapshot(tmp_path)
+    before = tree(tmp_path)
     argv = [a.format(run=run.path, parent=tmp_path, tmp=tmp_path) for a in args]
     r = subprocess.run([sys.executable, str(BENCHMARKS / script), *argv], capture_output=True, text=True,
                        timeout=300)
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1, r.stderr
     assert lines[0].startswith(script.removesuffix(".py") + ": ") and "Traceback" not in r.stderr
-    assert snapshot(tmp_path) == before
+    assert tree(tmp_path) == before
     assert not (BENCHMARKS.parent / "problems" / "policies" / "never_shipped.zip").exists()
 
 

@@ -42,32 +42,35 @@ def test_every_factor_reaches_the_mission_it_names():
 
 
 def test_a_killed_study_resumes_to_the_uninterrupted_one(tmp_path):
-    """On the small net (the target 4.5 m in front): 3 factors, N = 8 (40 missions). The Z offset moves
-    the target by metres against a 6 m net while the knot mass changes by a milligram, so Z's total
-    index must exceed the knot mass's (which the estimator puts at zero within its interval)."""
+    """On the small net with the target 20 m to its side, out of reach: 3 factors, N = 16 (80 missions).
+    Friction acts only in contact, so its total index is exactly zero; the Z offset moves the target
+    along the approach, so its total index's lower bound must be above friction's upper bound (a check
+    that a noisier estimate, its interval wider, can only fail)."""
     scenario = tmp_path / "small.toml"
-    small_scenario().save(scenario)
-    args = ["--scenario", str(scenario), "--base-samples", "8", "--factors", "target_z", "knot_mass", "friction",
+    small_scenario(target={"position_m": (20.0, 0.0, -4.5)}).save(scenario)
+    args = ["--scenario", str(scenario), "--base-samples", "16", "--factors", "target_z", "knot_mass", "friction",
             "--seed", "2", "--workers", "1", "--json", "--no-plot"]
     whole = start(OCNET + args + ["--out", str(tmp_path / "a")])
     log = tmp_path / "b" / "evaluations.jsonl"
     kill_when(OCNET + args + ["--out", str(tmp_path / "b")], lambda: log.exists() and len(read_jsonl(log)) >= 5)
     kept = read_jsonl(log)
-    assert 5 <= len(kept) < 40
+    assert 5 <= len(kept) < 80
     r = subprocess.run(OCNET + args + ["--out", str(tmp_path / "b"), "--resume"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     a = finish(whole)
     assert a.returncode == 0, a.stderr
     after = read_jsonl(log)
-    assert after[: len(kept)] == kept and sorted(x["index"] for x in after) == list(range(40))
+    assert after[: len(kept)] == kept and sorted(x["index"] for x in after) == list(range(80))
     strip = lambda recs: {x["index"]: {**x, "outcome": {k: v for k, v in x["outcome"].items() if k != "wall_time_s"}}
                           for x in recs}  # noqa: E731
     assert strip(after) == strip(read_jsonl(tmp_path / "a" / "evaluations.jsonl"))
     resumed, uninterrupted = json.loads(r.stdout), json.loads(a.stdout)
-    assert resumed["indices"] == uninterrupted["indices"] and resumed["missions"] == 40
+    assert resumed["indices"] == uninterrupted["indices"] and resumed["missions"] == 80
     cqi = resumed["indices"]["log10_cqi"]
-    assert cqi["ST"]["target_z"] > cqi["ST"]["knot_mass"] and cqi["ranking"][0] == "target_z"
-    assert cqi["ST"]["knot_mass"] - cqi["ST_conf"]["knot_mass"] <= 0.0  # zero within its interval
+    st, conf = cqi["ST"], cqi["ST_conf"]
+    assert st["friction"] == conf["friction"] == 0.0, "friction acted: the target was touched"
+    assert st["target_z"] - conf["target_z"] > st["friction"] + conf["friction"], (st, conf)
+    assert cqi["ranking"][0] == "target_z"
 
     manifest = json.loads((tmp_path / "b" / "manifest.json").read_text())
     assert manifest["seed"] == 2 and len(manifest["resumes"]) == 1

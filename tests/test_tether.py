@@ -68,13 +68,18 @@ def test_the_axial_wave_travels_at_the_speed_of_sound_of_the_line():
     L/√(E/ρ) (7.05 ms over 50 m), on the reference integrator. Without damping the lumped line keeps
     the continuum's speed for its long waves: 0.2 % late at 1 m segments and a 10 µs step (the front's
     spread over the segments), 0.8 % at the defaults (2 m, 0.1 ms: a step is 1.4 % of the travel).
-    The paper's damping (ζ = 0.106 on each segment) lets the front's fast part lead it: 2 % early."""
+    The paper's damping (ζ = 0.106 on each segment) lets the front's fast part lead it: 2 % early (2.2 %
+    at 1 m and 10 µs, to the same 0.5 % as the undamped front; 2.1 % at the defaults, whose front is seen
+    at the first step past it, so within a step, 1.4 % of the travel)."""
     t, travel = tether_wave(1e-5, 1.0, zeta=0.0)
     assert abs(t / travel - 1.0) < 0.005
+    t_fine, _ = tether_wave(1e-5, 1.0)
+    assert abs(1.0 - t_fine / travel - 0.02) < 0.005
     t, travel = tether_wave(1e-4, 2.0, zeta=0.0)
     assert abs(t / travel - 1.0) < 0.02
     t_damped, _ = tether_wave(1e-4, 2.0)
     assert t_damped < t
+    assert 0.02 - 1e-4 / travel < 1.0 - t_damped / travel < 0.02 + 1e-4 / travel
 
 
 def test_the_payout_converges_to_the_continuous_line_as_the_segments_shrink():
@@ -101,8 +106,11 @@ def test_the_payout_takes_the_stored_line_up_from_rest():
     by the segment ahead of it: the momentum the net loses is the paid-out line's, as on a continuous
     line taken up against the pull ρ·u² — so the line's momentum is about ρ·s·u, s the paid-out length
     and u the net centre's speed along it (measured within 2.5 % at segments of 0.5, 1 and 2 m; the
-    masses spread in speed along the line by a few per cent)."""
+    masses spread in speed along the line by a few per cent). The line's mass per metre is the paper's
+    4 mm line's, worked out here from its diameter: 1390 kg/m³ · π · (4 mm)²/4 = 17.4673 g/m."""
     r = _deployment("fast", 1.0)
+    assert (r.scenario.tether.radius_m, r.scenario.tether.density_kg_m3) == (0.002, 1390.0)
+    rho = 0.01746725515  # kg/m
     r.advance(int(round(r.scenario.thrusters.ignition_time_s / r.model.dt)),
               burning=False, closing=False, tether_locked=False, stop=False)
     s, m = r.s, r.model
@@ -117,8 +125,7 @@ def test_the_payout_takes_the_stored_line_up_from_rest():
     e = s.pos[m.topology.centre] - winch
     e /= np.linalg.norm(e)
     u = float(s.vel[m.topology.centre] @ e)
-    rho = m.params[L.P_TETHER_EA] / 70e9 * 1390.0
     assert float(p_line @ e) == pytest.approx(rho * n * m.params[L.P_SEG_LEN] * u, rel=0.05)
 
     assert n * m.params[L.P_SEG_LEN] <= s.scalars[L.S_PAYOUT] < (n + 1) * m.params[L.P_SEG_LEN]
-    assert math.isclose(s.mass[line].sum(), rho * n * m.params[L.P_SEG_LEN], rel_tol=1e-12)
+    assert math.isclose(s.mass[line].sum(), rho * n * m.params[L.P_SEG_LEN], rel_tol=1e-9)

@@ -319,8 +319,9 @@ def _print_ipopt(ip: dict, say) -> None:
     if not ip["success"]:
         say(f"  IPOPT failed on the reduced model: {ip['status']} (after {ip['iterations']} iterations)")
         return
+    how = {"hit": "compiled NLP from the cache", "compiled": "NLP compiled to C for later runs"}.get(ip.get("compiled"))
     say(f"  IPOPT: {ip['status']} in {ip['iterations']} iterations, {ip['solve_time_s']:.2f} s (model built in "
-        f"{ip['build_time_s']:.2f} s)")
+        f"{ip['build_time_s']:.2f} s{', ' + how if how else ''})")
     say("  IPOPT's answer: " + common.actions_text(ip["actions"]))
     say(f"  predicted: fuel {ip['fuel_per_mu_kg']:.5f} kg per MU, burn {ip['burn_time_s']:.3f} s")
     for t in ip.get("per_target") or []:

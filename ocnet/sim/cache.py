@@ -279,6 +279,8 @@ def _read_entry(path: Path, key: str, like: SystemState | None) -> SystemState |
     if digest != _digest(key, arrays):  # a bit changed since it was written
         return None
 
+    if not _consistent(arrays):  # a state's own shapes, whatever model it is for
+        return None
     for name, a in arrays.items():
         ref = getattr(like, name) if like is not None else None
         if ref is not None and (a.shape != ref.shape or a.dtype != ref.dtype):
@@ -289,6 +291,18 @@ def _read_entry(path: Path, key: str, like: SystemState | None) -> SystemState |
         if a.dtype.kind == "f" and (np.isnan(a).any() or (name != "scalars" and np.isinf(a).any())):
             return None
     return SystemState(**arrays)
+
+
+def _consistent(arrays: dict[str, np.ndarray]) -> bool:
+    """Whether the arrays have the shapes of one state: ``n`` bodies' positions, velocities and masses,
+    the target's 3-vectors and quaternion, the scalars, and the 12 closing pairs' arrays."""
+    pos = arrays["pos"]
+    if pos.ndim != 2 or pos.shape[1] != 3:
+        return False
+    n = pos.shape[0]
+    shapes = {"pos": (n, 3), "vel": (n, 3), "mass": (n,), "target_pos": (3,), "target_vel": (3,),
+              "target_quat": (4,), "target_omega": (3,), "scalars": (K.S_SIZE,)}
+    return all(a.shape == shapes.get(name, (12,)) for name, a in arrays.items())
 
 
 def _is_entry(path: Path) -> bool:
