@@ -315,6 +315,9 @@ _SECTIONS: dict[str, type] = {
     "sensing": SensingParams,
     "actuators": ActuatorParams,
 }
+MODEL_SECTIONS = ("net", "mu", "tether", "chaser", "contact", "thrusters", "closing")
+"""The sections whose physics a shipped artefact (a policy, the capture model) was made on
+(:meth:`Scenario.model_digest`)."""
 _OPTIONAL_SECTIONS = ("sensing", "actuators")
 """Sections a scenario file may leave out (their defaults apply); every other one must be present."""
 
@@ -431,6 +434,17 @@ class Scenario:
                 section, **{k: _coerce_value(f"{name}.{k}", fields[k], v) for k, v in changes.items()}
             )
         return dataclasses.replace(self, **kwargs)
+
+    def model_digest(self) -> str:
+        """SHA-256 (16 hex digits) of the physics a shipped artefact learns: every section of
+        :data:`MODEL_SECTIONS`. The target (artefacts are flown across targets), the sensing, the
+        actuators, the success limits and the integrator's settings are left out."""
+        import hashlib
+        import json
+
+        d = self.to_dict()
+        text = json.dumps({k: d[k] for k in MODEL_SECTIONS}, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """Plain nested dict (TOML/JSON-ready)."""

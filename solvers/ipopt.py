@@ -315,6 +315,9 @@ class ReducedProblem:
             from ocnet.solvers.capture_model import closing_features, load_capture_model
 
             learned = self.capture_model = load_capture_model(o.capture_model)
+            from ocnet.solvers.provenance import check_model
+
+            check_model(o.capture_model or "the shipped capture model", learned.record, case.scenario)
             features = closing_features(rm)
         cqi_limit = next(c.limit for c in case.constraints if c.quantity == "cqi_settled")
         self.stands_in_for = []

@@ -209,6 +209,8 @@ def _closed_loop(args: argparse.Namespace) -> int:
                                distribution=distribution, sensing=sensing, out_dir=out_dir, resume=args.resume,
                                workers=args.workers, progress=progress,
                                options=common.controller_options(args, args.controller))
+    if args.policy is not None:
+        planner.warn_model()
     if bar is not None:
         bar.close()
     if args.json:

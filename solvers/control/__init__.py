@@ -69,8 +69,12 @@ def design_controller(name: str, scenario: Scenario, plan: Plan, options=None, c
     if is_policy(name):
         from ocnet.solvers.control.policy import PolicyGuidance, load_policy
 
-        policy = load_policy(name[len(POLICY_PREFIX):])
+        from ocnet.solvers.provenance import check_model, policy_record
+
+        path = name[len(POLICY_PREFIX):]
+        policy = load_policy(path)
         check_control_rate(getattr(options, "control_rate_hz", None), scenario)
+        check_model(path, policy_record(path), scenario)
         return PolicyGuidance(design_flight(scenario, plan, cache, target), policy, options)
     if name == "pid":
         from ocnet.solvers.control.pid import PIDGuidance as cls

@@ -132,6 +132,17 @@ class Policy:
                                               f"({' or '.join(map(str, sorted(by_dim)))},) (Cases 1, 2, 3)")
         self.case = case_study(by_dim[shape[0]])
         self._mean = actor_mean(self.model)
+        from ocnet.solvers.provenance import model_mismatch, policy_record
+
+        # it plans on the default scenario (the study's), whose model its record must name
+        self.model_mismatch = model_mismatch(policy_record(self.path), self.case.scenario)
+
+    def warn_model(self) -> None:
+        """Say in one line, once, when the policy was made on another model than it now plans on
+        (called once the command's input is accepted, so a refusal stays one line)."""
+        from ocnet.solvers.provenance import check_model, policy_record
+
+        check_model(str(self.path), policy_record(self.path), self.case.scenario)
 
     def action(self, observation: np.ndarray) -> np.ndarray:
         """The deterministic decision in [−1, 1]: the actor's mean (:func:`actor_mean`), or SB3's
@@ -222,6 +233,7 @@ def compare(policy_path: str | Path, out_dir: str | Path, samples: int = 50, see
     run = RunDir.open(out_dir, COMMAND, settings, resume=resume, seed=seed,
                       details={"policy_path": str(policy_path), "workers": workers}, scenario=case.scenario)
     done = {(r["who"], r["key"]): r for r in run.records(LOG_NAME, RECORD)}
+    policy.warn_model()
 
     jobs, meta = [], []
     for p in params:
