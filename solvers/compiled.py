@@ -28,6 +28,7 @@ Examples
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -56,9 +57,10 @@ def c_compiler() -> str | None:
 
 
 def nlp_cache_dir() -> Path:
-    """``$OCNET_CACHE_DIR/nlp``, default ``~/.cache/ocnet/nlp``."""
-    base = os.environ.get("OCNET_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "ocnet")
-    return Path(base) / "nlp"
+    """``$OCNET_CACHE_DIR/nlp``, default ``~/.cache/ocnet/nlp`` (:func:`ocnet.sim.cache.cache_root`)."""
+    from ocnet.sim.cache import cache_root
+
+    return cache_root() / "nlp"
 
 
 def check_level(level: str, field: str = "compile") -> None:
@@ -83,7 +85,9 @@ def _source(solver) -> str:
         return Path(cg.generate(tmp + os.sep)).read_text(encoding="utf-8")
 
 
+@functools.lru_cache(maxsize=None)
 def _compiler_identity(cc: str) -> str:
+    """The compiler's first ``--version`` line (asked once per process: it is part of every key)."""
     r = subprocess.run([cc, "--version"], capture_output=True, text=True)
     return r.stdout.splitlines()[0] if r.returncode == 0 and r.stdout else cc
 

@@ -69,10 +69,14 @@ def kernel_digest() -> str:
 _KERNEL_DIGEST: str | None = None
 
 
+def cache_root() -> Path:
+    """ocnet's cache folder: ``$OCNET_CACHE_DIR``, else ``~/.cache/ocnet``."""
+    return Path(os.environ.get("OCNET_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "ocnet"))
+
+
 def default_cache_dir() -> Path:
-    """``$OCNET_CACHE_DIR``, else ``~/.cache/ocnet``, plus ``deployments/``."""
-    base = os.environ.get("OCNET_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "ocnet")
-    return Path(base) / "deployments"
+    """The deployments' folder: :func:`cache_root` plus ``deployments/``."""
+    return cache_root() / "deployments"
 
 
 def disk_budget_bytes() -> int:

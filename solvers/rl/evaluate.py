@@ -135,14 +135,15 @@ class Policy:
         from ocnet.solvers.provenance import model_mismatch, policy_record
 
         # it plans on the default scenario (the study's), whose model its record must name
-        self.model_mismatch = model_mismatch(policy_record(self.path), self.case.scenario)
+        self._record = policy_record(self.path)
+        self.model_mismatch = model_mismatch(self._record, self.case.scenario)
 
     def warn_model(self) -> None:
         """Say in one line, once, when the policy was made on another model than it now plans on
         (called once the command's input is accepted, so a refusal stays one line)."""
-        from ocnet.solvers.provenance import check_model, policy_record
+        from ocnet.solvers.provenance import check_model
 
-        check_model(str(self.path), policy_record(self.path), self.case.scenario)
+        check_model(str(self.path), self._record, self.case.scenario)
 
     def action(self, observation: np.ndarray) -> np.ndarray:
         """The deterministic decision in [−1, 1]: the actor's mean (:func:`actor_mean`), or SB3's
