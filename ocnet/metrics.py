@@ -69,6 +69,41 @@ def capture_quality(points: np.ndarray, net_com: np.ndarray, target_com: np.ndar
 
 
 
+def _target_samples(stations: int = 21, angles: int = 8) -> np.ndarray:
+    """Points filling a unit cylinder (radius 1, length 1 along its own y axis, centred): on each of
+    ``stations`` cross-sections its centre and two rings (radius ½ and 1) of ``angles`` points."""
+    phi = 2.0 * np.pi * np.arange(angles) / angles
+    disc = np.vstack([[0.0, 0.0]] + [np.column_stack([r * np.cos(phi), r * np.sin(phi)]) for r in (0.5, 1.0)])
+    ys = np.linspace(-0.5, 0.5, stations)
+    return np.array([[x, y, z] for y in ys for x, z in disc])
+
+
+_TARGET_SAMPLES = _target_samples()
+
+
+def enclosure(points: np.ndarray, target_pos: np.ndarray, target_quat: np.ndarray, radius_m: float,
+              length_m: float) -> float:
+    """The share of the target's cylinder inside the convex hull of ``points`` (the net's nodes and
+    MUs), 0 … 1, on a fixed set of points filling the cylinder: 1 is a target wholly inside the closed
+    net, 0 one wholly outside it. Reported beside the paper's verdict, never instead of it. A flat or
+    degenerate hull encloses nothing."""
+    from .model.frames import quat_matrix
+
+    pts = np.asarray(points, float)
+    if not np.all(np.isfinite(pts)):
+        return 0.0
+    try:
+        hull = ConvexHull(pts)
+    except (QhullError, ValueError):
+        return 0.0
+    body = _TARGET_SAMPLES * np.array([radius_m, length_m, radius_m])
+    R = quat_matrix(np.asarray(target_quat, float))
+    world = (R[None, :, :] * body[:, None, :]).sum(axis=2) + np.asarray(target_pos, float)[:3]
+    eq = hull.equations  # outward normals n and offsets d: inside where n·x + d <= 0 for every facet
+    side = (eq[None, :, :3] * world[:, None, :]).sum(axis=2) + eq[None, :, 3]
+    return float(np.mean(np.all(side <= 1e-9, axis=1)))
+
+
 def distance(a, b) -> float:
     """The distance ``‖a − b‖`` of two 3-vectors, :func:`ocnet.linalg.norm`: the same bits on every CPU
     (``np.linalg.norm`` goes through the BLAS ``dot``, whose kernel — FMA or not — depends on the CPU,

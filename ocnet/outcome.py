@@ -126,6 +126,15 @@ class Outcome:
     """What ended the burn: ``closing_distance`` (the paper's rule), ``closest_approach`` (a miss, once past
     its closest approach), ``closing_cap`` (the miss cap), or ``controller`` (None: diverged before)."""
 
+    enclosed_fraction: float = 0.0
+    """The share of the target inside the convex hull of the net at the end (0 … 1,
+    :func:`ocnet.metrics.enclosure`): a miss with 0 left the target outside the closed net, one near 1
+    holds it inside, off-centre. Reported beside the verdict; the paper's rule stays the verdict."""
+    brake_work_j: float = 0.0
+    """Energy the winch's brake dissipated (its tension times the line it paid out, J; 0 with the
+    paper's hard lock)."""
+    brake_payout_m: float = 0.0
+    """Line the braked winch paid out after the closing started, m."""
     controller: str = "OpenLoop"
     controller_calls: int = 0
     controller_time_s: float = 0.0

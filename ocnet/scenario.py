@@ -204,6 +204,26 @@ class ClosingParams:
                                 doc="a closing pair nearer than this locks for good")
 
 
+WINCH_MODES = ("lock", "brake")
+
+
+@dataclass(frozen=True)
+class WinchParams:
+    """The winch once the closing starts (optional section: left out, the paper's hard lock).
+
+    ``mode = "lock"`` (the paper's): the winch holds the line's length at the trigger, and the net
+    snaps back off it. ``"brake"``: a slipping brake — the line keeps its length while its tension
+    stays below ``brake_tension_n``; above it the drum pays out, so the line pulls with exactly that
+    tension while it slips, and the brake dissipates that tension times the length paid out (an
+    Outcome's ``brake_work_j``). A brake at 0 N is a free spool.
+    """
+
+    mode: str = _choice("lock", WINCH_MODES,
+                        doc="lock (the paper's): the line's length is held from the trigger on; brake: it pays "
+                            "out above brake_tension_n")
+    brake_tension_n: float = _p(5.0, 0.0, 1e4, "N", doc="brake: the line tension above which the drum pays out")
+
+
 @dataclass(frozen=True)
 class CaptureQualityParams:
     """CQI references and the success limits.
@@ -310,6 +330,7 @@ _SECTIONS: dict[str, type] = {
     "contact": ContactParams,
     "thrusters": ThrusterParams,
     "closing": ClosingParams,
+    "winch": WinchParams,
     "capture_quality": CaptureQualityParams,
     "mission": MissionParams,
     "sensing": SensingParams,
@@ -318,7 +339,10 @@ _SECTIONS: dict[str, type] = {
 MODEL_SECTIONS = ("net", "mu", "tether", "chaser", "contact", "thrusters", "closing")
 """The sections whose physics a shipped artefact (a policy, the capture model) was made on
 (:meth:`Scenario.model_digest`)."""
-_OPTIONAL_SECTIONS = ("sensing", "actuators")
+_LATER_MODEL_SECTIONS = ("winch",)
+"""Physics sections added after artefacts were shipped: they enter :meth:`Scenario.model_digest` only
+where they differ from their defaults (the physics those artefacts were made on)."""
+_OPTIONAL_SECTIONS = ("sensing", "actuators", "winch")
 """Sections a scenario file may leave out (their defaults apply); every other one must be present."""
 
 
@@ -334,6 +358,7 @@ class Scenario:
     contact: ContactParams = field(default_factory=ContactParams)
     thrusters: ThrusterParams = field(default_factory=ThrusterParams)
     closing: ClosingParams = field(default_factory=ClosingParams)
+    winch: WinchParams = field(default_factory=WinchParams)
     capture_quality: CaptureQualityParams = field(default_factory=CaptureQualityParams)
     mission: MissionParams = field(default_factory=MissionParams)
     sensing: SensingParams = field(default_factory=SensingParams)
@@ -443,7 +468,9 @@ class Scenario:
         import json
 
         d = self.to_dict()
-        text = json.dumps({k: d[k] for k in MODEL_SECTIONS}, sort_keys=True)
+        physics = {k: d[k] for k in MODEL_SECTIONS}
+        physics.update({k: d[k] for k in _LATER_MODEL_SECTIONS if getattr(self, k) != _SECTIONS[k]()})
+        text = json.dumps(physics, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def to_dict(self) -> dict[str, dict[str, Any]]:

@@ -32,6 +32,7 @@ from ocnet.scenario import Scenario
 
 SCENARIO_DIR = Path(str(files(__name__).joinpath("scenarios")))
 DEFAULT_SCENARIO_PATH = SCENARIO_DIR / "default.toml"
+CAPTURE_SCENARIO_PATH = SCENARIO_DIR / "capture.toml"
 KNOWN_GOOD_PATH = SCENARIO_DIR / "known_good.toml"
 CASE1_OPTIMUM_PATH = SCENARIO_DIR / "case1_optimum.toml"
 ROBUST_CASE1_PATH = SCENARIO_DIR / "robust_case1.toml"
@@ -50,6 +51,12 @@ CAPTURE_MODEL_PATH = Path(str(files(__name__).joinpath("models"))) / "capture_mo
 def default_scenario() -> Scenario:
     """The built-in default scenario, read from ``scenarios/default.toml``."""
     return Scenario.load(DEFAULT_SCENARIO_PATH)
+
+
+def capture_scenario() -> Scenario:
+    """The default scenario with the closing that won under the closed-loop controllers (a braked winch,
+    a stronger drawstring), read from ``scenarios/capture.toml``."""
+    return Scenario.load(CAPTURE_SCENARIO_PATH)
 
 
 def _shipped_table(path: Path, table: str) -> dict:

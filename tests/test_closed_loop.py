@@ -152,11 +152,13 @@ def test_lqr_reproduces_the_nominal_plan_without_offsets_and_noise():
     """On the massless tether the reduced model's path is the full model's to centimetres, so the LQR
     tracking it spends what the open-loop plan spends. On the paper's tether (the default) the reduced
     model's coast runs 0.7 % long (its line's pull overestimated over the 4.8 s coast) and the LQR
-    spends 9 % more correcting towards it (RESULTS.md); the nominal target is still captured."""
+    spends 9 % more correcting towards it (RESULTS.md); the nominal target is still captured. The burn
+    is compared: the closing's own thrust (the wrap manoeuvre, default) is switched off here."""
     plan = guidance_nominal_plan()
     massless = Scenario().with_changes(tether={"mass_model": "massless"})
     open_loop = simulate(massless, plan)
-    closed = simulate(massless, plan, controller=LQRGuidance(nominal_design(tether="massless")), sensor=PerfectSensor())
+    closed = simulate(massless, plan, controller=LQRGuidance(nominal_design(tether="massless"),
+                                                             LQROptions(closing_assist_s=0.0)), sensor=PerfectSensor())
     assert open_loop.success and closed.success
     assert closed.fuel_per_mu_kg == pytest.approx(open_loop.fuel_per_mu_kg, rel=0.02)
     assert closed.controller == "LQRGuidance" and closed.controller_calls > 30
@@ -287,9 +289,10 @@ def test_study_cli_writes_the_map_and_refuses_bad_input(tmp_path):
 
 def test_closing_assist_thrusts_after_the_closing_and_counts_its_fuel():
     plan = guidance_nominal_plan()
-    plain = simulate(Scenario(), plan, controller=_lqr(), sensor=PerfectSensor())
-    helped = simulate(Scenario(), plan, controller=LQRGuidance(nominal_design(), LQROptions(closing_assist_s=2.0,
-                                                                                            assist_throttle=0.5)),
+    plain = simulate(Scenario(), plan, controller=LQRGuidance(nominal_design(), LQROptions(closing_assist_s=0.0)),
+                     sensor=PerfectSensor())
+    helped = simulate(Scenario(), plan, controller=LQRGuidance(nominal_design(), LQROptions(
+                          closing="centroid", closing_assist_s=2.0, assist_throttle=0.5)),
                       sensor=PerfectSensor())
     rate = Scenario().thrusters.reference_propellant_rate_kg_s  # kg/s at F = 8.9 N
     extra = np.array(helped.fuel_by_mu_kg) - np.array(plain.fuel_by_mu_kg)

@@ -19,7 +19,7 @@ LAYERS = [
     ("ocnet.linalg", 0),  # CPU-independent matrix arithmetic on numpy, no ocnet import: sim and the controllers use it
     ("ocnet.runs", 1), ("ocnet.scenario", 1), ("ocnet.actions", 1), ("ocnet.sensing", 1), ("ocnet.controller", 1),
     ("ocnet.model.frames", 1),  # pure attitude arithmetic on numpy, no ocnet import: the sensors use it too
-    ("ocnet.model", 2), ("ocnet.metrics", 2), ("ocnet.outcome", 2),
+    ("ocnet.model", 2), ("ocnet.metrics", 2), ("ocnet.outcome", 2), ("ocnet.diagnosis", 2),
     ("ocnet.sim", 3),
     ("ocnet.problems", 4),
     ("ocnet.solvers", 5),

@@ -105,11 +105,11 @@ def test_its_decision_is_right_for_its_own_model_and_wrong_for_another():
 
 def test_mpc_reproduces_the_nominal_plan_without_offsets_and_noise():
     """On the massless tether (where the reduced model's path is the full model's to centimetres) the
-    MPC spends what the plan spends, within 2 %."""
+    MPC spends what the plan spends in the burn, within 2 % (the closing's own thrust switched off)."""
     plan = guidance_nominal_plan()
     massless = Scenario().with_changes(tether={"mass_model": "massless"})
     open_loop = simulate(massless, plan)
-    mpc = MPCGuidance(nominal_design(tether="massless"))
+    mpc = MPCGuidance(nominal_design(tether="massless"), MPCOptions(closing_assist_s=0.0))
     closed = simulate(massless, plan, controller=mpc, sensor=PerfectSensor())
     assert open_loop.success and closed.success
     assert closed.fuel_per_mu_kg == pytest.approx(open_loop.fuel_per_mu_kg, rel=0.02)

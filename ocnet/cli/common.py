@@ -90,6 +90,12 @@ def add_scenario_flags(p: argparse.ArgumentParser, z_offset: bool = True) -> Non
                           "mission.reference_time_step_s (1e-4 s), the ground truth; mujoco: the same scenario in "
                           "MuJoCo at mission.mujoco_time_step_s (1 ms; the optional extra, pip install -e "
                           "\".[mujoco]\"; about 40 s a mission), an independent check; default: the scenario's (fast)")
+    scn.add_argument("--winch", choices=("lock", "brake"),
+                     help="the winch once the closing starts: lock (the paper's: the line's length held) or brake "
+                          "(the drum pays out above --brake-tension); default: the scenario's [winch] (lock)")
+    scn.add_argument("--brake-tension", type=number, metavar="N",
+                     help="with a braked winch: the line tension in N above which the drum pays out, 0 ... 10000 "
+                          "(0: a free spool); default: the scenario's winch.brake_tension_n")
 
 
 CONTROLLER_NAMES = ("open-loop", "pid", "lqr", "mpc")  # ocnet.solvers.control.CONTROLLERS, kept import-free here
@@ -142,6 +148,17 @@ def add_control_flags(p: argparse.ArgumentParser, *, many: bool) -> None:
     ctl.add_argument("--control-rate", type=number, default=None, metavar="HZ",
                      help="calls per second of a closed-loop controller during the burn, at most the integrator's "
                           "rate (1000 Hz for the fast integrator; default 10)")
+    ctl.add_argument("--closing", choices=("off", "centroid", "wrap"), default=None,
+                     help="what a closed-loop controller's MUs fly after the closing trigger: off (the paper's: "
+                          "thrusters off), centroid (each pushed towards the four's centroid) or wrap (around the far "
+                          "side of the target, then together behind it; ocnet.solvers.control.closing); default: "
+                          "the controller's")
+    ctl.add_argument("--closing-time", type=number, default=None, metavar="S",
+                     help="seconds after the trigger the MUs fly --closing, 0 ... the capture phase; default: the "
+                          "controller's")
+    ctl.add_argument("--closing-throttle", type=number, default=None, metavar="X",
+                     help="largest thrust of an MU through the closing as a fraction of F, 0 ... 1; default: the "
+                          "controller's")
     ctl.add_argument("--sensing", metavar="none|default|FILE", default=None,
                      help="what a closed-loop controller measures: none (the truth), default (the scenario's [sensing] "
                           "section: seeded noise, 0.1 s latency, 10 Hz; see model §6) or a TOML file with a [sensing] "
@@ -173,19 +190,35 @@ def check_control_rate(args: argparse.Namespace, scenario, names) -> None:
     check_rate(rate, scenario)
 
 
+CLOSING_FLAGS = (("--control-rate", "control_rate", "control_rate_hz"), ("--closing-time", "closing_time", "closing_assist_s"),
+                 ("--closing-throttle", "closing_throttle", "assist_throttle"))
+
+
 def controller_options(args: argparse.Namespace, names) -> dict:
-    """Options per closed-loop controller from ``--control-rate`` (empty: their defaults)."""
-    rate = getattr(args, "control_rate", None)
-    if rate is None:
+    """Options per closed-loop controller from ``--control-rate`` and the ``--closing`` flags (empty:
+    their defaults), checked by the options' own ranges."""
+    given = {field: getattr(args, attr) for _, attr, field in CLOSING_FLAGS if getattr(args, attr, None) is not None}
+    closing = getattr(args, "closing", None)
+    if closing == "off":
+        given["closing_assist_s"] = 0.0
+    elif closing is not None:
+        given["closing"] = closing
+    if not given:
         return {}
+    if not any(is_closed_loop(n) for n in names):
+        flag = next(f for f, attr, _ in (*CLOSING_FLAGS, ("--closing", "closing", "")) if getattr(args, attr, None) is not None)
+        from ocnet.errors import OcnetInputError
+
+        raise OcnetInputError(flag, "applies to a closed-loop controller (pid, lqr, mpc, policy:PATH)")
     from ocnet.solvers.control.lqr import LQROptions
     from ocnet.solvers.control.mpc import MPCOptions
     from ocnet.solvers.control.pid import PIDOptions
 
     made = {"lqr": LQROptions, "pid": PIDOptions, "mpc": MPCOptions}
-    out = {n: made[n](control_rate_hz=rate) for n in names if n in made}
-    out.update({n: LQROptions(control_rate_hz=rate) for n in names if n.startswith(POLICY_PREFIX)})
+    out = {n: made[n](**given).check() for n in names if n in made}
+    out.update({n: LQROptions(**given).check() for n in names if n.startswith(POLICY_PREFIX)})
     return out
+
 
 
 def resolve_sensing(args: argparse.Namespace, scenario):
@@ -241,7 +274,9 @@ def has_action_flags(args: argparse.Namespace) -> bool:
 
 
 def resolve_scenario(args: argparse.Namespace):
-    """The scenario from ``--scenario``, ``--z-offset`` and ``--integrator`` (validated)."""
+    """The scenario from ``--scenario``, ``--z-offset``, ``--integrator``, ``--winch`` and
+    ``--brake-tension`` (validated)."""
+    from ocnet.errors import OcnetInputError
     from ocnet.problems import default_scenario
     from ocnet.scenario import Scenario
 
@@ -251,6 +286,12 @@ def resolve_scenario(args: argparse.Namespace):
         changes["target"] = {"z_offset_m": args.z_offset}
     if args.integrator is not None:
         changes["mission"] = {"integrator": args.integrator}
+    winch = {k: v for k, v in (("mode", getattr(args, "winch", None)),
+                               ("brake_tension_n", getattr(args, "brake_tension", None))) if v is not None}
+    if "brake_tension_n" in winch and winch.get("mode", scenario.winch.mode) != "brake":
+        raise OcnetInputError("--brake-tension", "applies to a braked winch: add --winch brake")
+    if winch:
+        changes["winch"] = winch
     return scenario.with_changes(**changes) if changes else scenario
 
 

@@ -45,7 +45,8 @@ P_SEG_LEN = 29  # discretised tether: rest length of one segment (m); 0: no lump
 P_SEG_K = 30  # its stiffness EA/l (N/m)
 P_SEG_C0 = 31  # damping of the segment on the net's centre node (N s/m)
 P_SEG_C = 32  # damping of a segment between two tether masses (N s/m)
-P_SIZE = 33
+P_BRAKE_TENSION = 33  # the locked winch's brake pays out above this line tension (N); inf: the paper's hard lock
+P_SIZE = 34
 
 # ---------------------------------------------------------------- mutable scalars, st[S_*]
 S_STEP = 0  # integer step count since t = 0 (stored as float)
@@ -57,7 +58,8 @@ S_MIN_DIST = 8  # the burn's closest com-target distance so far (m)
 S_PAYOUT_RATE = 9  # the unlocked winch's payout rate (m/s): the speed of the paid-out line and the drum's rim
 S_TETHER_N = 10  # discretised tether: lumped masses paid out so far (bodies chaser + 1 …)
 S_SPOOL = 11  # discretised tether: rest length between the winch and the last paid-out body (m)
-S_SIZE = 12
+S_BRAKE_WORK = 12  # energy the winch's brake has dissipated: its tension times the length it paid out (J)
+S_SIZE = 13
 
 # ---------------------------------------------------------------- kernel return codes
 RUNNING = 0

@@ -252,6 +252,7 @@ def build_model(scenario: Scenario, *, m0_kg: float, thrust_n: float) -> SystemM
     p[K.P_TARGET_BOUND] = math.hypot(r_t, 0.5 * tgt.length_m)
     p[K.P_MAX_RADIUS] = float(radius.max())
     p[K.P_CLOSEST_MARGIN] = scenario.thrusters.closest_approach_margin_m
+    p[K.P_BRAKE_TENSION] = scenario.winch.brake_tension_n if scenario.winch.mode == "brake" else math.inf
     if teth.mass_model == "inertial":
         p[K.P_LINE_DENSITY], p[K.P_WINCH_INERTIA] = line_in_flight(teth)
     elif discretised:

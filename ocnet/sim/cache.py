@@ -46,10 +46,11 @@ from ..scenario import Scenario
 DEFAULT_MAX_DISK_MB = 512.0
 MIN_DISK_MB = 1.0  # the smallest budget taken: about 30 deployments of the default net (34 kB each)
 RESCAN_EVERY = 32  # stores between two counts of the directory (other processes write to it too)
-CACHE_FORMAT = 7  # 2: per-MU burn times in the scalars; 3: the burn's closest approach too; 4: payout rate;
+CACHE_FORMAT = 8  # 2: per-MU burn times in the scalars; 3: the burn's closest approach too; 4: payout rate;
 #  5: the target-free key keeps the target's nominal Z (the chaser's tether mass); 6: neither key holds the
 #  closing mechanism, the target-free key not the contact law; 7: the kernels' source digest in both keys,
-#  each entry holding the key it was written under
+#  each entry holding the key it was written under; 8: the brake's work in the scalars (the winch's
+#  section never enters a key: the winch locks only after the burn)
 
 
 def kernel_digest() -> str:
@@ -101,6 +102,7 @@ def deployment_keys(scenario: Scenario, m0_kg: float) -> tuple[str, str]:
     d.pop("sensing")
     d.pop("actuators")  # the thrusters fire only after ignition
     d.pop("closing")  # the closing mechanism acts only after the burn
+    d.pop("winch")  # and so does the locked winch
     full = {"format": CACHE_FORMAT, "kernels": kernel_digest(), "scenario": d, "m0_kg": float(m0_kg)}
     if scenario.mission.integrator == "mujoco":  # the twin: its own source and MuJoCo's version
         from . import mujoco as twin

@@ -31,7 +31,7 @@ import numpy as np
 from ..actions import Plan, ThrustPlan
 from ..controller import Command, Controller, OpenLoop
 from ..errors import ControllerError, OcnetInputError, check_range
-from ..metrics import capture_quality, distance, is_success, mean_over_mus, violations
+from ..metrics import capture_quality, distance, enclosure, is_success, mean_over_mus, violations
 from ..model import layout as L
 from ..model.system import SystemModel, SystemState, build_model
 from ..outcome import Event, Outcome, Trajectory
@@ -349,6 +349,7 @@ class _Mission:
             if cache is not None and status == L.RUNNING:
                 cache.store(scenario, plan.m0_kg, runner.s)
         closing_time = com_offset = mu_offset = burn_end = None
+        payout_at_closing = math.nan
         ignition_step = runner.step
         if status != L.DIVERGED:
             events.append(Event(runner.time_s, "ignition"))
@@ -357,6 +358,7 @@ class _Mission:
             closing_time = runner.time_s
             tp = runner.s.target_pos
             com_offset = (runner.net_com() - tp).tolist()
+            payout_at_closing = float(runner.s.scalars[L.S_PAYOUT])
             mu_offset = (runner.s.pos[runner.model.mu_index] - tp).tolist()
             events.append(Event(closing_time, {"controller": "burn_ended"}.get(burn_end, burn_end)))
             events.append(Event(closing_time, "thrust_off"))
@@ -376,7 +378,8 @@ class _Mission:
         events.sort(key=lambda e: e.time_s)
         events.append(Event(runner.time_s, "diverged" if diverged else "end"))
 
-        rate = float(runner.model.params[L.P_PROP_RATE])
+        p = runner.model.params
+        rate = float(p[L.P_PROP_RATE])
         fuel_by_mu = [rate * float(s.scalars[L.S_MU_BURN + k]) for k in range(4)]
         fuel = mean_over_mus(fuel_by_mu)
         m_final = plan.m0_kg - max(fuel_by_mu)
@@ -384,11 +387,14 @@ class _Mission:
         if diverged or not np.all(np.isfinite(runner.net_points())):
             diverged = True
             cqi_val, vol, area, dist = float("inf"), float("nan"), float("nan"), float("nan")
+            enclosed = 0.0
         else:
             if recorder is not None and runner.step % self.chunk != 0:
                 recorder.sample(runner)
             q = capture_quality(runner.net_points(), runner.net_com(), s.target_pos, scenario.cqi_references)
             cqi_val, vol, area, dist = q.value, q.hull_volume_m3, q.hull_area_m2, q.com_distance_m
+            tgt = scenario.target
+            enclosed = enclosure(runner.net_points(), s.target_pos, s.target_quat, 0.5 * tgt.diameter_m, tgt.length_m)
             self.min_dist = min(self.min_dist, dist)
         success = is_success(cqi_val, n_locked, m_final, scenario, diverged)
         failure = "diverged" if diverged else (None if success else "; ".join(violations(cqi_val, n_locked, m_final, scenario)))
@@ -419,6 +425,10 @@ class _Mission:
             mu_offset_at_closing_m=mu_offset,
             fuel_by_mu_kg=fuel_by_mu,
             fuel_per_mu_max_kg=max(fuel_by_mu),
+            enclosed_fraction=enclosed,
+            brake_work_j=float(s.scalars[L.S_BRAKE_WORK]),
+            brake_payout_m=(float(s.scalars[L.S_PAYOUT]) - payout_at_closing
+                            if math.isfinite(p[L.P_BRAKE_TENSION]) and closing_time is not None else 0.0),
             burn_end=burn_end,
             controller=type(self.controller).__name__,
             controller_calls=self.calls,

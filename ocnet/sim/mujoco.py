@@ -28,9 +28,10 @@ computed from MuJoCo's states. What MuJoCo owns is the dynamics:
 * **Winch** (the discretised tether): free, the tendon between the winch and the last paid-out mass is
   off and the next mass leaves the drum once that distance reaches a segment (ocnet's
   :func:`~ocnet.sim.physics.release_segment` rule, placed at the chaser's velocity, its mass taken
-  from the chaser's); locked, that tendon's limit holds the length it had. The massless tether is one
-  tendon from the centre node, free then locked (``locked_tether_law``). The inertial model has no
-  twin and is refused.
+  from the chaser's); locked, that tendon's limit holds the length it had, and a braked winch
+  (``winch.mode = "brake"``) pays it out where ocnet's tension law on the tendon exceeds the brake's
+  (:meth:`MujocoStepper._brake`). The massless tether is one tendon from the centre node, free then
+  locked (``locked_tether_law``). The inertial model has no twin and is refused.
 * **Target**: a free body (mass, principal inertia about its axis, spin) with a cylinder geom; contact
   is MuJoCo's soft contact with the scenario's friction coefficient on an elliptic cone, its normal
   reference from the scenario's contact frequency and damping (``solref = (-ω_c², -2ζ_c·ω_c)``, ω_c
@@ -284,6 +285,7 @@ class MujocoStepper(Stepper):
         self.target_body = n + 1
         self._cap = settings.frequency_cap / model.dt
         self._bad = int(_mj.mjtWarning.mjWARN_BADQACC)
+        self._tendon_limit = int(_mj.mjtConstraint.mjCNSTR_LIMIT_TENDON)
         self._load(self.s)
 
     # -------------------------------------------------------------- state in and out
@@ -366,7 +368,32 @@ class MujocoStepper(Stepper):
         # ocnet sizes c for ζ on the mass the link moves; the twin's constraint takes ζ on its own ends
         m_red = s.mass[j] * s.mass[chaser] / (s.mass[j] + s.mass[chaser])
         self._limit(t, rest, k, float(p[L.P_TETHER_ZETA]), m_red)
+        self._winch = (t, m_red * min(k / m_red, self._cap ** 2))  # the tendon and its stiffness in the twin
         self._tether_locked = True
+
+    def _brake(self, pos: np.ndarray, vel: np.ndarray) -> None:
+        """The braked winch after a step (ocnet's rule): where the line's tension — the force of the
+        winch tendon's limit in MuJoCo's last solve — exceeds the brake's, the tendon's rest length pays
+        out the excess over the tendon's stiffness (:func:`~ocnet.sim.physics.brake_slips`); the
+        discretised tether's next mass leaves the drum as in :func:`~ocnet.sim.physics.brake_release`,
+        and the winch's tendon moves to it."""
+        from .physics import brake_release, brake_slips
+
+        mjm, mjd, s, p = self.mjm, self.mjd, self.s, self.model.params
+        st, chain = s.scalars, bool(self.lay.chain)
+        t, k_twin = self._winch
+        nefc = mjd.nefc
+        row = np.flatnonzero((mjd.efc_type[:nefc] == self._tendon_limit) & (mjd.efc_id[:nefc] == t))
+        tension = float(mjd.efc_force[row[0]]) if row.size else 0.0
+        if tension > p[L.P_BRAKE_TENSION]:
+            brake_slips(st, p, (tension - p[L.P_BRAKE_TENSION]) / k_twin, chain)
+            mjm.tendon_range[t, 1] = float(st[L.S_SPOOL] if chain else st[L.S_PAYOUT])
+        if chain and brake_release(pos, vel, s.mass, st, p, self.model.chaser_index) >= 0:
+            chaser = self.model.chaser_index
+            mjm.body_mass[self.body0 + chaser] = s.mass[chaser]
+            mjm.tendon_limited[t] = 0
+            self._set_chain(int(st[L.S_TETHER_N]))
+            self._lock_winch()
 
     # -------------------------------------------------------------- the kernel's interface
     def advance(self, n_steps: int, *, burning: bool, closing: bool, tether_locked: bool, stop: bool) -> tuple[int, int]:
@@ -385,6 +412,7 @@ class MujocoStepper(Stepper):
         wz = p[L.P_WINCH_OFFSET_Z]
         seg = p[L.P_SEG_LEN]
         vmax2 = p[L.P_MAX_SPEED] ** 2
+        braked = math.isfinite(p[L.P_BRAKE_TENSION])
         if tether_locked and not self._tether_locked:
             self._lock_winch()
         deploying = not (burning or closing or tether_locked)
@@ -420,6 +448,8 @@ class MujocoStepper(Stepper):
                     mjd.ctrl[q] = 0.0
             if not tether_locked:
                 self._pay_out(pos, centre, chaser, wz, seg)
+            elif braked:
+                self._brake(pos, vel)
             if burning:  # ocnet's own propellant rule, then the MUs' masses into MuJoCo
                 burn_propellant(s.mass, st, self.thrust_mag, p, dt, model.n_net)
                 mjm.body_mass[mu0: mu0 + 4] = s.mass[model.n_net: n_fly]

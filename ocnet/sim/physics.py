@@ -22,6 +22,7 @@ from ..model.layout import (
     CLOSING_DISTANCE_REACHED,
     DIVERGED,
     DIVERGENCE_CHECK_EVERY,
+    P_BRAKE_TENSION,
     P_CLOSEST_MARGIN,
     P_CLOSING_DIST,
     P_LINE_DENSITY,
@@ -38,6 +39,7 @@ from ..model.layout import (
     P_WINCH_INERTIA,
     P_WINCH_OFFSET_Z,
     RUNNING,
+    S_BRAKE_WORK,
     S_BURN,
     S_MIN_DIST,
     S_MU_BURN,
@@ -355,6 +357,38 @@ def release_segment(pos, vel, mass, st, p, centre, chaser) -> int:
         st[S_SPOOL] = l
         st[S_PAYOUT] = n * seg + l
     return -1
+
+
+@njit(cache=True, inline="always")
+def brake_slips(st, p, slip, chain) -> None:
+    """The locked winch's brake paid out ``slip`` (m) at its tension: the line's rest length at the
+    winch grows by it, and so do the paid-out length and the brake's dissipated energy, tension × slip."""
+    if chain:
+        st[S_SPOOL] += slip
+    st[S_PAYOUT] += slip
+    st[S_BRAKE_WORK] += p[P_BRAKE_TENSION] * slip
+
+
+@njit(cache=True)
+def brake_release(pos, vel, mass, st, p, chaser) -> int:
+    """The braked winch of the discretised tether after a step: once the line paid out at the winch
+    reaches a segment's length, the next lumped mass leaves the drum, as from the free winch
+    (:func:`release_segment`: at the winch, at the chaser's velocity, its mass taken from the
+    chaser's) and the winch's rest length keeps what is beyond the segment. Returns the released
+    body's index, or −1 (also with the drum empty: the spool then pays out massless line)."""
+    seg = p[P_SEG_LEN]
+    n = int(st[S_TETHER_N])
+    i = chaser + 1 + n
+    if st[S_SPOOL] < seg or i >= pos.shape[0]:
+        return -1
+    for a in range(3):
+        pos[i, a] = pos[chaser, a]
+        vel[i, a] = vel[chaser, a]
+    pos[i, 2] += p[P_WINCH_OFFSET_Z]
+    mass[chaser] -= mass[i]
+    st[S_TETHER_N] = n + 1
+    st[S_SPOOL] -= seg
+    return i
 
 
 @njit(cache=True, inline="always")

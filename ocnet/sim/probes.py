@@ -27,6 +27,7 @@ def _line_params(dt: float, winch_z: float, zeta: float) -> np.ndarray:
     p[L.P_TARGET_MASS], p[L.P_TARGET_RADIUS], p[L.P_TARGET_HALF_LENGTH] = 1.0, 0.1, 0.1
     p[L.P_MAX_SPEED], p[L.P_THRUST], p[L.P_M0], p[L.P_M_DRY] = 1e3, 1.0, 3.7, 1.0
     p[L.P_CONTACT_OMEGA], p[L.P_SLIP_SPEED] = 2000.0, 0.01
+    p[L.P_BRAKE_TENSION] = math.inf  # the paper's hard lock
     return p
 
 

@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from ..model.layout import (
+    P_BRAKE_TENSION,
     P_CENTRE,
     P_CHASER,
     P_CLOSE_FORCE,
@@ -46,6 +47,8 @@ from ..model.layout import (
 )
 from .physics import (
     advance_attitude,
+    brake_release,
+    brake_slips,
     burn_propellant,
     contact_candidate,
     euler_update,
@@ -244,6 +247,9 @@ def advance_reference(
                 vr = (vel[tie, 0] - vel[chaser, 0]) * ex + (vel[tie, 1] - vel[chaser, 1]) * ey \
                     + (vel[tie, 2] - vel[chaser, 2]) * ez
                 t = k * (l_t - s) + c * vr
+                if t > p[P_BRAKE_TENSION]:  # the brake slips: the line pulls with its tension
+                    brake_slips(st, p, (t - p[P_BRAKE_TENSION]) / k, chain)
+                    t = p[P_BRAKE_TENSION]
                 if t > 0.0:
                     shift_pair(force, tie, chaser, t, t, ex, ey, ez)
         elif chain:
@@ -291,9 +297,12 @@ def advance_reference(
             pos[i, 0] += vel[i, 0] * dt
             pos[i, 1] += vel[i, 1] * dt
             pos[i, 2] += vel[i, 2] * dt
-        if not tether_locked and chain:
+        if tether_locked:
+            if chain and st[S_SPOOL] >= p[P_SEG_LEN]:  # a braked winch paid out a segment's length
+                brake_release(pos, vel, mass, st, p, chaser)
+        elif chain:
             release_segment(pos, vel, mass, st, p, centre, chaser)
-        elif not tether_locked and not massless_payout:
+        elif not massless_payout:
             pay_out(pos, vel, mass, st, p, centre, chaser, dt, True)
 
         # integrate the target (translation; rotation in the body frame)

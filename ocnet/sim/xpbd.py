@@ -38,6 +38,7 @@ import numpy as np
 from numba import njit
 
 from ..model.layout import (
+    P_BRAKE_TENSION,
     P_CENTRE,
     P_CHASER,
     P_CLOSE_FORCE,
@@ -68,6 +69,8 @@ from ..model.layout import (
 from .physics import (
     advance_attitude,
     any_near_target,
+    brake_release,
+    brake_slips,
     burn_propellant,
     contact_candidate,
     euler_update,
@@ -90,9 +93,11 @@ from .physics import (
 )
 
 @njit(cache=True)
-def _pull(pos, prev, inv_mass, a, b, rest, k, c, h, ox, oy, oz):
+def _pull(pos, prev, inv_mass, a, b, rest, k, c, h, ox, oy, oz, max_tension):
     """One Gauss–Seidel pass of a tension-only compliant distance constraint between ``a`` and
-    ``b + (ox, oy, oz)``; returns the constraint impulse-length Δλ (≤ 0) applied."""
+    ``b + (ox, oy, oz)`` that carries at most ``max_tension`` (N; ``inf``: any). Returns the slip:
+    how much longer the rest length must be for the capped pull to be the constraint's own (0 when
+    the cap does not bite), which a braked winch pays out."""
     dx = pos[b, 0] + ox - pos[a, 0]
     dy = pos[b, 1] + oy - pos[a, 1]
     dz = pos[b, 2] + oz - pos[a, 2]
@@ -112,11 +117,17 @@ def _pull(pos, prev, inv_mass, a, b, rest, k, c, h, ox, oy, oz):
     rel = ((pos[b, 0] - prev[b, 0]) - (pos[a, 0] - prev[a, 0])) * ex \
         + ((pos[b, 1] - prev[b, 1]) - (pos[a, 1] - prev[a, 1])) * ey \
         + ((pos[b, 2] - prev[b, 2]) - (pos[a, 2] - prev[a, 2])) * ez
-    dl = (-(l - rest) - gamma * rel) / ((1.0 + gamma) * (wa + wb) + alpha)
+    den = (1.0 + gamma) * (wa + wb) + alpha
+    dl = (-(l - rest) - gamma * rel) / den
     if dl >= 0.0:
         return 0.0  # a thread never pushes
+    slip = 0.0
+    cap = -max_tension * h * h  # the impulse-length of the largest tension over a step
+    if dl < cap:
+        slip = (cap - dl) * den
+        dl = cap
     shift_pair(pos, a, b, wa * dl, wb * dl, ex, ey, ez)
-    return dl
+    return slip
 
 
 @njit(cache=True, inline="always")
@@ -357,18 +368,23 @@ def advance_fast(
             for q in range(n_ring):
                 if locked[q]:
                     _pull(pos, prev, inv_mass, ring[q], ring[(q + 1) % n_ring], lock_len[q], lock_k[q],
-                          lock_c[q], h, 0.0, 0.0, 0.0)
+                          lock_c[q], h, 0.0, 0.0, 0.0, math.inf)
         if chain:
             solve_chain(pos, prev, inv_mass, st, p, centre, chaser, seg_gamma0, seg_den0, seg_gamma, seg_den)
 
             if tether_locked:
                 j = last_paid_out(st, centre, chaser)
                 k, c = spool_law(st[S_SPOOL], mass, j, chaser, p)
-                _pull(pos, prev, inv_mass, chaser, j, st[S_SPOOL], k, c, h, 0.0, 0.0, -wz_off)
+                slip = _pull(pos, prev, inv_mass, chaser, j, st[S_SPOOL], k, c, h, 0.0, 0.0, -wz_off,
+                             p[P_BRAKE_TENSION])
+                if slip > 0.0:
+                    brake_slips(st, p, slip, True)
         elif tether_locked:
             s = st[S_PAYOUT]
             k, c = locked_tether_law(s, mass, n_mu_end, chaser, p)
-            _pull(pos, prev, inv_mass, chaser, centre, s, k, c, h, 0.0, 0.0, -wz_off)
+            slip = _pull(pos, prev, inv_mass, chaser, centre, s, k, c, h, 0.0, 0.0, -wz_off, p[P_BRAKE_TENSION])
+            if slip > 0.0:
+                brake_slips(st, p, slip, False)
         elif payout_is_massless(p):
             dx, dy, dz, l_t = tether_gap(pos, centre, chaser, wz_off)
             spool_freely(st, l_t)
@@ -384,8 +400,12 @@ def advance_fast(
                 st[S_MAX_PEN] = deepest
 
         # ---- the free winch pays out the next lumped mass (at the chaser's velocity)
-        if chain and not tether_locked:
-            i = release_segment(pos, vel, mass, st, p, centre, chaser)
+        if chain:
+            i = -1
+            if not tether_locked:
+                i = release_segment(pos, vel, mass, st, p, centre, chaser)
+            elif st[S_SPOOL] >= p[P_SEG_LEN]:  # a braked winch paid out a segment's length
+                i = brake_release(pos, vel, mass, st, p, chaser)
             if i >= 0:
                 for a in range(3):
                     prev[i, a] = pos[i, a] - (pos[chaser, a] - prev[chaser, a])

@@ -90,3 +90,13 @@ def relative_navigation_filter(period_s: float, A_c: np.ndarray, B_c: np.ndarray
     G = np.vstack([0.5 * h * h * np.eye(3), h * np.eye(3)])
     R = np.diag([position_sigma_m ** 2] * 3 + [velocity_sigma_m_s ** 2] * 3)
     return KalmanFilter.design(A, B, np.eye(6), G=G, process_cov=np.eye(3) * accel_sigma_m_s2 ** 2, measurement_cov=R)
+
+
+def free_body_filter(period_s: float, *, position_sigma_m: float, velocity_sigma_m_s: float,
+                     accel_sigma_m_s2: float = 0.01) -> KalmanFilter:
+    """The filter of a body nothing steers — the target, ``[p (3), ṗ (3)]`` — measured in position and
+    velocity: :func:`relative_navigation_filter` of a free double integrator (its input unused)."""
+    A_c = np.zeros((6, 6))
+    A_c[:3, 3:] = np.eye(3)
+    return relative_navigation_filter(period_s, A_c, np.zeros((6, 3)), accel_sigma_m_s2=accel_sigma_m_s2,
+                                      position_sigma_m=position_sigma_m, velocity_sigma_m_s=velocity_sigma_m_s)

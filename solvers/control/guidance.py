@@ -16,7 +16,7 @@ correction slows the approach rather than being cut.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -25,6 +25,7 @@ from ocnet.controller import Command
 from ocnet.errors import OcnetInputError, check_range
 from ocnet.scenario import Scenario
 from ocnet.sensing import Observation
+from ocnet.solvers.control.closing import CLOSING_MODES, WrapManoeuvre, WrapOptions, centroid_command
 from ocnet.solvers.control.nominal import NominalPath
 
 
@@ -52,17 +53,27 @@ class GuidanceOptions:
     """Calls per second during the burn, (0, the integrator's rate]."""
     max_lateral_fraction: float = 0.9
     """The largest lateral thrust of an MU, as a fraction of F, [0, 1]."""
-    closing_assist_s: float = 0.0
-    """Seconds after the closing starts during which the MUs thrust towards their centroid to help the
-    drawstring close the mouth, [0, the capture phase]."""
-    assist_throttle: float = 1.0
-    """Thrust of an assisting MU, as a fraction of F, [0, 1]."""
+    closing: str = "wrap"
+    """What the MUs fly for ``closing_assist_s`` after the trigger (:mod:`.closing`): ``wrap`` (the
+    default: flown around the far side of the target, then together behind it) or ``centroid`` (each
+    pushed towards the four's centroid)."""
+    closing_assist_s: float = 3.0
+    """Seconds after the closing starts during which the MUs fly ``closing``, [0, the capture phase];
+    0 is the paper's closing (thrusters off at the trigger). The default 3 s at 0.1 F won on the held-out
+    draws 0–2 (RESULTS.md, "The closing phase")."""
+    assist_throttle: float = 0.1
+    """Largest thrust of an MU through the closing, as a fraction of F, [0, 1]."""
+    wrap: WrapOptions = field(default_factory=WrapOptions)
+    """Settings of the ``wrap`` manoeuvre."""
 
     def check(self):
         check_range("control_rate_hz", self.control_rate_hz, 0.0, 1e4, lo_open=True)
         check_range("max_lateral_fraction", self.max_lateral_fraction, 0.0, 1.0)
         check_range("closing_assist_s", self.closing_assist_s, 0.0, 1e3)
         check_range("assist_throttle", self.assist_throttle, 0.0, 1.0)
+        if self.closing not in CLOSING_MODES:
+            raise OcnetInputError("closing", f"{self.closing!r} is not allowed; allowed: {', '.join(CLOSING_MODES)}")
+        self.wrap.check()
         return self
 
 
@@ -77,6 +88,7 @@ class PathGuidance:
         # the two attributes the mission reads (the control hook's protocol)
         self.control_period_s: float | None = 1.0 / options.control_rate_hz
         self.closing_assist_s = options.closing_assist_s
+        self._wrap = WrapManoeuvre(options.wrap) if options.closing == "wrap" else None
 
     def reset(self, scenario: Scenario, plan: ThrustPlan) -> None:
         mine = self.plan
@@ -84,30 +96,20 @@ class PathGuidance:
             raise OcnetInputError("controller", f"designed for m0 = {mine.m0_kg:g} kg, F = {mine.thrust_n:g} N; the "
                                                 f"mission flies m0 = {plan.m0_kg:g} kg, F = {plan.thrust_n:g} N")
         self.thrust_n = plan.thrust_n  # a rate above the integrator's is refused by the mission
+        if self._wrap is not None:
+            self._wrap.reset(scenario, plan.thrust_n, self.control_period_s)
 
     def assist(self, obs: Observation) -> Command:
-        """During the first ``closing_assist_s`` of the capture: help close the mouth (:func:`assist_command`)."""
-        return assist_command(obs, self.thrust_n, self.options.assist_throttle)
+        """During the first ``closing_assist_s`` of the capture: the MUs fly ``options.closing``."""
+        if self._wrap is not None:
+            return self._wrap(obs, self.options.assist_throttle)
+        return centroid_command(obs, self.thrust_n, self.options.assist_throttle)
 
     def command(self, range_m: float, correction_n: np.ndarray) -> Command:
         """The nominal thrust at ``range_m`` plus ``correction_n`` (4, 3)."""
         path = self.path
         return shape(path.at("thrust_n", range_m), correction_n, self.thrust_n, self.options.max_lateral_fraction,
                      withhold_common=not path.started(range_m))
-
-
-ASSIST_SOFT_M = 2.0
-"""Within this distance of the MUs' centroid an assisting MU's thrust fades linearly to zero."""
-
-
-def assist_command(obs: Observation, thrust_n: float, throttle: float) -> Command:
-    """Each MU pushed towards the measured centroid of the four, ``throttle``·F (fading within
-    :data:`ASSIST_SOFT_M` of it): the corners drawn together like the drawstring, faster."""
-    mu = obs.mu_position_m
-    d = mu.mean(axis=0) - mu
-    dist = np.linalg.norm(d, axis=1)
-    mag = thrust_n * throttle * np.minimum(1.0, dist / ASSIST_SOFT_M)
-    return Command.saturated(d / np.maximum(dist, 1e-9)[:, None] * mag[:, None], thrust_n)
 
 
 def relative_measurement(obs: Observation) -> tuple[np.ndarray, np.ndarray] | None:

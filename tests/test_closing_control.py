@@ -1,0 +1,89 @@
+"""The MUs through the closing (ocnet.solvers.control.closing): the wrap manoeuvre's geometry, its flight
+on the full model with its fuel counted, and its options refused out of range."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ocnet import Scenario, simulate
+from ocnet.errors import OcnetInputError
+from ocnet.model.frames import quat_from_y_to
+from ocnet.problems import guidance_nominal_plan
+from ocnet.sensing import Observation
+from ocnet.solvers.control import design_controller
+from ocnet.solvers.control.closing import WrapManoeuvre, WrapOptions, support
+from ocnet.solvers.control.lqr import LQROptions
+
+R, LENGTH = 1.95, 11.0
+Y = np.array([0.0, 1.0, 0.0])
+
+
+def test_support_of_the_cylinder_along_its_axis_across_it_and_between():
+    assert support(Y, Y, R, LENGTH) == pytest.approx(LENGTH / 2)
+    assert support(Y, np.array([1.0, 0.0, 0.0]), R, LENGTH) == pytest.approx(R)
+    u = np.array([1.0, 1.0, 0.0]) / math.sqrt(2.0)
+    assert support(Y, u, R, LENGTH) == pytest.approx((LENGTH / 2 + R) / math.sqrt(2.0))
+
+
+def observation(mu_pos, mu_vel=None, com_vel=(0.0, 0.0, -2.0)) -> Observation:
+    mu_pos = np.asarray(mu_pos, float)
+    return Observation(
+        time_s=0.0, target_position_m=np.zeros(3), target_velocity_m_s=np.zeros(3),
+        target_attitude=quat_from_y_to(Y), target_rate_rad_s=np.zeros(3), mu_position_m=mu_pos,
+        mu_velocity_m_s=np.zeros((4, 3)) if mu_vel is None else np.asarray(mu_vel, float),
+        mu_mass_kg=np.full(4, 2.0), net_com_m=mu_pos.mean(axis=0), net_com_velocity_m_s=np.asarray(com_vel, float),
+        net_mass_kg=15.0)
+
+
+def test_wrap_goes_round_the_silhouette_then_closes_behind_the_target():
+    """Approach along −Z onto a target lying along Y: an MU in front of the target and inside its
+    silhouette is sent outwards (away from the axis) and onwards; one past the far side is sent to the
+    closing point on the approach axis behind it."""
+    wrap = WrapManoeuvre(WrapOptions(margin_m=1.0))
+    wrap.reset(Scenario(), thrust_n=8.9, period_s=0.1)
+    mus = [[1.0, 0.0, 3.0],  # in front, 1 m off the axis: inside the 1.95 m silhouette (+1 m margin)
+           [-6.0, 0.0, 3.0],  # in front, outside the silhouette
+           [4.0, 0.0, -5.0],  # past the far side (beyond 1.95 + 1 m)
+           [0.0, 8.0, -5.0]]
+    cmd = wrap(observation(mus), throttle=1.0).vectors()
+    assert cmd[0, 0] > 0.0 and cmd[0, 2] < 0.0  # outwards (+X) and onwards (−Z)
+    assert cmd[1, 0] == pytest.approx(0.0, abs=1e-9) and cmd[1, 2] < 0.0  # already clear: straight on
+    assert cmd[2, 0] < 0.0 and cmd[2, 2] > 0.0  # towards the closing point (0, 0, −2.95)
+    assert cmd[3, 1] < 0.0
+    assert np.all(np.linalg.norm(cmd, axis=1) <= 8.9 * (1 + 1e-12))
+    slow = wrap(observation(mus), throttle=0.1).vectors()
+    assert np.all(np.linalg.norm(slow, axis=1) <= 0.89 * (1 + 1e-12))
+
+
+WRAP = LQROptions()  # the controllers' default: the wrap manoeuvre, 3 s at up to 0.1 F
+assert (WRAP.closing, WRAP.closing_assist_s, WRAP.assist_throttle) == ("wrap", 3.0, 0.1)
+BRAKED = Scenario().with_changes(winch={"mode": "brake", "brake_tension_n": 5.0})
+
+
+def test_the_wrap_manoeuvre_captures_the_nominal_target_and_its_fuel_counts():
+    """Perfect sensing, the nominal target, the braked winch: a capture, with the MUs thrusting after the
+    trigger — more fuel than the same mission without them, at most 3 s × 0.1 F of propellant more, and
+    no MU below its dry mass."""
+    plan = guidance_nominal_plan()
+    base = simulate(BRAKED, plan, controller=design_controller("lqr", BRAKED, plan, LQROptions(closing_assist_s=0.0)))
+    wrapped = simulate(BRAKED, plan, controller=design_controller("lqr", BRAKED, plan, WRAP))
+    assert wrapped.success
+    extra = wrapped.fuel_per_mu_max_kg - base.fuel_per_mu_max_kg
+    rate = BRAKED.thrusters.propellant_rate_kg_s(plan.thrust_n)
+    assert 0.0 < extra <= 3.0 * 0.1 * rate * (1 + 1e-9)
+    # the thrusters' time counts the closing's 3 s (burn_time_s: the thrusters on, whatever the throttle)
+    assert wrapped.burn_time_s == pytest.approx(base.burn_time_s + 3.0, abs=1e-9)
+    assert wrapped.final_mu_mass_kg >= BRAKED.mu.dry_mass_kg
+    assert wrapped.controller_calls > base.controller_calls
+
+
+def test_closing_options_are_checked():
+    with pytest.raises(OcnetInputError, match="closing"):
+        LQROptions(closing="spin").check()
+    with pytest.raises(OcnetInputError, match="margin_m"):
+        LQROptions(wrap=WrapOptions(margin_m=-1.0)).check()
+    with pytest.raises(OcnetInputError, match="speed_m_s"):
+        WrapOptions(speed_m_s=0.0).check()
