@@ -11,8 +11,9 @@ newton; the dry-mass rule applies to every MU.
 
 A controller may also help close the mouth: with an attribute ``closing_assist_s`` > 0 and a method
 ``assist(observation) -> Command``, the mission keeps calling ``assist`` every control period for
-the first ``closing_assist_s`` of the capture phase (only when the burn ended at the closing
-distance) and the MUs thrust as it says while the drawstring closes; its fuel counts like the burn's.
+the first ``closing_assist_s`` of the capture phase (when the burn ended at the closing distance or
+by the controller's own trigger, never on a miss past its closest approach) and the MUs thrust as it
+says while the drawstring closes; its fuel counts like the burn's.
 
 :class:`OpenLoop` flies a decision as it is — :class:`~ocnet.Actions` (the paper's constant angles)
 or a :class:`~ocnet.ThrustPlan` (a schedule) — and is what :func:`ocnet.simulate` uses when no

@@ -87,3 +87,52 @@ def test_closing_options_are_checked():
         LQROptions(wrap=WrapOptions(margin_m=-1.0)).check()
     with pytest.raises(OcnetInputError, match="speed_m_s"):
         WrapOptions(speed_m_s=0.0).check()
+
+
+def test_time_to_go_of_a_straight_approach():
+    from ocnet.solvers.control.guidance import time_to_go_s
+
+    r, v = np.array([0.0, 0.0, 12.5]), np.array([0.0, 0.0, -2.0])
+    assert time_to_go_s(r, v, 2.5) == pytest.approx(5.0)
+    assert time_to_go_s(r, -v, 2.5) == math.inf  # moving away
+    assert time_to_go_s(np.array([1.0, 1.0, 0.0]), v, 2.5) == 0.0  # already inside
+
+
+def test_the_time_to_go_trigger_starts_the_closing_early_on_the_filter_and_the_mus_then_fly_it():
+    """With ``trigger = time_to_go`` the controller ends the burn itself, ``trigger_lead_s`` before the
+    distance rule would (the approach is ~4 m/s: about 0.8 m short of 2.5 m at 0.2 s), and the closing's
+    own thrust (the wrap) follows as after the distance rule."""
+    plan = guidance_nominal_plan()
+    sc = Scenario()
+    at_distance = simulate(sc, plan, controller=design_controller("lqr", sc, plan, LQROptions(closing_assist_s=0.0)))
+    early = simulate(sc, plan, controller=design_controller("lqr", sc, plan, LQROptions(
+        trigger="time_to_go", trigger_lead_s=0.2, closing_assist_s=0.0)))
+    wrapped = simulate(sc, plan, controller=design_controller("lqr", sc, plan, LQROptions(
+        trigger="time_to_go", trigger_lead_s=0.2)))
+    assert at_distance.burn_end == "closing_distance" and early.burn_end == "controller"
+    assert 0.05 <= at_distance.closing_time_s - early.closing_time_s <= 0.35
+    gap = np.linalg.norm(early.com_offset_at_closing_m)
+    assert 2.5 < gap < 4.0
+    assert wrapped.closing_time_s == early.closing_time_s and wrapped.fuel_per_mu_kg > early.fuel_per_mu_kg
+    with pytest.raises(OcnetInputError, match="trigger"):
+        LQROptions(trigger="range").check()
+    with pytest.raises(OcnetInputError, match="trigger_lead_s"):
+        LQROptions(trigger_lead_s=11.0).check()
+
+
+@pytest.mark.parametrize("argv, field", [
+    (["simulate", "--trigger", "time_to_go"], "--trigger"),  # open loop measures nothing
+    (["simulate", "--closing", "wrap"], "--closing"),
+    (["evaluate", "--closing-time", "2", "--samples", "2"], "--closing-time"),
+    (["simulate", "--controller", "lqr", "--closing-throttle", "1.5"], "assist_throttle"),
+    (["simulate", "--controller", "lqr", "--closing-time", "-1"], "closing_assist_s"),
+    (["simulate", "--controller", "lqr", "--trigger-lead", "20"], "trigger_lead_s"),
+    (["simulate", "--winch", "brake", "--brake-tension", "-3"], "winch.brake_tension_n"),
+    (["simulate", "--brake-tension", "3"], "--brake-tension"),  # the paper's lock has no brake
+])
+def test_closing_flags_out_of_place_or_range_are_refused_in_one_line(argv, field, tmp_path):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "ocnet.cli", *argv], capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 2 and field in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr

@@ -148,6 +148,12 @@ def add_control_flags(p: argparse.ArgumentParser, *, many: bool) -> None:
     ctl.add_argument("--control-rate", type=number, default=None, metavar="HZ",
                      help="calls per second of a closed-loop controller during the burn, at most the integrator's "
                           "rate (1000 Hz for the fast integrator; default 10)")
+    ctl.add_argument("--trigger", choices=("distance", "time_to_go"), default=None,
+                     help="when a closed-loop controller starts the closing: distance (the paper's: the scenario's "
+                          "closing distance) or time_to_go (lqr, mpc, policy: once the filtered range and range rate "
+                          "put the closing distance at most --trigger-lead away); default: the controller's (distance)")
+    ctl.add_argument("--trigger-lead", type=number, default=None, metavar="S",
+                     help="time_to_go: seconds before the closing distance the closing starts, 0 ... 10 (default 0.2)")
     ctl.add_argument("--closing", choices=("off", "centroid", "wrap"), default=None,
                      help="what a closed-loop controller's MUs fly after the closing trigger: off (the paper's: "
                           "thrusters off), centroid (each pushed towards the four's centroid) or wrap (around the far "
@@ -191,7 +197,15 @@ def check_control_rate(args: argparse.Namespace, scenario, names) -> None:
 
 
 CLOSING_FLAGS = (("--control-rate", "control_rate", "control_rate_hz"), ("--closing-time", "closing_time", "closing_assist_s"),
-                 ("--closing-throttle", "closing_throttle", "assist_throttle"))
+                 ("--closing-throttle", "closing_throttle", "assist_throttle"), ("--trigger", "trigger", "trigger"),
+                 ("--trigger-lead", "trigger_lead", "trigger_lead_s"))
+
+
+def control_flags(args: argparse.Namespace) -> list[tuple[str, object]]:
+    """(flag, value) of every closed-loop flag: ``--sensing``, ``--control-rate``, the trigger and the
+    closing flags (they apply only with a closed-loop controller)."""
+    pairs = [("--sensing", "sensing"), *((f, a) for f, a, _ in CLOSING_FLAGS), ("--closing", "closing")]
+    return [(flag, getattr(args, attr, None)) for flag, attr in pairs]
 
 
 def controller_options(args: argparse.Namespace, names) -> dict:

@@ -74,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
         raise OcnetInputError("--plan", "a policy plans each mission itself; give --plan or --policy, not both")
     if args.controller:
         return _closed_loop(args)
-    for flag, value in (("--sensing", args.sensing), ("--control-rate", args.control_rate), ("--plan", args.plan)):
+    for flag, value in (*common.control_flags(args), ("--plan", args.plan)):
         if value is not None:
             raise OcnetInputError(flag, "applies with --controller")
     return _fixed(args) if fixed else _policy(args)

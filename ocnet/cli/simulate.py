@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
 
     scenario = common.resolve_scenario(args)
     closed = args.controller not in (None, "open-loop")
-    for flag, value in (("--sensing", args.sensing), ("--control-rate", args.control_rate)):
+    for flag, value in common.control_flags(args):
         if value is not None and not closed:
             from ocnet.errors import OcnetInputError
 

@@ -364,7 +364,8 @@ class _Mission:
             events.append(Event(closing_time, "thrust_off"))
             if recorder is not None and runner.step % self.chunk != 0:
                 recorder.sample(runner)  # the closing instant itself
-            assisted = min(self.assist_steps(), self.capture_steps) if burn_end == "closing_distance" else 0
+            closed = burn_end in ("closing_distance", "controller")  # not a miss past its closest approach
+            assisted = min(self.assist_steps(), self.capture_steps) if closed else 0
             if assisted:
                 status = yield from self.assist(assisted, ignition_step)
                 events.append(Event(runner.time_s, "assist_end"))

@@ -45,6 +45,20 @@ def shape(nominal_n: np.ndarray, correction_n: np.ndarray, thrust_n: float, max_
     return Command.saturated(np.column_stack([lat, np.clip(v[:, 2], -room, room)]), thrust_n)
 
 
+TRIGGERS = ("distance", "time_to_go")
+"""The closing trigger rules of :class:`GuidanceOptions` (``trigger``)."""
+
+
+def time_to_go_s(relative_m: np.ndarray, relative_velocity_m_s: np.ndarray, closing_distance_m: float) -> float:
+    """Seconds until the relative position reaches ``closing_distance_m`` at its current range rate
+    (``inf`` when it is not closing in; 0 inside it)."""
+    d = float(np.sqrt(relative_m @ relative_m))
+    if d <= closing_distance_m:
+        return 0.0
+    rate = float(relative_m @ relative_velocity_m_s) / d
+    return (d - closing_distance_m) / -rate if rate < 0.0 else float("inf")
+
+
 @dataclass(frozen=True)
 class GuidanceOptions:
     """The settings every path-following controller has (its own options add to these)."""
@@ -53,6 +67,13 @@ class GuidanceOptions:
     """Calls per second during the burn, (0, the integrator's rate]."""
     max_lateral_fraction: float = 0.9
     """The largest lateral thrust of an MU, as a fraction of F, [0, 1]."""
+    trigger: str = "distance"
+    """When the closing starts: ``distance`` (the paper's rule, the scenario's closing distance between
+    the centres of mass) or ``time_to_go`` (LQR, MPC and the feedback policy: as soon as the filtered
+    relative state says the closing distance is at most ``trigger_lead_s`` away at the current range
+    rate; the distance rule still holds)."""
+    trigger_lead_s: float = 0.2
+    """``time_to_go``: how long before reaching the closing distance the closing starts, s, [0, 10]."""
     closing: str = "wrap"
     """What the MUs fly for ``closing_assist_s`` after the trigger (:mod:`.closing`): ``wrap`` (the
     default: flown around the far side of the target, then together behind it) or ``centroid`` (each
@@ -71,6 +92,9 @@ class GuidanceOptions:
         check_range("max_lateral_fraction", self.max_lateral_fraction, 0.0, 1.0)
         check_range("closing_assist_s", self.closing_assist_s, 0.0, 1e3)
         check_range("assist_throttle", self.assist_throttle, 0.0, 1.0)
+        if self.trigger not in TRIGGERS:
+            raise OcnetInputError("trigger", f"{self.trigger!r} is not allowed; allowed: {', '.join(TRIGGERS)}")
+        check_range("trigger_lead_s", self.trigger_lead_s, 0.0, 10.0)
         if self.closing not in CLOSING_MODES:
             raise OcnetInputError("closing", f"{self.closing!r} is not allowed; allowed: {', '.join(CLOSING_MODES)}")
         self.wrap.check()
@@ -96,6 +120,7 @@ class PathGuidance:
             raise OcnetInputError("controller", f"designed for m0 = {mine.m0_kg:g} kg, F = {mine.thrust_n:g} N; the "
                                                 f"mission flies m0 = {plan.m0_kg:g} kg, F = {plan.thrust_n:g} N")
         self.thrust_n = plan.thrust_n  # a rate above the integrator's is refused by the mission
+        self.closing_distance_m = scenario.thrusters.closing_distance_m
         if self._wrap is not None:
             self._wrap.reset(scenario, plan.thrust_n, self.control_period_s)
 

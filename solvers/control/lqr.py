@@ -44,7 +44,7 @@ from ocnet.linalg import matvec, snap
 from ocnet.scenario import Scenario
 from ocnet.sensing import Observation
 from ocnet.solvers.control.estimator import KalmanFilter, double_integrator, relative_navigation_filter
-from ocnet.solvers.control.guidance import GuidanceOptions, PathGuidance, relative_measurement
+from ocnet.solvers.control.guidance import GuidanceOptions, PathGuidance, relative_measurement, time_to_go_s
 from ocnet.solvers.control.nominal import DesignFlight, linearise
 
 STATES = ("x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s")
@@ -182,6 +182,10 @@ class LQRGuidance(PathGuidance):
         """Fly the common ``correction_n`` (3,) on the nominal thrust at the estimated range, and predict
         the filter's next state with the thrust commanded (the input model of gain ``j``)."""
         cmd = self.command(self._range, np.tile(correction_n, (4, 1)))
+        x = self.filter.x
+        if self.options.trigger == "time_to_go" and \
+                time_to_go_s(x[:3], x[3:], self.closing_distance_m) <= self.options.trigger_lead_s:
+            return Command(cmd.direction, cmd.magnitude_n, end_burn=True)  # the closing starts now
         u = cmd.vectors().mean(axis=0)
         self.filter.predict(u, self.discrete_B[j])
         self._last_u = u
