@@ -40,6 +40,9 @@ TUTORIALS = {
     # captures are not asserted (see 06)
     "09_trajectory_optimisation": (["IPOPT: Solve_Succeeded", "reduced model: closes at", "guidance nominal mpc"],
                                    ["plan.png", "campaign-case4-2/evaluations.jsonl"]),
+    # the three flights' verdicts are not asserted (see 06); tests/test_diagnosis.py asserts this mission's
+    "10_closing_phase": (["the paper's closing:", "the winch braked at 5 N:", "the brake paid out",
+                          "capture.toml and the wrap manoeuvre"], ["closing.png"]),
 }
 
 
