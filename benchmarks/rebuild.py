@@ -140,9 +140,11 @@ ARTEFACTS: tuple[Artefact, ...] = (
     *(_policy(f"ppo_case{n}_table", ("--case", str(n), *TABLE, *ANCHORS), TABLE) for n in (1, 2, 3)),
     _feedback_policy("ppo_feedback", ("--budget", "384")),
 )
-HAND_WRITTEN = ("scenarios/default.toml", "scenarios/cold_gas.toml", "scenarios/known_good.toml")
-"""Shipped inputs no command makes: the paper's scenario, it with cold-gas actuators, and the hand-picked
-known-good action."""
+HAND_WRITTEN = ("scenarios/default.toml", "scenarios/cold_gas.toml", "scenarios/known_good.toml",
+                "scenarios/capture.toml", "scenarios/capture_cold_gas.toml")
+"""Shipped inputs no command makes: the paper's scenario, it with cold-gas actuators, the hand-picked
+known-good action, and the capture scenario (the closing chosen on held-out campaigns, RESULTS.md "The
+closing phase") with and without cold-gas actuators."""
 BY_NAME = {a.name: a for a in ARTEFACTS}
 
 

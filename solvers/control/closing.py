@@ -10,7 +10,7 @@ holds):
   the drawstring's pull, faster;
 * ``"wrap"`` — :class:`WrapManoeuvre`: the four corners flown around the far side of the target,
   coordinated, then drawn together behind it. On the sensed target: its position and velocity
-  through a steady-state Kalman filter (:func:`~.estimator.relative_navigation_filter` on a free
+  through a steady-state Kalman filter (:func:`~ocnet.solvers.control.estimator.free_body_filter`, a free
   body), its attitude and spin as measured. Each MU keeps clear of the target's silhouette seen along
   the approach (the cylinder's support in the MU's own lateral direction plus ``margin_m``) until it
   is ``margin_m`` past the target's far side, then heads for the closing point on the approach axis

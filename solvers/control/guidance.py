@@ -75,7 +75,7 @@ class GuidanceOptions:
     trigger_lead_s: float = 0.2
     """``time_to_go``: how long before reaching the closing distance the closing starts, s, [0, 10]."""
     closing: str = "wrap"
-    """What the MUs fly for ``closing_assist_s`` after the trigger (:mod:`.closing`): ``wrap`` (the
+    """What the MUs fly for ``closing_assist_s`` after the trigger (:mod:`ocnet.solvers.control.closing`): ``wrap`` (the
     default: flown around the far side of the target, then together behind it) or ``centroid`` (each
     pushed towards the four's centroid)."""
     closing_assist_s: float = 3.0
