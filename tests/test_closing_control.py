@@ -118,6 +118,10 @@ def test_the_time_to_go_trigger_starts_the_closing_early_on_the_filter_and_the_m
         LQROptions(trigger="range").check()
     with pytest.raises(OcnetInputError, match="trigger_lead_s"):
         LQROptions(trigger_lead_s=11.0).check()
+    from ocnet.solvers.control.pid import PIDOptions
+
+    with pytest.raises(OcnetInputError, match="trigger"):  # the PID has no filtered relative state
+        design_controller("pid", sc, plan, PIDOptions(trigger="time_to_go"))
 
 
 @pytest.mark.parametrize("argv, field", [

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ocnet.controller import Command
-from ocnet.errors import check_range
+from ocnet.errors import OcnetInputError, check_range
 from ocnet.scenario import Scenario
 from ocnet.sensing import Observation
 from ocnet.solvers.control.guidance import GuidanceOptions, PathGuidance
@@ -57,6 +57,9 @@ class PIDGuidance(PathGuidance):
 
     def __init__(self, design: DesignFlight, options: PIDOptions | None = None):
         o = options or PIDOptions()
+        if o.trigger != "distance":
+            raise OcnetInputError("trigger", f"{o.trigger!r} needs the filtered relative state of lqr, mpc or a "
+                                             "feedback policy; the PID closes at the distance rule")
         super().__init__(design.path, design.plan, o)
         self._mu_range = self.path.mu_m[:, :, 2]  # (K, 4) each MU's own range along the path
 
