@@ -328,9 +328,11 @@ def tumbling_study(
     resume: bool = False,
     workers: int | None = None,
     progress: Callable[[int, int], None] | None = None,
+    options: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Success over tumbling axis × rate for each controller (module docstring); ``summary["map"]``
-    holds ``controller -> axis -> [success rate per rate]``."""
+    holds ``controller -> axis -> [success rate per rate]``. ``options``: a controller's options by
+    name, as in :func:`closed_loop_campaign`."""
     scenario = scenario or Scenario()
     controllers = check_controllers(controllers)
     axes = check_axes(list(axes))
@@ -342,6 +344,8 @@ def tumbling_study(
                 "axes": axes, "rates_deg_s": rates,
                 "samples": samples, "seed": seed, "sensing": _plain(sensing),
                 "scenario": scenario.to_dict()}
+    if options:  # recorded when given (a study of the controllers' defaults keeps its settings as before)
+        settings["options"] = {k: _plain(v) for k, v in options.items()}
     run = RunDir.open(out_dir, "study tumbling", settings, resume=resume, seed=seed, details={"workers": workers},
                       scenario=scenario)
     missions = []
@@ -354,7 +358,7 @@ def tumbling_study(
                                  "params": {**z, "omega_rad_s": list(omega)}, "scenario": sc,
                                  "sensor_seed": [seed, 1 + a * len(rates) + r, i]})
     t0 = time.perf_counter()
-    done = _fly(run, missions, plan, controllers, scenario, sensing, workers, progress, None)
+    done = _fly(run, missions, plan, controllers, scenario, sensing, workers, progress, options)
     cells: dict[str, Any] = {}
     grid: dict[str, dict[str, list[float]]] = {}
     for c in controllers:
@@ -391,6 +395,7 @@ def sensing_study(
     resume: bool = False,
     workers: int | None = None,
     progress: Callable[[int, int], None] | None = None,
+    options: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Success against the sensing noise (each scale multiplies every standard deviation of the
     scenario's ``[sensing]``; the latency and rate stay); ``summary["curve"]`` holds
@@ -405,6 +410,8 @@ def sensing_study(
     settings = {"plan": plan.to_dict(), "controllers": controllers, "policies": policy_files(controllers),
                 "scales": out_scales, "samples": samples,
                 "seed": seed, "targets": distribution.describe(), "scenario": scenario.to_dict()}
+    if options:
+        settings["options"] = {k: _plain(v) for k, v in options.items()}
     run = RunDir.open(out_dir, "study sensing", settings, resume=resume, seed=seed, details={"workers": workers},
                       scenario=scenario)
     missions = []
@@ -414,7 +421,7 @@ def sensing_study(
             missions.append({"key": f"{cell_key(k)}/{i}", "cell": k, "index": i, "params": t, "sensing": sensing,
                              "scenario": scenario_for(scenario, t), "sensor_seed": [seed, 0, i]})
     t0 = time.perf_counter()
-    done = _fly(run, missions, plan, controllers, scenario, scenario.sensing, workers, progress, None)
+    done = _fly(run, missions, plan, controllers, scenario, scenario.sensing, workers, progress, options)
     cells = {f"{c}/{cell_key(k)}": _summary([done[(c, f"{cell_key(k)}/{i}")] for i in range(samples)],
                                            scenario.mu.dry_mass_kg)
              for c in controllers for k in out_scales}

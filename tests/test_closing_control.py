@@ -140,3 +140,22 @@ def test_closing_flags_out_of_place_or_range_are_refused_in_one_line(argv, field
 
     r = subprocess.run([sys.executable, "-m", "ocnet.cli", *argv], capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == 2 and field in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_the_studies_fly_the_closing_flags_and_record_them(tmp_path):
+    """``ocnet study tumbling --closing off`` flies the paper's closing and records the options in its
+    run folder; a bad value is refused before anything is written."""
+    import json
+    import subprocess
+    import sys
+
+    out = tmp_path / "t"
+    argv = [sys.executable, "-m", "ocnet.cli", "study", "tumbling", "--axes", "x", "--rates", "5", "--samples", "1",
+            "--controller", "lqr", "--no-plot", "--no-progress", "--out", str(out)]
+    r = subprocess.run([*argv, "--closing", "off"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    settings = json.loads((out / "manifest.json").read_text())["settings"]
+    assert settings["options"]["lqr"]["closing_assist_s"] == 0.0
+    bad = tmp_path / "bad"
+    r = subprocess.run([*argv[:-1], str(bad), "--closing-throttle", "2"], capture_output=True, text=True)
+    assert r.returncode == 2 and "assist_throttle" in r.stderr and not bad.exists()

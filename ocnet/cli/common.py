@@ -148,6 +148,15 @@ def add_control_flags(p: argparse.ArgumentParser, *, many: bool) -> None:
     ctl.add_argument("--control-rate", type=number, default=None, metavar="HZ",
                      help="calls per second of a closed-loop controller during the burn, at most the integrator's "
                           "rate (1000 Hz for the fast integrator; default 10)")
+    add_closing_flags(ctl)
+    ctl.add_argument("--sensing", metavar="none|default|FILE", default=None,
+                     help="what a closed-loop controller measures: none (the truth), default (the scenario's [sensing] "
+                          "section: seeded noise, 0.1 s latency, 10 Hz; see model §6) or a TOML file with a [sensing] "
+                          "table (fields left out keep their defaults); default: default")
+
+
+def add_closing_flags(ctl) -> None:
+    """The closed-loop controllers' trigger and closing flags (``controller_options`` reads them)."""
     ctl.add_argument("--trigger", choices=("distance", "time_to_go"), default=None,
                      help="when a closed-loop controller starts the closing: distance (the paper's: the scenario's "
                           "closing distance) or time_to_go (lqr, mpc, policy: once the filtered range and range rate "
@@ -165,10 +174,6 @@ def add_control_flags(p: argparse.ArgumentParser, *, many: bool) -> None:
     ctl.add_argument("--closing-throttle", type=number, default=None, metavar="X",
                      help="largest thrust of an MU through the closing as a fraction of F, 0 ... 1; default: the "
                           "controller's")
-    ctl.add_argument("--sensing", metavar="none|default|FILE", default=None,
-                     help="what a closed-loop controller measures: none (the truth), default (the scenario's [sensing] "
-                          "section: seeded noise, 0.1 s latency, 10 Hz; see model §6) or a TOML file with a [sensing] "
-                          "table (fields left out keep their defaults); default: default")
 
 
 def add_plan_flag(p) -> None:

@@ -77,6 +77,7 @@ def _shared(p: argparse.ArgumentParser, samples: int) -> None:
                                         "ocnet train --feedback); default open-loop pid lqr")
     common.add_action_flags(p)
     common.add_plan_flag(p)
+    common.add_closing_flags(p.add_argument_group("closed loop's closing"))
     common.add_scenario_flags(p, z_offset=False)
     p.add_argument("--samples", type=int, default=samples, metavar="N",
                    help=f"held-out targets per cell, 1 ... 100000 (default {samples})")
@@ -114,7 +115,8 @@ def _tumbling(args: argparse.Namespace) -> int:
     bar, progress = common.progress_bar(args, n, "tumbling study", "mission")
     res = tumbling_study(plan, args.controller, axes=args.axes, rates_deg_s=args.rates, samples=args.samples,
                          seed=args.seed, scenario=scenario, sensing=scenario.sensing, out_dir=out_dir,
-                         resume=args.resume, workers=args.workers, progress=progress)
+                         resume=args.resume, workers=args.workers, progress=progress,
+                         options=common.controller_options(args, args.controller))
     if _finished(args, bar, res, "tumbling_map"):
         return common.EXIT_OK
     print(f"ocnet study tumbling: {args.samples} held-out targets per cell, seed {args.seed}; captures in %")
@@ -139,7 +141,7 @@ def _sensing(args: argparse.Namespace) -> int:
                                         "sensing study", "mission")
     res = sensing_study(plan, args.controller, scales=args.scales, samples=args.samples, seed=args.seed,
                         scenario=scenario, distribution=distribution, out_dir=out_dir, resume=args.resume,
-                        workers=args.workers, progress=progress)
+                        workers=args.workers, progress=progress, options=common.controller_options(args, args.controller))
     if _finished(args, bar, res, "sensing_curve"):
         return common.EXIT_OK
     print(f"ocnet study sensing: {args.samples} held-out targets, seed {args.seed}; captures in % per noise multiple")
