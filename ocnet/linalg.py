@@ -9,6 +9,7 @@ settles at CQI 1.061 with OpenBLAS's SkylakeX kernel and 0.678 with its Haswell 
 * :func:`matvec` — ``A @ x`` as an elementwise product and a row sum: NumPy's own correctly rounded
   ufuncs and its fixed-order pairwise sum, the same bits with every SIMD target NumPy may dispatch to
   (checked with ``NPY_DISABLE_CPU_FEATURES`` down to its x86-64 baseline) and no BLAS.
+* :func:`dot` — ``a·b`` of two vectors the same way (``a @ b`` of two vectors is the BLAS ``dot``).
 * :func:`norm` — ``‖x‖`` of a vector as a fixed-order sum of squares: ``np.linalg.norm`` of a vector is
   the BLAS ``dot``, whose kernel differs between CPUs even for three entries (measured: 1 181 and
   2 144 of 20 000 random 3-vectors change their last bit under OpenBLAS's Prescott and SkylakeX kernels
@@ -44,6 +45,11 @@ SNAP_BITS = 20
 def matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
     """``A @ x`` for a matrix ``A`` (m, n) and a vector ``x`` (n,), in CPU-independent arithmetic."""
     return (np.asarray(A, np.float64) * np.asarray(x, np.float64)[None, :]).sum(axis=1)
+
+
+def dot(a: np.ndarray, b: np.ndarray) -> float:
+    """``a·b`` of two vectors, in CPU-independent arithmetic (for three entries ``(a₀b₀ + a₁b₁) + a₂b₂``)."""
+    return float((np.asarray(a, np.float64) * np.asarray(b, np.float64)).sum())
 
 
 def norm(x: np.ndarray) -> float:

@@ -27,6 +27,7 @@ import numpy as np
 
 from ocnet.controller import Command
 from ocnet.errors import check_range
+from ocnet.linalg import dot, norm
 from ocnet.model.frames import quat_matrix
 from ocnet.scenario import Scenario
 from ocnet.sensing import Observation
@@ -72,7 +73,7 @@ class WrapOptions:
 def support(axis: np.ndarray, u: np.ndarray, radius_m: float, length_m: float) -> float:
     """How far a cylinder (unit ``axis``, centred at 0) reaches along the unit direction ``u``:
     ``(L/2)|a·u| + r·√(1 − (a·u)²)``."""
-    c = float(np.clip(abs(axis @ u), 0.0, 1.0))
+    c = min(abs(dot(axis, u)), 1.0)
     return 0.5 * length_m * c + radius_m * math.sqrt(max(0.0, 1.0 - c * c))
 
 
@@ -114,7 +115,7 @@ class WrapManoeuvre:
             rel = obs.net_com_velocity_m_s - v_t
             if not np.all(np.isfinite(rel)):
                 rel = obs.mu_velocity_m_s.mean(axis=0) - v_t
-            n = float(np.linalg.norm(rel))
+            n = norm(rel)
             self.axis_n = rel / n if n > 1e-9 else np.array([0.0, 0.0, -1.0])
         axis_n = self.axis_n
         a = quat_matrix(obs.target_attitude)[:, 1]
@@ -124,9 +125,9 @@ class WrapManoeuvre:
         for i in range(4):
             x = obs.mu_position_m[i]
             r = x - p_t
-            depth = float(r @ axis_n)
+            depth = dot(r, axis_n)
             lat = r - depth * axis_n
-            rho = float(np.linalg.norm(lat))
+            rho = norm(lat)
             e = lat / rho if rho > 1e-9 else np.zeros(3)
             if depth < far:  # still short of the far side: forward, outside the silhouette
                 clear = support(a, e, self.radius_m, self.length_m) + o.margin_m if rho > 1e-9 else 0.0
@@ -134,7 +135,7 @@ class WrapManoeuvre:
             else:
                 aim = closing_point
             want = aim - x
-            dist = float(np.linalg.norm(want))
+            dist = norm(want)
             speed = min(o.speed_m_s, o.position_gain_1_s * dist)
             v_des = v_t + (want / dist * speed if dist > 1e-9 else 0.0)
             f[i] = obs.mu_mass_kg[i] * (v_des - obs.mu_velocity_m_s[i]) / o.time_constant_s

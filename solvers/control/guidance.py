@@ -23,6 +23,7 @@ import numpy as np
 from ocnet.actions import ThrustPlan
 from ocnet.controller import Command
 from ocnet.errors import OcnetInputError, check_range
+from ocnet.linalg import dot, norm
 from ocnet.scenario import Scenario
 from ocnet.sensing import Observation
 from ocnet.solvers.control.closing import CLOSING_MODES, WrapManoeuvre, WrapOptions, centroid_command
@@ -52,10 +53,10 @@ TRIGGERS = ("distance", "time_to_go")
 def time_to_go_s(relative_m: np.ndarray, relative_velocity_m_s: np.ndarray, closing_distance_m: float) -> float:
     """Seconds until the relative position reaches ``closing_distance_m`` at its current range rate
     (``inf`` when it is not closing in; 0 inside it)."""
-    d = float(np.sqrt(relative_m @ relative_m))
+    d = norm(relative_m)
     if d <= closing_distance_m:
         return 0.0
-    rate = float(relative_m @ relative_velocity_m_s) / d
+    rate = dot(relative_m, relative_velocity_m_s) / d
     return (d - closing_distance_m) / -rate if rate < 0.0 else float("inf")
 
 
