@@ -72,18 +72,6 @@ class ClosingDiagnosis:
         return asdict(self)
 
 
-def _mouth(traj: Trajectory, ring: np.ndarray) -> np.ndarray:
-    """(T, 3) the centroid of the 12 drawstring points at every sample."""
-    pts = np.concatenate([traj.net_pos, traj.mu_pos], axis=1).astype(float)
-    return pts[:, ring].mean(axis=1)
-
-
-def _net_com(traj: Trajectory) -> np.ndarray:
-    """(T, 3) the unweighted centre of the net's nodes and MUs (the sample's geometry; the CQI's centre
-    of mass weights them, which moves it by centimetres)."""
-    return np.concatenate([traj.net_pos, traj.mu_pos], axis=1).astype(float).mean(axis=1)
-
-
 def closing_diagnosis(traj: Trajectory, outcome: Outcome, scenario: Scenario) -> ClosingDiagnosis:
     """The closing phase of a recorded mission (module docstring); the mission must have reached it."""
     if outcome.closing_time_s is None:
@@ -91,11 +79,9 @@ def closing_diagnosis(traj: Trajectory, outcome: Outcome, scenario: Scenario) ->
     t = traj.time_s
     k0 = int(np.searchsorted(t, outcome.closing_time_s - 1e-9))
     k0 = min(max(k0, 1), len(t) - 2)
-    ring = build_topology(scenario.nodes_per_side).closing_ring.copy()
-    n_net = traj.net_pos.shape[1]
-    ring[ring < 0] = n_net + (-ring[ring < 0] - 1)
-    mouth = _mouth(traj, ring)
-    com = _net_com(traj)
+    pts = np.concatenate([traj.net_pos, traj.mu_pos], axis=1).astype(float)  # (T, nodes + MUs, 3)
+    mouth = pts[:, build_topology(scenario.nodes_per_side).ring_bodies].mean(axis=1)  # the drawstring's centroid
+    com = pts.mean(axis=1)  # unweighted (the CQI's centre of mass weights the MUs: centimetres apart)
     tp = traj.target_pos.astype(float)
     dt = np.gradient(t)
     rel_v = np.gradient(com - tp, axis=0) / dt[:, None]

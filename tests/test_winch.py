@@ -13,7 +13,9 @@ from ocnet.errors import OcnetInputError
 from ocnet.model import layout as L
 from ocnet.model.system import build_model
 from ocnet.problems import guidance_nominal_plan
-from ocnet.sim.mission import ignition_state, simulate
+from ocnet.controller import Command
+from ocnet.sim import probes
+from ocnet.sim.mission import simulate
 from ocnet.sim.stepper import Stepper
 
 BRAKE_N = 5.0
@@ -25,17 +27,11 @@ def braked(integrator: str = "fast", tension: float = BRAKE_N, **changes) -> Sce
 
 
 def closing_state(scenario: Scenario) -> Stepper:
-    """A stepper at the closing trigger of the guidance nominal plan flown open loop on ``scenario``."""
+    """A stepper at the closing trigger of the guidance nominal plan flown open loop on ``scenario``, its
+    thrusters off (:func:`ocnet.sim.probes.closing_state`: the target moved aside, so the line alone
+    stops the net)."""
     plan = guidance_nominal_plan()
-    _, state = ignition_state(scenario, plan.m0_kg)
-    runner = Stepper.holding(scenario, plan, state)
-    for _ in range(200):
-        status, _ = runner.advance(500, burning=True, closing=False, tether_locked=False, stop=True)
-        if status == L.CLOSING_DISTANCE_REACHED:
-            break
-    assert status == L.CLOSING_DISTANCE_REACHED
-    from ocnet.controller import Command
-
+    runner = Stepper.holding(scenario, plan, probes.closing_state(scenario, plan))
     runner.command(Command.coast())
     return runner
 

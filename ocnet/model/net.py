@@ -32,6 +32,14 @@ class NetTopology:
     def n_nodes(self) -> int:
         return self.n * self.n
 
+    @property
+    def ring_bodies(self) -> np.ndarray:
+        """(12,) int: :attr:`closing_ring` as body indices of the full model, where the four MUs follow
+        the net's nodes (MU ``k`` is body ``n_nodes + k``)."""
+        ring = self.closing_ring.copy()
+        ring[ring < 0] = self.n_nodes + (-ring[ring < 0] - 1)
+        return ring
+
     def grid(self, flat: np.ndarray) -> np.ndarray:
         """Reshape a per-node array (n*n, ...) to (n, n, ...) indexed ``[j, i]``."""
         return flat.reshape(self.n, self.n, *flat.shape[1:])

@@ -215,8 +215,7 @@ def build_model(scenario: Scenario, *, m0_kg: float, thrust_n: float) -> SystemM
     radius[:n_net] = net.node_radius_m
     radius[mu_index] = mu.radius_m
 
-    ring = topo.closing_ring.copy()
-    ring[ring < 0] = n_net + (-ring[ring < 0] - 1)
+    ring = topo.ring_bodies
 
     r_t = 0.5 * tgt.diameter_m
     inertia = target_inertia(tgt.mass_kg, r_t, tgt.length_m, tgt.inertia_model)

@@ -29,8 +29,8 @@ computed from MuJoCo's states. What MuJoCo owns is the dynamics:
   off and the next mass leaves the drum once that distance reaches a segment (ocnet's
   :func:`~ocnet.sim.physics.release_segment` rule, placed at the chaser's velocity, its mass taken
   from the chaser's); locked, that tendon's limit holds the length it had, and a braked winch
-  (``winch.mode = "brake"``) pays it out where ocnet's tension law on the tendon exceeds the brake's
-  (:meth:`MujocoStepper._brake`). The massless tether is one tendon from the centre node, free then
+  (``winch.mode = "brake"``) pays it out where the force of that limit in MuJoCo's solve exceeds the
+  brake's tension (:meth:`MujocoStepper._brake`). The massless tether is one tendon from the centre node, free then
   locked (``locked_tether_law``). The inertial model has no twin and is refused.
 * **Target**: a free body (mass, principal inertia about its axis, spin) with a cylinder geom; contact
   is MuJoCo's soft contact with the scenario's friction coefficient on an elliptic cone, its normal

@@ -324,6 +324,21 @@ def last_paid_out(st, centre, chaser) -> int:
     return centre if n == 0 else chaser + n
 
 
+@njit(cache=True, inline="always")
+def leave_drum(pos, vel, mass, st, p, chaser, i) -> None:
+    """Lumped mass ``i``, the next on the drum, leaves it: placed on the winch at the chaser's velocity
+    (the stored line is at rest on the drum), its mass taken from the chaser's, so the momentum is
+    unchanged; the count of paid-out masses grows by one."""
+    pos[i, 0] = pos[chaser, 0]
+    pos[i, 1] = pos[chaser, 1]
+    pos[i, 2] = pos[chaser, 2] + p[P_WINCH_OFFSET_Z]
+    vel[i, 0] = vel[chaser, 0]
+    vel[i, 1] = vel[chaser, 1]
+    vel[i, 2] = vel[chaser, 2]
+    mass[chaser] -= mass[i]
+    st[S_TETHER_N] += 1.0
+
+
 @njit(cache=True)
 def release_segment(pos, vel, mass, st, p, centre, chaser) -> int:
     """The free winch of the discretised tether over one step, on positions already advanced by it.
@@ -342,14 +357,7 @@ def release_segment(pos, vel, mass, st, p, centre, chaser) -> int:
     dx, dy, dz, l = tether_gap(pos, j, chaser, wz)
     i = chaser + 1 + n
     if l >= seg and i < pos.shape[0]:
-        pos[i, 0] = pos[chaser, 0]
-        pos[i, 1] = pos[chaser, 1]
-        pos[i, 2] = pos[chaser, 2] + wz
-        vel[i, 0] = vel[chaser, 0]
-        vel[i, 1] = vel[chaser, 1]
-        vel[i, 2] = vel[chaser, 2]
-        mass[chaser] -= mass[i]
-        st[S_TETHER_N] = n + 1
+        leave_drum(pos, vel, mass, st, p, chaser, i)
         st[S_SPOOL] = 0.0
         st[S_PAYOUT] = (n + 1) * seg
         return i
@@ -372,21 +380,14 @@ def brake_slips(st, p, slip, chain) -> None:
 @njit(cache=True)
 def brake_release(pos, vel, mass, st, p, chaser) -> int:
     """The braked winch of the discretised tether after a step: once the line paid out at the winch
-    reaches a segment's length, the next lumped mass leaves the drum, as from the free winch
-    (:func:`release_segment`: at the winch, at the chaser's velocity, its mass taken from the
-    chaser's) and the winch's rest length keeps what is beyond the segment. Returns the released
+    reaches a segment's length, the next lumped mass leaves the drum as from the free winch
+    (:func:`leave_drum`), and the winch's rest length keeps what is beyond the segment. Returns the released
     body's index, or −1 (also with the drum empty: the spool then pays out massless line)."""
     seg = p[P_SEG_LEN]
-    n = int(st[S_TETHER_N])
-    i = chaser + 1 + n
+    i = chaser + 1 + int(st[S_TETHER_N])
     if st[S_SPOOL] < seg or i >= pos.shape[0]:
         return -1
-    for a in range(3):
-        pos[i, a] = pos[chaser, a]
-        vel[i, a] = vel[chaser, a]
-    pos[i, 2] += p[P_WINCH_OFFSET_Z]
-    mass[chaser] -= mass[i]
-    st[S_TETHER_N] = n + 1
+    leave_drum(pos, vel, mass, st, p, chaser, i)
     st[S_SPOOL] -= seg
     return i
 
