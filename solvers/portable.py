@@ -45,8 +45,8 @@ def trajectory_digest(tr) -> str:
 
 
 def fly(missions: dict[str, dict]) -> dict[str, dict]:
-    """Fly each mission — ``{"integrator", "target", "tether", "actuators", "actions", "record_interval_s"}``,
-    the target's, tether's and actuators' changes optional; or, closed loop, ``"controller"`` (a name of
+    """Fly each mission — ``{"integrator", "target", "tether", "actuators", "winch", "closing", "actions",
+    "record_interval_s"}``, the target's, tether's, actuators', winch's and closing's changes optional; or, closed loop, ``"controller"`` (a name of
     :func:`~ocnet.solvers.control.design_controller`, designed on the nominal target) and
     ``"sensor_seed"`` flying the guidance nominal plan through the default sensing — from t = 0 (no
     deployment cache) and return its outcome (less :data:`VOLATILE`) and trajectory digest."""
@@ -55,6 +55,7 @@ def fly(missions: dict[str, dict]) -> dict[str, dict]:
     out = {}
     for name, m in missions.items():
         base = Scenario().with_changes(tether=m.get("tether", {}), actuators=m.get("actuators", {}),
+                                       winch=m.get("winch", {}), closing=m.get("closing", {}),
                                        mission={"integrator": m["integrator"]})
         sc = base.with_changes(target=m.get("target", {}))
         controller = sensor = None

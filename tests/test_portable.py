@@ -24,6 +24,10 @@ MISSIONS = {
     # closed loop: the controllers' own arithmetic (the LQR's design and filter, the policy's network)
     "lqr offset tumbling": {"integrator": "fast", "controller": "lqr", "sensor_seed": [0, 0, 1], "record_interval_s": 0.5,
                             "target": {"position_m": (12.0, -2.0, -50.0), "angular_velocity_rad_s": (0.05, 0.0, 0.03)}},
+    # the braked winch (the kernels' brake and the drum's release) and the wrap manoeuvre after the trigger
+    "lqr capture scenario": {"integrator": "fast", "controller": "lqr", "sensor_seed": [1, 0, 4], "record_interval_s": 0.5,
+                             "winch": {"mode": "brake", "brake_tension_n": 5.0}, "closing": {"force_n": 10.0},
+                             "target": {"position_m": (9.2, -3.8, -48.5), "angular_velocity_rad_s": (0.075, 0.0, 0.038)}},
     # the MPC's QP (CasADi's qrqp) and the cold-gas valves' pulses and slews
     "mpc cold gas": {"integrator": "fast", "controller": "mpc", "sensor_seed": [0, 0, 3], "record_interval_s": 0.5,
                      "actuators": {"model": "cold_gas"},
